@@ -1,0 +1,74 @@
+//! Command-line interface of the `pinpoint` binary.
+
+use crate::cmd;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Teach a robot where to grasp a part by pointing at it with a lighthouse-tracked pen.
+#[derive(Debug, Parser)]
+#[command(name = "pinpoint", version, about)]
+pub struct Cli {
+    /// Prefix of the shared-memory service names (two instances with different prefixes never meet).
+    #[arg(long, global = true, env = "PINPOINT_PREFIX", default_value = shm_types::DEFAULT_PREFIX)]
+    pub prefix: String,
+    /// What to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the whole pipeline on the bundled test block with a simulated pen.
+    Demo(cmd::demo::DemoArgs),
+    /// Driver daemon: read the pen's serial stream, solve poses, publish `PenSample`s.
+    Driver(cmd::driver::DriverArgs),
+    /// Selector daemon: re-score candidates with the UGM per pen sample, publish previews, store commits.
+    Select(cmd::select::SelectArgs),
+    /// Print the previews of a running selector.
+    Watch(cmd::watch::WatchArgs),
+    /// Ask the running selector to store the current grasp; prints the taught grasp.
+    Commit(cmd::commit::CommitArgs),
+    /// Compute a part's candidate store (.ppc) from its mesh.
+    Precompute(cmd::precompute::PrecomputeArgs),
+    /// Write a bundled, procedurally generated part as OBJ.
+    Part(cmd::part::PartArgs),
+}
+
+/// Parses the command line and runs it; errors are printed with their context chain.
+pub fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    let result = match cli.command {
+        Command::Demo(args) => cmd::demo::run(&cli.prefix, args),
+        Command::Driver(args) => cmd::driver::run(&cli.prefix, args),
+        Command::Select(args) => cmd::select::run(&cli.prefix, args),
+        Command::Watch(args) => cmd::watch::run(&cli.prefix, args),
+        Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
+        Command::Precompute(args) => cmd::precompute::run(args),
+        Command::Part(args) => cmd::part::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("pinpoint: error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// Parses `PATH` arguments that must exist.
+pub fn existing_file(value: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(value);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        Err(format!("{value}: no such file"))
+    }
+}

@@ -1,0 +1,232 @@
+//! `pinpoint demo`: the main job on the bundled default. Precomputes the candidates of the
+//! bundled test block, starts a driver, a selector and a watcher as separate processes,
+//! and plays a simulated pen hovering over the part into a pseudo-terminal that the driver
+//! reads as its serial port. Ends with the watcher's JSON summary line.
+
+use crate::cell::Cell;
+use crate::cmd::part::test_block_obj;
+use crate::cmd::precompute::compute_store;
+use crate::ipc;
+use anyhow::{bail, Context, Result};
+use drivers::clock::monotonic_ns;
+use drivers::pen::PenProfile;
+use drivers::serial::Pty;
+use drivers::sim::{HoverPath, PenSimulator, SimConfig};
+use drivers::stations::StationSet;
+use grasp::mesh::Mesh;
+use nalgebra::Point3;
+use shm_types::{GraspPreview, PenSample, ServiceNames};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::Duration;
+
+/// Arguments of `pinpoint demo`.
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// How long the simulated pen moves (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Pen sample rate (Hz): one base-station sweep per sample, stations in turn.
+    #[arg(long, default_value_t = 120.0)]
+    pub rate: f64,
+    /// Standard deviation of the simulated sweep-angle noise (rad).
+    #[arg(long, default_value_t = 1e-4)]
+    pub noise: f64,
+    /// Hold the pen still (for measuring the idle load of the processes).
+    #[arg(long)]
+    pub still: bool,
+    /// Print every preview as JSON instead of readable lines.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The demo pen path: the tip hovers 3 mm above the tall part of the test block, tilted 15°,
+/// sweeping ±25 mm along the block and ±12 mm across it.
+pub fn demo_path(cell: &Cell, still: bool) -> HoverPath {
+    let tracker_from_object = cell.tracker_from_object(&cell.default_camera_from_object);
+    HoverPath {
+        centre_in_tracker: tracker_from_object * Point3::new(-0.010, 0.0, 0.043),
+        half_extent_m: if still { [0.0, 0.0] } else { [0.025, 0.012] },
+        frequency_hz: [0.11, 0.29],
+        tilt_rad: 15f64.to_radians(),
+        turn_rate_rad_s: if still { 0.0 } else { 0.4 },
+    }
+}
+
+/// Plays the simulated pen into `pty` at `rate` Hz for `seconds`; returns samples emitted.
+pub fn play_pen(pty: &Pty, path: &HoverPath, rate: f64, seconds: f64, noise: f64) -> Result<u64> {
+    let profile = PenProfile::lighthouse_deck();
+    let mut sim = PenSimulator::new(SimConfig {
+        stations: StationSet::demo(),
+        profile: profile.clone(),
+        angle_noise_rad: noise,
+        seed: 1,
+    });
+    let period_ns = (1e9 / rate) as u64;
+    let start_ns = monotonic_ns();
+    let end_ns = start_ns + (seconds * 1e9) as u64;
+    let mut bytes = Vec::with_capacity(4096);
+    let mut emitted = 0u64;
+    let mut next_ns = start_ns;
+    while next_ns < end_ns {
+        let now = monotonic_ns();
+        if now < next_ns {
+            std::thread::sleep(Duration::from_nanos(next_ns - now));
+        }
+        let t_ns = monotonic_ns();
+        let t_s = (t_ns - start_ns) as f64 * 1e-9;
+        bytes.clear();
+        sim.emit_turn(
+            t_ns,
+            &path.tracker_from_pen(t_s, &profile.tip_in_pen),
+            &mut bytes,
+        );
+        let written = pty.write_nonblocking(&bytes)?;
+        if written < bytes.len() {
+            tracing::warn!("pty full: {} bytes dropped", bytes.len() - written);
+        }
+        emitted += 1;
+        next_ns += period_ns;
+    }
+    Ok(emitted)
+}
+
+/// A child process that gets SIGTERM when dropped.
+pub struct Daemon {
+    name: &'static str,
+    child: Child,
+}
+
+impl Daemon {
+    /// Spawns `pinpoint <args>` with `--prefix`.
+    pub fn spawn(name: &'static str, prefix: &str, args: &[&str]) -> Result<Self> {
+        let exe = std::env::current_exe().context("cannot find the pinpoint executable")?;
+        let child = Command::new(exe)
+            .arg("--prefix")
+            .arg(prefix)
+            .args(args)
+            .spawn()
+            .with_context(|| format!("cannot start {name}"))?;
+        Ok(Self { name, child })
+    }
+
+    /// Sends SIGTERM and waits for the exit.
+    pub fn stop(mut self) -> Result<()> {
+        terminate(&mut self.child);
+        let status = self.child.wait()?;
+        if !status.success() {
+            bail!("{} exited with {status}", self.name);
+        }
+        Ok(())
+    }
+}
+
+fn terminate(child: &mut Child) {
+    let pid = nix::unistd::Pid::from_raw(child.id() as i32);
+    let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            terminate(&mut self.child);
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Waits until driver, selector and watcher are connected to each other (max 20 s).
+pub fn wait_until_connected(
+    prefix: &str,
+    pen_subscribers: usize,
+    preview_subscribers: usize,
+) -> Result<()> {
+    let names = ServiceNames::new(prefix);
+    let node = ipc::node("pinpoint-demo")?;
+    let start = std::time::Instant::now();
+    loop {
+        let ready = ipc::publisher_count::<PenSample>(&node, &names.pen)? >= 1
+            && ipc::subscriber_count::<PenSample>(&node, &names.pen)? >= pen_subscribers
+            && ipc::publisher_count::<GraspPreview>(&node, &names.preview)? >= 1
+            && ipc::subscriber_count::<GraspPreview>(&node, &names.preview)? >= preview_subscribers;
+        if ready {
+            return Ok(());
+        }
+        if start.elapsed() > Duration::from_secs(20) {
+            bail!("driver, selector and watcher did not connect within 20 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
+    let mesh = Mesh::parse_obj(&test_block_obj(), "bundled test block", 1.0)?;
+    let report = mesh.check();
+    eprintln!(
+        "demo: bundled test block, {} triangles, {:.0} × {:.0} × {:.0} mm, watertight: {}",
+        mesh.triangles.len(),
+        report.extent_m[0] * 1e3,
+        report.extent_m[1] * 1e3,
+        report.extent_m[2] * 1e3,
+        report.watertight
+    );
+    let store = compute_store(&mesh, Cell::demo().object_id, 2, true)?;
+    let path = dir.join("test_block.ppc");
+    store.write(&path)?;
+    eprintln!(
+        "demo: {} candidates from {} views → {}",
+        store.candidates.len(),
+        store.meta.object_from_view.len(),
+        path.display()
+    );
+    Ok(path)
+}
+
+/// Runs the demo.
+pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
+    let prefix = if prefix == shm_types::DEFAULT_PREFIX {
+        format!("pinpoint-demo-{}", std::process::id())
+    } else {
+        prefix.to_string()
+    };
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let store = write_bundled_store(&dir)?;
+    let pty = Pty::open()?;
+    let serial = pty.slave_path().to_string_lossy().into_owned();
+    eprintln!(
+        "demo: simulated pen on {serial}, {:.0} Hz for {} s; services under `{prefix}/`",
+        args.rate, args.seconds
+    );
+
+    let mut watch_args = vec!["watch", "--summary"];
+    if args.json {
+        watch_args.push("--json");
+    }
+    let watcher = Daemon::spawn("watcher", &prefix, &watch_args)?;
+    let store_arg = store.to_string_lossy().into_owned();
+    let library = dir
+        .join("test_block.grasps.json")
+        .to_string_lossy()
+        .into_owned();
+    let selector = Daemon::spawn(
+        "selector",
+        &prefix,
+        &["select", "--candidates", &store_arg, "--library", &library],
+    )?;
+    let driver = Daemon::spawn("driver", &prefix, &["driver", "--serial", &serial])?;
+    wait_until_connected(&prefix, 2, 1)?;
+
+    let path = demo_path(&Cell::demo(), args.still);
+    let emitted = play_pen(&pty, &path, args.rate, args.seconds, args.noise)?;
+    // Let the last samples travel, then stop the watcher first so it prints its summary.
+    std::thread::sleep(Duration::from_millis(300));
+    watcher.stop()?;
+    selector.stop()?;
+    driver.stop()?;
+    eprintln!(
+        "demo: {emitted} simulated sweeps written; files in {}",
+        dir.display()
+    );
+    Ok(())
+}

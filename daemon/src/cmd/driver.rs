@@ -1,0 +1,175 @@
+//! `pinpoint driver`: the driver process. A reader thread takes bytes from the serial port
+//! (or a file) and hands them over a bounded channel; this thread decodes, solves and
+//! publishes one `PenSample` per completed sweep. Neither waits for a consumer.
+
+use crate::ipc::{self, Outbox};
+use anyhow::{bail, Context, Result};
+use crossbeam_channel::RecvTimeoutError;
+use drivers::clock::monotonic_ns;
+use drivers::geometry::pose_to_parts;
+use drivers::pen::PenProfile;
+use drivers::serial::{
+    run_file_reader, run_serial_reader, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
+};
+use drivers::solver::{SolveStatus, SolverConfig};
+use drivers::stations::StationSet;
+use drivers::tracker::{PenTracker, TrackedSample};
+use shm_types::{PenSample, PenStatus, ServiceNames, MESSAGE_VERSION};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Arguments of `pinpoint driver`.
+#[derive(Debug, clap::Args)]
+pub struct DriverArgs {
+    /// Serial device of the pen (a pty path works too).
+    #[arg(long, conflicts_with = "input", required_unless_present = "input")]
+    pub serial: Option<PathBuf>,
+    /// Raw byte file recorded from the deck, replayed as fast as possible.
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub input: Option<PathBuf>,
+    /// Baud rate (8N1).
+    #[arg(long, default_value_t = DECK_BAUD)]
+    pub baud: u32,
+    /// Pen profile: `lighthouse-deck`.
+    #[arg(long, default_value = "lighthouse-deck")]
+    pub pen: String,
+    /// Base stations: `demo` (the demo cell's two LH2 stations).
+    #[arg(long, default_value = "demo")]
+    pub stations: String,
+}
+
+/// Chunks the reader may queue ahead of the decoder (~0.1 s of a 1 kHz pen).
+const CHANNEL_CHUNKS: usize = 256;
+
+/// Converts a tracked sample into the shared-memory message (without publish time).
+pub fn pen_sample(seq: u64, tracked: &TrackedSample) -> PenSample {
+    let s = &tracked.solution;
+    let (position, quaternion) = pose_to_parts(&s.tracker_from_pen);
+    let status = match s.status {
+        SolveStatus::Ok => PenStatus::Ok,
+        SolveStatus::Occluded => PenStatus::Occluded,
+        SolveStatus::TooFewSensors => PenStatus::TooFewSensors,
+        SolveStatus::Diverged => PenStatus::Diverged,
+    };
+    PenSample {
+        version: MESSAGE_VERSION,
+        status: status as u32,
+        seq,
+        t_sample_ns: tracked.t_sample_ns,
+        t_receive_ns: tracked.t_receive_ns,
+        t_publish_ns: 0,
+        position_in_tracker: position,
+        quaternion_tracker_from_pen: quaternion,
+        tip_in_tracker: [s.tip_in_tracker.x, s.tip_in_tracker.y, s.tip_in_tracker.z],
+        rms_residual_rad: s.rms_residual_rad,
+        sensor_mask: s.sensor_mask,
+        station_mask: s.station_mask,
+        sweeps_used: s.sweeps_used,
+        buttons: 0,
+    }
+}
+
+/// Runs the driver until SIGINT/SIGTERM (or the end of an input file).
+pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
+    let profile = PenProfile::builtin(&args.pen).with_context(|| {
+        format!(
+            "--pen {}: unknown profile (built in: lighthouse-deck)",
+            args.pen
+        )
+    })?;
+    if args.stations != "demo" {
+        bail!(
+            "--stations {}: only the built-in `demo` layout is supported so far",
+            args.stations
+        );
+    }
+    let stations = StationSet::demo();
+    let names = ServiceNames::new(prefix);
+    let node = ipc::node("pinpoint-driver")?;
+    let outbox = Outbox::<PenSample>::open(&node, &names.pen)?;
+
+    let (tx, rx) = crossbeam_channel::bounded::<SourceEvent>(CHANNEL_CHUNKS);
+    let stop = Arc::new(AtomicBool::new(false));
+    let counters = Arc::new(SourceCounters::default());
+    let reader = {
+        let (stop, counters) = (stop.clone(), counters.clone());
+        let serial = args.serial.clone().map(|path| SerialSettings {
+            path,
+            baud: args.baud,
+        });
+        let input = args.input.clone();
+        std::thread::Builder::new()
+            .name("pen-reader".into())
+            .spawn(move || match (serial, input) {
+                (Some(settings), _) => run_serial_reader(&settings, &tx, &stop, &counters),
+                (None, Some(path)) => {
+                    if let Err(e) = run_file_reader(&path, &tx, &stop) {
+                        tracing::error!("{}: {e}", path.display());
+                    }
+                }
+                (None, None) => {}
+            })?
+    };
+
+    let mut tracker = PenTracker::new(profile, &stations, SolverConfig::default());
+    let mut seq = 0u64;
+    let mut publish_error = None;
+    let mut last_cleanup = monotonic_ns();
+    loop {
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(SourceEvent::Bytes(chunk)) => {
+                tracker.feed(chunk.as_slice(), chunk.t_receive_ns, |tracked| {
+                    let mut sample = pen_sample(seq, tracked);
+                    seq += 1;
+                    sample.t_publish_ns = monotonic_ns();
+                    if let Err(e) = outbox.send(&sample) {
+                        publish_error = Some(e);
+                    }
+                });
+                if let Some(e) = publish_error.take() {
+                    tracing::warn!("publish failed: {e:#}");
+                }
+            }
+            Ok(SourceEvent::Disconnected) => {
+                let now = monotonic_ns();
+                let sample = PenSample {
+                    status: PenStatus::Disconnected as u32,
+                    seq,
+                    t_sample_ns: now,
+                    t_receive_ns: now,
+                    t_publish_ns: now,
+                    ..PenSample::default()
+                };
+                seq += 1;
+                outbox.send(&sample)?;
+            }
+            Ok(SourceEvent::Connected) => tracing::info!("pen source connected"),
+            Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => break,
+            Err(RecvTimeoutError::Timeout) => {}
+        }
+        if ipc::termination_requested(&node) {
+            break;
+        }
+        let now = monotonic_ns();
+        if now.saturating_sub(last_cleanup) > 1_000_000_000 {
+            node.try_cleanup_dead_nodes();
+            last_cleanup = now;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let _ = reader.join();
+    let uart = tracker.uart_counters();
+    let sweeps = tracker.sweep_counters();
+    tracing::info!(
+        "driver done: {seq} samples, {} frames, {} sync frames, {} bytes dropped, {} resyncs, {} sweeps, {} chunks dropped",
+        uart.frames,
+        uart.sync_frames,
+        uart.bytes_dropped,
+        uart.resyncs,
+        sweeps.sweeps,
+        counters.chunks_dropped.load(Ordering::Relaxed)
+    );
+    Ok(())
+}

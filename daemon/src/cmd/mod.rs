@@ -1,0 +1,9 @@
+//! One module per subcommand.
+
+pub mod commit;
+pub mod demo;
+pub mod driver;
+pub mod part;
+pub mod precompute;
+pub mod select;
+pub mod watch;

@@ -1,0 +1,15 @@
+//! The Pinpoint daemon's processes, wired from the library crates.
+//!
+//! `pinpoint` is one binary with subcommands ([`cli`]); each long-running subcommand is a
+//! process of the data flow (DESIGN §1): [`cmd::driver`] (serial bytes → `PenSample`),
+//! [`cmd::select`] (`PenSample` → `GraspPreview`, commit → `TaughtGrasp`), [`cmd::watch`]
+//! (prints previews), and [`cmd::demo`] which runs them all on the bundled part.
+//! The logic they share is small: [`ipc`] (iceoryx2 endpoints), [`cell`] (work-cell
+//! frames), [`selector`] (the re-scoring loop's state), [`library`] (taught grasps on disk).
+
+pub mod cell;
+pub mod cli;
+pub mod cmd;
+pub mod ipc;
+pub mod library;
+pub mod selector;

@@ -1,0 +1,205 @@
+//! The part's grasp library: every taught grasp, appended atomically.
+//!
+//! The file is one JSON document. A commit rewrites it whole into a temporary file beside
+//! it, fsyncs it, renames it over the old one and fsyncs the directory, so a crash at any
+//! point leaves either the old or the new library, never a torn one, and history is never
+//! dropped.
+
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Format tag of the library file.
+pub const FORMAT: &str = "pinpoint-grasp-library";
+
+/// One taught grasp, object frame unless named otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TaughtEntry {
+    /// Host time of the commit (ns, monotonic) — orders entries of one run.
+    pub t_commit_ns: u64,
+    /// Wall-clock time of the commit (s since the Unix epoch).
+    pub unix_time_s: f64,
+    /// Gripper name.
+    pub gripper: String,
+    /// Contact point (m, object frame).
+    pub position_in_object: [f64; 3],
+    /// `object_from_grasp` quaternion [x, y, z, w].
+    pub quaternion_object_from_grasp: [f64; 4],
+    /// Contact point (m, robot base frame) at commit time.
+    pub position_in_robot: [f64; 3],
+    /// `robot_from_grasp` quaternion [x, y, z, w] at commit time.
+    pub quaternion_robot_from_grasp: [f64; 4],
+    /// Jaw opening (m), 0 for suction.
+    pub width_m: f64,
+    /// The operator's guess P, the tip in the object frame (m).
+    pub guess_in_object: [f64; 3],
+    /// Quality Q.
+    pub quality: f64,
+    /// Distance from guess to grasp (m).
+    pub distance_m: f64,
+    /// UGM.
+    pub ugm: f64,
+    /// View the candidate came from.
+    pub view: u32,
+    /// Pixel (u, v) in that view.
+    pub pixel_uv: [f32; 2],
+}
+
+/// The library document.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GraspLibrary {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Format version (1).
+    pub version: u32,
+    /// Part identifier.
+    pub object_id: u32,
+    /// Mesh hash of the part (hex).
+    pub mesh_hash: String,
+    /// Taught grasps, oldest first.
+    pub grasps: Vec<TaughtEntry>,
+}
+
+impl GraspLibrary {
+    /// An empty library for a part.
+    pub fn new(object_id: u32, mesh_hash: u64) -> Self {
+        Self {
+            format: FORMAT.to_string(),
+            version: 1,
+            object_id,
+            mesh_hash: format!("{mesh_hash:016x}"),
+            grasps: Vec::new(),
+        }
+    }
+
+    /// Reads a library; a missing file is an empty library for the part.
+    pub fn load_or_new(path: &Path, object_id: u32, mesh_hash: u64) -> Result<Self> {
+        if !path.exists() {
+            return Ok(Self::new(object_id, mesh_hash));
+        }
+        let library = Self::load(path)?;
+        if library.object_id != object_id || library.mesh_hash != format!("{mesh_hash:016x}") {
+            bail!(
+                "{}: grasp library of part {} (mesh {}), but the candidates are of part {object_id} (mesh {mesh_hash:016x}); use another --library",
+                path.display(),
+                library.object_id,
+                library.mesh_hash
+            );
+        }
+        Ok(library)
+    }
+
+    /// Reads and checks a library file.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read grasp library {}", path.display()))?;
+        let library: Self = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a valid grasp library", path.display()))?;
+        if library.format != FORMAT {
+            bail!(
+                "{}: format is `{}`, expected `{FORMAT}`",
+                path.display(),
+                library.format
+            );
+        }
+        Ok(library)
+    }
+
+    /// Appends `entry` and writes the whole library atomically. On error the file on disk
+    /// is unchanged and the entry is not kept in memory either.
+    pub fn append_atomically(&mut self, path: &Path, entry: TaughtEntry) -> Result<()> {
+        self.grasps.push(entry);
+        if let Err(e) = self.write_atomically(path) {
+            self.grasps.pop();
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    fn write_atomically(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        let tmp = temp_path(path);
+        let result = (|| -> Result<()> {
+            let mut file = std::fs::File::create(&tmp)
+                .with_context(|| format!("cannot create {}", tmp.display()))?;
+            file.write_all(text.as_bytes())
+                .with_context(|| format!("cannot write {}", tmp.display()))?;
+            file.write_all(b"\n")?;
+            file.sync_all()
+                .with_context(|| format!("cannot fsync {}", tmp.display()))?;
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("cannot replace {}", path.display()))?;
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::File::open(dir)
+                    .and_then(|d| d.sync_all())
+                    .with_context(|| format!("cannot fsync {}", dir.display()))?;
+            }
+            Ok(())
+        })();
+        if result.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result
+    }
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    name.push(format!(".tmp-{}", std::process::id()));
+    path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entry(i: u64) -> TaughtEntry {
+        TaughtEntry {
+            t_commit_ns: i,
+            unix_time_s: 1.0,
+            gripper: "suction".into(),
+            position_in_object: [0.01 * i as f64, 0.0, 0.04],
+            quaternion_object_from_grasp: [1.0, 0.0, 0.0, 0.0],
+            position_in_robot: [0.5, 0.0, 0.04],
+            quaternion_robot_from_grasp: [0.0, 1.0, 0.0, 0.0],
+            width_m: 0.0,
+            guess_in_object: [0.0, 0.0, 0.043],
+            quality: 0.9,
+            distance_m: 0.003,
+            ugm: 0.9,
+            view: 3,
+            pixel_uv: [100.0, 120.0],
+        }
+    }
+
+    #[test]
+    fn appends_survive_reload_and_keep_history() {
+        let dir = std::env::temp_dir().join(format!("pinpoint-lib-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("part.grasps.json");
+        let _ = std::fs::remove_file(&path);
+        let mut library = GraspLibrary::load_or_new(&path, 1, 0xabc).unwrap();
+        for i in 0..3 {
+            library.append_atomically(&path, entry(i)).unwrap();
+        }
+        let back = GraspLibrary::load_or_new(&path, 1, 0xabc).unwrap();
+        assert_eq!(back.grasps, vec![entry(0), entry(1), entry(2)]);
+        assert!(
+            GraspLibrary::load_or_new(&path, 2, 0xabc).is_err(),
+            "another part's library is refused"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn failed_write_keeps_memory_and_disk_unchanged() {
+        let mut library = GraspLibrary::new(1, 1);
+        let path = Path::new("/nonexistent-dir-pinpoint/lib.json");
+        assert!(library.append_atomically(path, entry(0)).is_err());
+        assert!(library.grasps.is_empty());
+    }
+}

@@ -1,0 +1,5 @@
+//! `pinpoint`: see `pinpoint --help`.
+
+fn main() -> std::process::ExitCode {
+    pinpoint::cli::main()
+}

@@ -1,0 +1,332 @@
+//! The selector's state: turns each `PenSample` into a `GraspPreview`, follows the object
+//! pose, and produces the grasp a commit stores. Pure (time passed in), allocation-free per
+//! sample; the process around it is `cmd::select`.
+
+use crate::cell::Cell;
+use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
+use grasp::index::{CandidateIndex, TopK};
+use grasp::store::CandidateStore;
+use nalgebra::{Point3, Rotation3, UnitQuaternion, Vector3};
+use shm_types::{
+    Grasp, GraspPreview, ObjectPose, PenSample, PenStatus, PreviewFlags, TaughtGrasp,
+    MAX_ALTERNATIVES, MESSAGE_VERSION,
+};
+
+/// Best grasp plus alternatives.
+const TOP: usize = 1 + MAX_ALTERNATIVES;
+
+/// Re-scoring state of one part in one cell.
+pub struct Selector {
+    store: CandidateStore,
+    index: CandidateIndex,
+    cell: Cell,
+    camera_from_object: Pose,
+    object_from_tracker: Pose,
+    robot_from_object: Pose,
+    has_object_pose: bool,
+    top: TopK<TOP>,
+    preview_seq: u64,
+    last: GraspPreview,
+    has_good: bool,
+    selected_alternative: usize,
+    taught_seq: u64,
+}
+
+impl Selector {
+    /// A selector for the candidates of `store` in `cell`.
+    pub fn new(store: CandidateStore, cell: Cell) -> Self {
+        let index = CandidateIndex::build(&store.candidates, cell.epsilon_m / 2.0);
+        let camera_from_object = cell.default_camera_from_object;
+        let mut selector = Self {
+            store,
+            index,
+            cell,
+            camera_from_object,
+            object_from_tracker: Pose::identity(),
+            robot_from_object: Pose::identity(),
+            has_object_pose: false,
+            top: TopK::default(),
+            preview_seq: 0,
+            last: GraspPreview::default(),
+            has_good: false,
+            selected_alternative: 0,
+            taught_seq: 0,
+        };
+        selector.update_frames();
+        selector
+    }
+
+    /// The candidate store in use.
+    pub fn store(&self) -> &CandidateStore {
+        &self.store
+    }
+
+    fn update_frames(&mut self) {
+        self.robot_from_object = self.cell.robot_from_camera * self.camera_from_object;
+        self.object_from_tracker = self.robot_from_object.inverse() * self.cell.robot_from_tracker;
+    }
+
+    /// Takes a new object pose from the pose detector (ignored for other parts).
+    pub fn on_object_pose(&mut self, pose: &ObjectPose) {
+        if pose.object_id != self.store.meta.object_id {
+            return;
+        }
+        self.camera_from_object =
+            pose_from_parts(pose.position_in_camera, pose.quaternion_camera_from_object);
+        self.has_object_pose = true;
+        self.update_frames();
+    }
+
+    /// Writes the preview answering `sample` into `out`. `t_receive_ns` is when the
+    /// selector took the sample; the caller stamps `t_publish_ns`.
+    pub fn on_pen_sample(&mut self, sample: &PenSample, t_receive_ns: u64, out: &mut GraspPreview) {
+        let ok = sample.pen_status() == Some(PenStatus::Ok);
+        if ok {
+            let tip_in_tracker = Point3::from(sample.tip_in_tracker);
+            let tip_in_object = self.object_from_tracker * tip_in_tracker;
+            let tip = [tip_in_object.x, tip_in_object.y, tip_in_object.z];
+            let stats = self.index.top_k(
+                &tip,
+                self.cell.epsilon_m,
+                self.cell.gripper_mask,
+                &mut self.top,
+            );
+            let mut preview = GraspPreview {
+                version: MESSAGE_VERSION,
+                object_id: self.store.meta.object_id,
+                epsilon_m: self.cell.epsilon_m as f32,
+                tip_in_object: tip,
+                candidates_examined: stats.examined,
+                nearest_distance_m: stats.nearest_distance_m,
+                ..GraspPreview::default()
+            };
+            let hits = self.top.hits();
+            if let Some(best) = hits.first() {
+                preview.best = self.grasp(best);
+                preview.nearest_distance_m = best.distance_m.min(stats.nearest_distance_m);
+            } else {
+                preview.flags |= PreviewFlags::NONE_WITHIN_EPSILON;
+            }
+            for (slot, hit) in preview.alternatives.iter_mut().zip(hits.iter().skip(1)) {
+                *slot = self.grasp(hit);
+            }
+            preview.alternatives_count = hits.len().saturating_sub(1) as u32;
+            self.last = preview;
+            self.has_good = true;
+            self.selected_alternative = 0;
+        } else {
+            self.last.flags |= PreviewFlags::STALE;
+        }
+        if !self.has_object_pose {
+            self.last.flags |= PreviewFlags::DEFAULT_OBJECT_POSE;
+        }
+        self.last.seq = self.preview_seq;
+        self.preview_seq += 1;
+        self.last.pen_seq = sample.seq;
+        self.last.t_sample_ns = sample.t_sample_ns;
+        self.last.t_pen_publish_ns = sample.t_publish_ns;
+        self.last.t_receive_ns = t_receive_ns;
+        *out = self.last;
+        if !ok {
+            // The stale marker belongs to this answer only; the next good sample clears it.
+            self.last.flags &= !PreviewFlags::STALE;
+        }
+    }
+
+    /// Makes alternative `n` (0 = best) the one a commit stores; false if it does not exist.
+    pub fn select_alternative(&mut self, n: usize) -> bool {
+        if n == 0 || n <= self.last.alternatives_count as usize {
+            self.selected_alternative = n;
+            return true;
+        }
+        false
+    }
+
+    /// Forgets the last preview.
+    pub fn clear(&mut self) {
+        self.has_good = false;
+        self.selected_alternative = 0;
+        self.last = GraspPreview::default();
+    }
+
+    /// The grasp a commit at `t_ns` stores, `None` without a good preview with a grasp.
+    pub fn commit(&mut self, t_ns: u64) -> Option<TaughtGrasp> {
+        if !self.has_good || self.last.best.gripper == 0 {
+            return None;
+        }
+        let grasp = match self.selected_alternative {
+            0 => self.last.best,
+            n => self.last.alternatives[n - 1],
+        };
+        let taught = TaughtGrasp {
+            version: MESSAGE_VERSION,
+            object_id: self.store.meta.object_id,
+            seq: self.taught_seq,
+            t_commit_ns: t_ns,
+            pen_seq: self.last.pen_seq,
+            guess_in_object: self.last.tip_in_object,
+            library_index: 0,
+            _reserved: 0,
+            grasp,
+        };
+        self.taught_seq += 1;
+        Some(taught)
+    }
+
+    /// The shared-memory grasp of a hit, in the object and the robot frame.
+    fn grasp(&self, hit: &grasp::index::Hit) -> Grasp {
+        let c = &self.store.candidates;
+        let i = hit.index as usize;
+        let p = c.position[i].map(f64::from);
+        let approach = Vector3::from(c.approach[i].map(f64::from));
+        let object_from_grasp = rotation_with_z(&approach);
+        let p_in_robot = self.robot_from_object * Point3::from(p);
+        let robot_from_grasp = self.robot_from_object.rotation * object_from_grasp;
+        let (_, q_object) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
+        let (_, q_robot) = pose_to_parts(&Pose::from_parts(Default::default(), robot_from_grasp));
+        Grasp {
+            gripper: u32::from(c.gripper[i]),
+            view: c.view[i],
+            pixel_uv: c.pixel[i],
+            candidate_index: hit.index,
+            _reserved: 0,
+            position_in_object: p,
+            quaternion_object_from_grasp: q_object,
+            position_in_robot: [p_in_robot.x, p_in_robot.y, p_in_robot.z],
+            quaternion_robot_from_grasp: q_robot,
+            width_m: f64::from(c.width[i]),
+            quality: hit.quality,
+            distance_m: hit.distance_m,
+            ugm: hit.ugm,
+        }
+    }
+}
+
+/// A rotation whose z axis is `z` (unit) and whose x axis is the object x axis projected
+/// onto the plane normal to it (object y when z is along x).
+pub fn rotation_with_z(z: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let z = z.normalize();
+    let reference = if z.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let x = (reference - z * z.dot(&reference)).normalize();
+    let y = z.cross(&x);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grasp::candidates::Candidate;
+    use grasp::store::{Candidates, StoreMeta};
+    use grasp::views::Intrinsics;
+
+    fn store() -> CandidateStore {
+        let mut candidates = Candidates::default();
+        // Two candidates on top of the part: a weak one under the tip, a strong one 2 cm away.
+        for (x, q) in [(0.0f32, 0.3f32), (0.02, 0.95)] {
+            candidates.push(&Candidate {
+                position: [x, 0.0, 0.04],
+                approach: [0.0, 0.0, -1.0],
+                quality: q,
+                width: 0.0,
+                view: 0,
+                pixel: [100.0, 80.0],
+                gripper: 1,
+            });
+        }
+        let meta = StoreMeta {
+            object_id: 1,
+            mesh_hash: 1,
+            model_hash: 0,
+            model_name: "test".into(),
+            intrinsics: Intrinsics::PHOXI,
+            object_from_view: vec![Pose::identity()],
+        };
+        CandidateStore { meta, candidates }
+    }
+
+    fn sample_at(tip_in_tracker: [f64; 3], status: PenStatus) -> PenSample {
+        PenSample {
+            status: status as u32,
+            tip_in_tracker,
+            seq: 9,
+            t_sample_ns: 100,
+            ..PenSample::default()
+        }
+    }
+
+    #[test]
+    fn preview_picks_the_ugm_best_and_converts_frames() {
+        let cell = Cell::demo();
+        let tracker_from_object = cell.tracker_from_object(&cell.default_camera_from_object);
+        let mut selector = Selector::new(store(), cell.clone());
+        let tip = tracker_from_object * Point3::new(0.0, 0.0, 0.043);
+        let mut preview = GraspPreview::default();
+        selector.on_pen_sample(
+            &sample_at([tip.x, tip.y, tip.z], PenStatus::Ok),
+            200,
+            &mut preview,
+        );
+        assert_eq!(preview.pen_seq, 9);
+        assert!((preview.tip_in_object[2] - 0.043).abs() < 1e-12);
+        // UGM: weak sqrt(0.3·(1 − 0.003/0.05)) = 0.531; strong sqrt(0.95·(1 − 0.0202/0.05)) = 0.752.
+        assert_eq!(preview.best.candidate_index, 1);
+        let d = (0.02f64.powi(2) + 0.003f64.powi(2)).sqrt();
+        assert!((preview.best.ugm - (0.95f32 as f64 * (1.0 - d / 0.05)).sqrt()).abs() < 1e-6);
+        assert_eq!(preview.alternatives_count, 1);
+        assert_eq!(preview.alternatives[0].candidate_index, 0);
+        // Robot frame: the grasp point through Eq. 4, approach −z of the object stays −z.
+        let expected =
+            cell.robot_from_camera * cell.default_camera_from_object * Point3::new(0.02, 0.0, 0.04);
+        let got = Point3::from(preview.best.position_in_robot);
+        assert!((got - expected).norm() < 1e-6);
+        let approach = preview.best.approach_in_object();
+        assert!((approach[2] + 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bad_samples_keep_the_last_grasp_and_mark_stale() {
+        let cell = Cell::demo();
+        let tracker_from_object = cell.tracker_from_object(&cell.default_camera_from_object);
+        let mut selector = Selector::new(store(), cell);
+        let tip = tracker_from_object * Point3::new(0.0, 0.0, 0.043);
+        let mut good = GraspPreview::default();
+        selector.on_pen_sample(
+            &sample_at([tip.x, tip.y, tip.z], PenStatus::Ok),
+            1,
+            &mut good,
+        );
+        let mut stale = GraspPreview::default();
+        selector.on_pen_sample(
+            &sample_at([9.0, 9.0, 9.0], PenStatus::Occluded),
+            2,
+            &mut stale,
+        );
+        assert_ne!(stale.flags & PreviewFlags::STALE, 0);
+        assert_eq!(stale.best, good.best);
+        assert_eq!(stale.seq, good.seq + 1);
+        let taught = selector.commit(5).unwrap();
+        assert_eq!(taught.grasp, good.best);
+    }
+
+    #[test]
+    fn far_tip_says_how_far_the_nearest_candidate_is() {
+        let mut selector = Selector::new(store(), Cell::demo());
+        let mut preview = GraspPreview::default();
+        let cell = Cell::demo();
+        let tip = cell.tracker_from_object(&cell.default_camera_from_object)
+            * Point3::new(0.3, 0.0, 0.04);
+        selector.on_pen_sample(
+            &sample_at([tip.x, tip.y, tip.z], PenStatus::Ok),
+            1,
+            &mut preview,
+        );
+        assert_ne!(preview.flags & PreviewFlags::NONE_WITHIN_EPSILON, 0);
+        assert!((preview.nearest_distance_m - 0.28).abs() < 1e-6);
+        assert_eq!(preview.best.gripper, 0);
+        assert!(selector.commit(2).is_none());
+    }
+}

@@ -1,0 +1,21 @@
+//! Lighthouse pen hardware, from bytes on a serial port to a solved pen pose.
+//!
+//! A pen sample flows through one module per stage:
+//! [`uart`] (12-byte deck frames) → [`lh2`] (frames → per-station sweeps of plane angles) →
+//! [`clock`] (24 MHz light time → host time) → [`solver`] (angles → `tracker_from_pen`, tip).
+//! [`sim`] produces the same byte stream from a known trajectory; [`serial`] holds the thin
+//! I/O edges (serial port reader, pseudo-terminals). Nothing here knows about grasps or IPC.
+
+#![deny(missing_docs)]
+
+pub mod clock;
+pub mod geometry;
+pub mod lfsr;
+pub mod lh2;
+pub mod pen;
+pub mod serial;
+pub mod sim;
+pub mod solver;
+pub mod stations;
+pub mod tracker;
+pub mod uart;

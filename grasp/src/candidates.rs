@@ -1,0 +1,312 @@
+//! Grasp candidates of one view: ray-cast the part on its table with parry3d at the
+//! FC-GQ-CNN output grid (pixel (4w + 48, 4h + 48)) and rate every surface point.
+//!
+//! Quality at this stage is an analytic suction score on the mesh itself: a 16-point seal
+//! ring of the cup radius is cast along the approach axis and must touch the surface
+//! within a deformation limit (seal), and the contact's lever arm to the part's centre of
+//! mass scales it (a farther contact resists the part's weight torque less). The learned
+//! FC-GQ-CNN quality replaces this score without changing the candidate layout.
+
+use crate::mesh::Mesh;
+use crate::views::View;
+use nalgebra::{Point3, Vector3};
+use parry3d::math::Vector as ParryVector;
+use parry3d::query::{Ray, RayCast};
+use parry3d::shape::TriMesh;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Gripper code of a suction candidate (same value as `shm_types::GripperKind::Suction`).
+pub const GRIPPER_SUCTION: u8 = 1;
+
+/// Settings of candidate generation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CandidateConfig {
+    /// Grid stride (px) of the FC-GQ-CNN output.
+    pub stride_px: u32,
+    /// Pixel of the first output cell (px), half the 96 px receptive field.
+    pub first_px: u32,
+    /// Suction cup radius (m).
+    pub cup_radius_m: f64,
+    /// Largest deviation of the seal ring from the contact plane that still seals (m).
+    pub max_seal_deviation_m: f64,
+    /// Lever arm (m) at which the weight-torque factor halves.
+    pub lever_half_m: f64,
+}
+
+impl Default for CandidateConfig {
+    fn default() -> Self {
+        Self {
+            stride_px: 4,
+            first_px: 48,
+            cup_radius_m: 0.010,
+            max_seal_deviation_m: 0.0015,
+            lever_half_m: 0.05,
+        }
+    }
+}
+
+/// One candidate grasp in the object frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Contact point (m, object frame).
+    pub position: [f32; 3],
+    /// Unit approach direction (the gripper moves along it), object frame.
+    pub approach: [f32; 3],
+    /// Quality Q, 0..1.
+    pub quality: f32,
+    /// Jaw opening (m), 0 for suction.
+    pub width: f32,
+    /// View index.
+    pub view: u32,
+    /// Pixel (u, v) in that view.
+    pub pixel: [f32; 2],
+    /// Gripper code ([`GRIPPER_SUCTION`]).
+    pub gripper: u8,
+}
+
+/// The part and its table, ready for ray casting.
+pub struct Scene {
+    trimesh: TriMesh,
+    table_z: f64,
+    centre_of_mass: Point3<f64>,
+}
+
+/// Errors building a scene.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// parry3d refused the mesh.
+    #[error("mesh cannot be ray cast: {0}")]
+    Mesh(String),
+}
+
+impl Scene {
+    /// The part resting on a table plane at its lowest z.
+    pub fn new(mesh: &Mesh) -> Result<Self, SceneError> {
+        let vertices = mesh
+            .vertices
+            .iter()
+            .map(|v| ParryVector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+            .collect();
+        let trimesh = TriMesh::new(vertices, mesh.triangles.clone())
+            .map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
+        let (lo, _) = mesh.bounds();
+        Ok(Self {
+            trimesh,
+            table_z: lo[2],
+            centre_of_mass: mesh.centre_of_mass(),
+        })
+    }
+
+    /// First hit of a ray on the part: distance (m) and unit normal facing the ray origin.
+    pub fn cast_part(
+        &self,
+        origin: &Point3<f64>,
+        dir: &Vector3<f64>,
+        max_m: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let ray = Ray::new(
+            ParryVector::new(origin.x as f32, origin.y as f32, origin.z as f32),
+            ParryVector::new(dir.x as f32, dir.y as f32, dir.z as f32),
+        );
+        let hit = self
+            .trimesh
+            .cast_local_ray_and_get_normal(&ray, max_m as f32, true)?;
+        let mut normal = Vector3::new(
+            f64::from(hit.normal.x),
+            f64::from(hit.normal.y),
+            f64::from(hit.normal.z),
+        );
+        if normal.dot(dir) > 0.0 {
+            normal = -normal;
+        }
+        Some((f64::from(hit.time_of_impact), normal.normalize()))
+    }
+
+    /// Distance (m) along a ray to the table plane, if it reaches it.
+    pub fn cast_table(&self, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+        let t = (self.table_z - origin.z) / dir.z;
+        (dir.z.abs() > 1e-12 && t > 0.0).then_some(t)
+    }
+
+    /// Depth (m, along the optical axis) of pixel `(u, v)` in `view`, 0 where nothing is hit.
+    pub fn depth(&self, view: &View, u: f64, v: f64) -> f64 {
+        let ray_in_view = view.intrinsics.ray(u, v);
+        let origin = Point3::from(view.object_from_view.translation.vector);
+        let dir = view.object_from_view.rotation * ray_in_view;
+        let part = self.cast_part(&origin, &dir, 10.0).map(|(t, _)| t);
+        let table = self.cast_table(&origin, &dir);
+        let t = match (part, table) {
+            (Some(a), Some(b)) => a.min(b),
+            (a, b) => a.or(b).unwrap_or(0.0),
+        };
+        t * ray_in_view.z
+    }
+
+    /// Suction quality of a contact at `p` with outward normal `n` (both object frame).
+    pub fn suction_quality(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        config: &CandidateConfig,
+    ) -> f64 {
+        const RING_POINTS: usize = 16;
+        let standoff = 0.02;
+        let helper = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = n.cross(&helper).normalize();
+        let v = n.cross(&u);
+        let mut worst = 0.0f64;
+        for k in 0..RING_POINTS {
+            let phi = core::f64::consts::TAU * k as f64 / RING_POINTS as f64;
+            let q = p + config.cup_radius_m * (phi.cos() * u + phi.sin() * v) + standoff * n;
+            match self.cast_part(&q, &(-n), 2.0 * standoff) {
+                Some((t, _)) => worst = worst.max((t - standoff).abs()),
+                None => return 0.0,
+            }
+        }
+        let seal = (1.0 - worst / config.max_seal_deviation_m).max(0.0);
+        let lever = (p - self.centre_of_mass).cross(&Vector3::z()).norm();
+        let wrench = 1.0 / (1.0 + (lever / config.lever_half_m).powi(2));
+        seal * wrench
+    }
+
+    /// The candidates of one view.
+    pub fn view_candidates(
+        &self,
+        view: &View,
+        view_index: u32,
+        config: &CandidateConfig,
+    ) -> Vec<Candidate> {
+        let k = view.intrinsics;
+        let origin = Point3::from(view.object_from_view.translation.vector);
+        let mut out = Vec::new();
+        let mut v_px = config.first_px;
+        while v_px + config.first_px <= k.height {
+            let mut u_px = config.first_px;
+            while u_px + config.first_px <= k.width {
+                let dir = view.object_from_view.rotation * k.ray(f64::from(u_px), f64::from(v_px));
+                if let Some((t, normal)) = self.cast_part(&origin, &dir, 10.0) {
+                    let in_front_of_table = self
+                        .cast_table(&origin, &dir)
+                        .is_none_or(|t_table| t <= t_table);
+                    if in_front_of_table {
+                        let p = origin + t * dir;
+                        let quality = self.suction_quality(&p, &normal, config);
+                        out.push(Candidate {
+                            position: [p.x as f32, p.y as f32, p.z as f32],
+                            approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                            quality: quality as f32,
+                            width: 0.0,
+                            view: view_index,
+                            pixel: [u_px as f32, v_px as f32],
+                            gripper: GRIPPER_SUCTION,
+                        });
+                    }
+                }
+                u_px += config.stride_px;
+            }
+            v_px += config.stride_px;
+        }
+        out
+    }
+
+    /// Candidates of all views, computed on `threads` threads; `progress(done, total)` is
+    /// called after each view. Output is ordered by view whatever the thread count.
+    pub fn all_candidates(
+        &self,
+        views: &[View],
+        config: &CandidateConfig,
+        threads: usize,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Vec<Candidate> {
+        let next = AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
+        let mut per_view: Vec<Vec<Candidate>> = vec![Vec::new(); views.len()];
+        let slots: Vec<std::sync::Mutex<&mut Vec<Candidate>>> =
+            per_view.iter_mut().map(std::sync::Mutex::new).collect();
+        std::thread::scope(|scope| {
+            for _ in 0..threads.max(1) {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(view) = views.get(i) else { break };
+                    let candidates = self.view_candidates(view, i as u32, config);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        **slot = candidates;
+                    }
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, views.len());
+                });
+            }
+        });
+        drop(slots);
+        per_view.into_iter().flatten().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::part::TestBlock;
+    use crate::views::ViewSphere;
+
+    #[test]
+    fn depth_of_the_top_face_is_exact() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let sphere = ViewSphere {
+            rings: vec![(0.5, 0.0)],
+            azimuths: 1,
+            ..ViewSphere::dexnet_default()
+        };
+        let view = sphere.views()[0];
+        // The camera is 0.5 m above the target at z = 0.02; the tall part's top is at 0.04.
+        let depth = scene.depth(&view, 255.5, 191.75);
+        assert!((depth - 0.48).abs() < 1e-5, "depth {depth}");
+        // Far off to the side the ray hits the table at z = 0: 0.52 m along the axis.
+        let corner = scene.depth(&view, 5.0, 5.0);
+        assert!(corner > 0.52 - 1e-6, "corner depth {corner}");
+    }
+
+    #[test]
+    fn flat_top_seals_and_edges_do_not() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let config = CandidateConfig::default();
+        let up = Vector3::z();
+        let centre = scene.suction_quality(&Point3::new(-0.01, 0.0, 0.04), &up, &config);
+        assert!(centre > 0.8, "centre {centre}");
+        let edge = scene.suction_quality(&Point3::new(-0.01, 0.012, 0.04), &up, &config);
+        assert_eq!(edge, 0.0, "a ring hanging over the edge cannot seal");
+    }
+
+    #[test]
+    fn candidates_lie_on_the_part_and_face_the_camera() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let views = ViewSphere::dexnet_default().views();
+        let candidates =
+            scene.all_candidates(&views[..4], &CandidateConfig::default(), 2, &|_, _| {});
+        assert!(candidates.len() > 400, "{} candidates", candidates.len());
+        for c in &candidates {
+            let [x, y, z] = c.position;
+            assert!(
+                x.abs() <= 0.0376 && y.abs() <= 0.0151 && (-1e-4..=0.0401).contains(&z),
+                "{:?}",
+                c.position
+            );
+            let view = &views[c.view as usize];
+            let to_camera = view.object_from_view.translation.vector
+                - Vector3::new(f64::from(x), f64::from(y), f64::from(z));
+            let a = Vector3::new(
+                f64::from(c.approach[0]),
+                f64::from(c.approach[1]),
+                f64::from(c.approach[2]),
+            );
+            assert!(
+                a.dot(&to_camera) < 0.0,
+                "approach points away from the camera"
+            );
+            assert!((0.0..=1.0).contains(&c.quality));
+        }
+        assert!(candidates.windows(2).all(|w| w[0].view <= w[1].view));
+    }
+}

@@ -1,0 +1,17 @@
+//! Grasp geometry: from a part's mesh to candidate grasps, and the User Grasp Metric.
+//!
+//! Offline: [`mesh`] loads and checks a part, [`part`] generates the bundled parts,
+//! [`views`] places Dex-Net-like virtual cameras, [`candidates`] ray-casts each view with
+//! parry3d and rates every surface point, [`store`] writes and validates the `.ppc` file.
+//! Live: [`ugm`] is the metric and [`index`] the spatial index that re-scores the candidates
+//! near the pen tip (with [`index::brute_force_top_k`] as the reference). No IPC here.
+
+#![deny(missing_docs)]
+
+pub mod candidates;
+pub mod index;
+pub mod mesh;
+pub mod part;
+pub mod store;
+pub mod ugm;
+pub mod views;

@@ -1,0 +1,170 @@
+//! Virtual cameras placed like the Dex-Net 4.0 training set (DESIGN §5).
+//!
+//! Cameras look down at the part from 0.5–0.8 m with a small tilt from vertical, on rings of
+//! azimuths. Camera frames follow OpenCV: x right, y down, z forward.
+
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+/// Pinhole intrinsics (px).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrinsics {
+    /// Focal length along x (px).
+    pub fx: f64,
+    /// Focal length along y (px).
+    pub fy: f64,
+    /// Principal point x (px).
+    pub cx: f64,
+    /// Principal point y (px).
+    pub cy: f64,
+    /// Image width (px).
+    pub width: u32,
+    /// Image height (px).
+    pub height: u32,
+}
+
+impl Intrinsics {
+    /// PhoXi-S-like intrinsics of the Dex-Net 4.0 data (516 × 386).
+    pub const PHOXI: Self = Self {
+        fx: 552.5,
+        fy: 552.5,
+        cx: 255.5,
+        cy: 191.75,
+        width: 516,
+        height: 386,
+    };
+
+    /// Unit ray direction in the camera frame through pixel centre `(u, v)`.
+    pub fn ray(&self, u: f64, v: f64) -> Vector3<f64> {
+        Vector3::new((u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0).normalize()
+    }
+
+    /// Pixel `(u, v)` of a point in the camera frame, `None` behind the camera.
+    pub fn project(&self, p_in_camera: &Point3<f64>) -> Option<(f64, f64)> {
+        (p_in_camera.z > 0.0).then(|| {
+            (
+                self.fx * p_in_camera.x / p_in_camera.z + self.cx,
+                self.fy * p_in_camera.y / p_in_camera.z + self.cy,
+            )
+        })
+    }
+}
+
+/// One virtual camera: `object_from_view` and its intrinsics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Pose of the camera in the object frame (OpenCV camera axes).
+    pub object_from_view: Isometry3<f64>,
+    /// Intrinsics.
+    pub intrinsics: Intrinsics,
+}
+
+/// How to place the views.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewSphere {
+    /// Rings as (distance m, tilt from vertical rad).
+    pub rings: Vec<(f64, f64)>,
+    /// Azimuths per ring.
+    pub azimuths: usize,
+    /// Point all cameras look at (m, object frame).
+    pub target_in_object: Point3<f64>,
+    /// Intrinsics of every view.
+    pub intrinsics: Intrinsics,
+}
+
+impl ViewSphere {
+    /// The default 36 views: three rings (0.55 m at 5°, 0.65 m at 10°, 0.75 m at 15°) of 12
+    /// azimuths each, looking at a point 20 mm above the object origin.
+    pub fn dexnet_default() -> Self {
+        Self {
+            rings: vec![
+                (0.55, 5f64.to_radians()),
+                (0.65, 10f64.to_radians()),
+                (0.75, 15f64.to_radians()),
+            ],
+            azimuths: 12,
+            target_in_object: Point3::new(0.0, 0.0, 0.02),
+            intrinsics: Intrinsics::PHOXI,
+        }
+    }
+
+    /// The camera poses, ring by ring.
+    pub fn views(&self) -> Vec<View> {
+        let mut views = Vec::with_capacity(self.rings.len() * self.azimuths);
+        for (ring, &(distance, tilt)) in self.rings.iter().enumerate() {
+            for k in 0..self.azimuths {
+                // Offset alternate rings by half a step so the views interleave.
+                let azimuth = core::f64::consts::TAU * (k as f64 + 0.5 * (ring % 2) as f64)
+                    / self.azimuths as f64;
+                let eye = self.target_in_object
+                    + distance
+                        * Vector3::new(
+                            tilt.sin() * azimuth.cos(),
+                            tilt.sin() * azimuth.sin(),
+                            tilt.cos(),
+                        );
+                views.push(View {
+                    object_from_view: look_at_opencv(eye, self.target_in_object, azimuth),
+                    intrinsics: self.intrinsics,
+                });
+            }
+        }
+        views
+    }
+}
+
+/// An OpenCV camera pose at `eye` looking at `target` (z forward), rolled so that image x
+/// follows the azimuth's tangent.
+fn look_at_opencv(eye: Point3<f64>, target: Point3<f64>, azimuth: f64) -> Isometry3<f64> {
+    let z = (target - eye).normalize();
+    let hint = Vector3::new(-azimuth.sin(), azimuth.cos(), 0.0);
+    let x = (hint - z * z.dot(&hint)).normalize();
+    let y = z.cross(&x);
+    let rotation = Rotation3::from_basis_unchecked(&[x, y, z]);
+    Isometry3::from_parts(
+        Translation3::from(eye.coords),
+        UnitQuaternion::from_rotation_matrix(&rotation),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_views_look_down_at_the_target() {
+        let sphere = ViewSphere::dexnet_default();
+        let views = sphere.views();
+        assert_eq!(views.len(), 36);
+        for view in &views {
+            let target_in_view = view
+                .object_from_view
+                .inverse_transform_point(&sphere.target_in_object);
+            let (u, v) = view.intrinsics.project(&target_in_view).unwrap();
+            assert!((u - 255.5).abs() < 1e-9 && (v - 191.75).abs() < 1e-9);
+            let forward = view.object_from_view.rotation * Vector3::z();
+            let tilt = (-forward.z).acos().to_degrees();
+            assert!((4.9..15.1).contains(&tilt), "tilt {tilt}");
+            let distance = target_in_view.z;
+            assert!((0.5..=0.8).contains(&distance));
+            assert!(
+                (view
+                    .object_from_view
+                    .rotation
+                    .to_rotation_matrix()
+                    .matrix()
+                    .determinant()
+                    - 1.0)
+                    .abs()
+                    < 1e-12
+            );
+        }
+    }
+
+    #[test]
+    fn ray_and_projection_agree() {
+        let k = Intrinsics::PHOXI;
+        let ray = k.ray(100.0, 300.0);
+        let (u, v) = k.project(&Point3::from(ray * 0.7)).unwrap();
+        assert!((u - 100.0).abs() < 1e-9 && (v - 300.0).abs() < 1e-9);
+    }
+}

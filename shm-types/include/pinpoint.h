@@ -1,0 +1,135 @@
+/*
+ * pinpoint.h - C layout of Pinpoint's shared-memory messages (crate pinpoint-shm-types).
+ *
+ * Every struct matches the #[repr(C)] Rust type of the same name byte for byte; the test
+ * shm-types/tests/c_header.rs compiles a program against this header and compares every
+ * size and field offset with the Rust layout. Units: metres, radians, nanoseconds of
+ * CLOCK_MONOTONIC. Quaternions are [x, y, z, w]. Transforms are named a_from_b.
+ * iceoryx2 type names: "pinpoint::PenSample", "pinpoint::ObjectPose", "pinpoint::Grasp",
+ * "pinpoint::GraspPreview", "pinpoint::Command", "pinpoint::TaughtGrasp".
+ */
+#ifndef PINPOINT_H
+#define PINPOINT_H
+
+#include <stdint.h>
+
+#define PINPOINT_MESSAGE_VERSION 1u
+#define PINPOINT_MAX_ALTERNATIVES 4
+
+/* PenSample.status */
+enum pinpoint_pen_status {
+    PINPOINT_PEN_OK = 0,
+    PINPOINT_PEN_OCCLUDED = 1,
+    PINPOINT_PEN_TOO_FEW_SENSORS = 2,
+    PINPOINT_PEN_DIVERGED = 3,
+    PINPOINT_PEN_DISCONNECTED = 4
+};
+
+/* Grasp.gripper */
+enum pinpoint_gripper_kind {
+    PINPOINT_GRIPPER_NONE = 0,
+    PINPOINT_GRIPPER_SUCTION = 1,
+    PINPOINT_GRIPPER_PARALLEL_JAW = 2
+};
+
+/* GraspPreview.flags */
+#define PINPOINT_PREVIEW_STALE (1u << 0)
+#define PINPOINT_PREVIEW_NONE_WITHIN_EPSILON (1u << 1)
+#define PINPOINT_PREVIEW_DEFAULT_OBJECT_POSE (1u << 2)
+
+/* Command.kind */
+enum pinpoint_command_kind {
+    PINPOINT_COMMAND_COMMIT = 1,
+    PINPOINT_COMMAND_CLEAR = 2,
+    PINPOINT_COMMAND_SELECT_ALTERNATIVE = 3
+};
+
+/* One solved pen pose, tracker frame. Service "<prefix>/pen". */
+typedef struct pinpoint_pen_sample {
+    uint32_t version;
+    uint32_t status;
+    uint64_t seq;
+    uint64_t t_sample_ns;
+    uint64_t t_receive_ns;
+    uint64_t t_publish_ns;
+    double position_in_tracker[3];
+    double quaternion_tracker_from_pen[4];
+    double tip_in_tracker[3];
+    double rms_residual_rad;
+    uint32_t sensor_mask;
+    uint32_t station_mask;
+    uint32_t sweeps_used;
+    uint32_t buttons;
+} pinpoint_pen_sample;
+
+/* Pose of a part in the work-cell camera frame. Service "<prefix>/object_pose". */
+typedef struct pinpoint_object_pose {
+    uint32_t version;
+    uint32_t object_id;
+    uint64_t seq;
+    uint64_t t_ns;
+    double position_in_camera[3];
+    double quaternion_camera_from_object[4];
+} pinpoint_object_pose;
+
+/* One re-scored grasp, object and robot frame; grasp z axis = approach direction. */
+typedef struct pinpoint_grasp {
+    uint32_t gripper;
+    uint32_t view;
+    float pixel_uv[2];
+    uint32_t candidate_index;
+    uint32_t _reserved;
+    double position_in_object[3];
+    double quaternion_object_from_grasp[4];
+    double position_in_robot[3];
+    double quaternion_robot_from_grasp[4];
+    double width_m;
+    double quality;
+    double distance_m;
+    double ugm;
+} pinpoint_grasp;
+
+/* The selector's answer to one pen sample. Service "<prefix>/preview". */
+typedef struct pinpoint_grasp_preview {
+    uint32_t version;
+    uint32_t flags;
+    uint64_t seq;
+    uint64_t pen_seq;
+    uint64_t t_sample_ns;
+    uint64_t t_pen_publish_ns;
+    uint64_t t_receive_ns;
+    uint64_t t_publish_ns;
+    uint32_t object_id;
+    uint32_t candidates_examined;
+    uint32_t alternatives_count;
+    float epsilon_m;
+    double tip_in_object[3];
+    double nearest_distance_m;
+    pinpoint_grasp best;
+    pinpoint_grasp alternatives[PINPOINT_MAX_ALTERNATIVES];
+} pinpoint_grasp_preview;
+
+/* Operator command. Service "<prefix>/command". */
+typedef struct pinpoint_command {
+    uint32_t version;
+    uint32_t kind;
+    uint64_t seq;
+    uint64_t t_ns;
+    uint32_t argument;
+    uint32_t _reserved;
+} pinpoint_command;
+
+/* A committed grasp. Service "<prefix>/taught". */
+typedef struct pinpoint_taught_grasp {
+    uint32_t version;
+    uint32_t object_id;
+    uint64_t seq;
+    uint64_t t_commit_ns;
+    uint64_t pen_seq;
+    double guess_in_object[3];
+    uint32_t library_index;
+    uint32_t _reserved;
+    pinpoint_grasp grasp;
+} pinpoint_taught_grasp;
+
+#endif /* PINPOINT_H */

@@ -1,0 +1,99 @@
+//! `Command` (operator → selector) and `TaughtGrasp` (selector → cell).
+
+use crate::grasp::Grasp;
+use iceoryx2::prelude::ZeroCopySend;
+
+/// What a [`Command`] asks for (`Command::kind`).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommandKind {
+    /// Store the current preview's best (or selected) grasp in the grasp library.
+    Commit = 1,
+    /// Forget the selected alternative and the last preview.
+    Clear = 2,
+    /// Make alternative `argument` (0-based) the one a commit stores.
+    SelectAlternative = 3,
+}
+
+impl CommandKind {
+    /// Decodes the wire value; `None` for an unknown code.
+    pub fn from_u32(value: u32) -> Option<Self> {
+        Some(match value {
+            1 => Self::Commit,
+            2 => Self::Clear,
+            3 => Self::SelectAlternative,
+            _ => return None,
+        })
+    }
+}
+
+/// An operator command from a pedal, UI or the CLI.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pinpoint::Command")]
+pub struct Command {
+    /// Layout version, [`crate::MESSAGE_VERSION`].
+    pub version: u32,
+    /// [`CommandKind`] as `u32`.
+    pub kind: u32,
+    /// Sender's command counter.
+    pub seq: u64,
+    /// Host time (ns) the command was issued.
+    pub t_ns: u64,
+    /// Kind-specific argument (alternative index for `SelectAlternative`).
+    pub argument: u32,
+    /// Always 0.
+    pub _reserved: u32,
+}
+
+/// A grasp the operator committed, as stored in the grasp library.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pinpoint::TaughtGrasp")]
+pub struct TaughtGrasp {
+    /// Layout version, [`crate::MESSAGE_VERSION`].
+    pub version: u32,
+    /// Part identifier.
+    pub object_id: u32,
+    /// Counter of taught grasps of this selector run.
+    pub seq: u64,
+    /// Host time (ns) of the commit.
+    pub t_commit_ns: u64,
+    /// `PenSample::seq` of the preview that was committed.
+    pub pen_seq: u64,
+    /// The operator's initial grasp guess P, the tip in the object frame (m).
+    pub guess_in_object: [f64; 3],
+    /// Index of the grasp in the part's grasp library file (0-based).
+    pub library_index: u32,
+    /// Always 0.
+    pub _reserved: u32,
+    /// The committed grasp.
+    pub grasp: Grasp,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::{align_of, offset_of, size_of};
+
+    const _: () = assert!(size_of::<Command>() == 32);
+    const _: () = assert!(align_of::<Command>() == 8);
+    const _: () = assert!(size_of::<TaughtGrasp>() == 64 + 168);
+    const _: () = assert!(align_of::<TaughtGrasp>() == 8);
+
+    #[test]
+    fn offsets() {
+        assert_eq!(offset_of!(Command, argument), 24);
+        assert_eq!(offset_of!(TaughtGrasp, guess_in_object), 32);
+        assert_eq!(offset_of!(TaughtGrasp, library_index), 56);
+        assert_eq!(offset_of!(TaughtGrasp, grasp), 64);
+    }
+
+    #[test]
+    fn kinds_round_trip() {
+        for code in 1..4 {
+            assert_eq!(CommandKind::from_u32(code).map(|k| k as u32), Some(code));
+        }
+        assert_eq!(CommandKind::from_u32(0), None);
+    }
+}

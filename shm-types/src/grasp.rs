@@ -1,0 +1,132 @@
+//! `Grasp`: one grasp candidate as published in previews and taught grasps.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Which gripper a grasp is for (`Grasp::gripper`).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GripperKind {
+    /// No grasp (empty slot).
+    None = 0,
+    /// Suction cup; approach along `approach_in_object`.
+    Suction = 1,
+    /// Parallel-jaw gripper; jaw axis is the x axis of the grasp orientation.
+    ParallelJaw = 2,
+}
+
+impl GripperKind {
+    /// Decodes the wire value; `None` for an unknown code.
+    pub fn from_u32(value: u32) -> Option<Self> {
+        Some(match value {
+            0 => Self::None,
+            1 => Self::Suction,
+            2 => Self::ParallelJaw,
+            _ => return None,
+        })
+    }
+
+    /// Lower-case name used in logs and JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Suction => "suction",
+            Self::ParallelJaw => "parallel_jaw",
+        }
+    }
+}
+
+/// A grasp re-scored for one pen tip, in the object and in the robot frame.
+///
+/// The grasp frame has its z axis along the approach direction (the direction the gripper
+/// moves towards the part) and, for a parallel jaw, its x axis along the jaw closing axis.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("pinpoint::Grasp")]
+pub struct Grasp {
+    /// [`GripperKind`] as `u32`.
+    pub gripper: u32,
+    /// Index of the synthetic view (`view_k`) the candidate came from.
+    pub view: u32,
+    /// Pixel `(u, v)` of the candidate in that view (px, OpenCV convention).
+    pub pixel_uv: [f32; 2],
+    /// Index of the candidate in the candidate store.
+    pub candidate_index: u32,
+    /// Keeps the following `f64` fields 8-byte aligned; always 0.
+    pub _reserved: u32,
+    /// Contact point in the object frame (m).
+    pub position_in_object: [f64; 3],
+    /// Rotation `object_from_grasp`, unit quaternion `[x, y, z, w]`.
+    pub quaternion_object_from_grasp: [f64; 4],
+    /// Contact point in the robot base frame (m).
+    pub position_in_robot: [f64; 3],
+    /// Rotation `robot_from_grasp`, unit quaternion `[x, y, z, w]`.
+    pub quaternion_robot_from_grasp: [f64; 4],
+    /// Jaw opening (m); 0 for suction.
+    pub width_m: f64,
+    /// Predicted grasp quality Q(u), 0..1.
+    pub quality: f64,
+    /// Distance d(u, P) from the pen tip to the contact point (m).
+    pub distance_m: f64,
+    /// User Grasp Metric sqrt(Q · (1 − d/ε)), 0..1.
+    pub ugm: f64,
+}
+
+impl Grasp {
+    /// The approach direction (unit vector, object frame): z axis of `object_from_grasp`.
+    pub fn approach_in_object(&self) -> [f64; 3] {
+        let [x, y, z, w] = self.quaternion_object_from_grasp;
+        [
+            2.0 * (x * z + w * y),
+            2.0 * (y * z - w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ]
+    }
+}
+
+impl Default for Grasp {
+    fn default() -> Self {
+        Self {
+            gripper: GripperKind::None as u32,
+            view: 0,
+            pixel_uv: [0.0; 2],
+            candidate_index: 0,
+            _reserved: 0,
+            position_in_object: [0.0; 3],
+            quaternion_object_from_grasp: [0.0, 0.0, 0.0, 1.0],
+            position_in_robot: [0.0; 3],
+            quaternion_robot_from_grasp: [0.0, 0.0, 0.0, 1.0],
+            width_m: 0.0,
+            quality: 0.0,
+            distance_m: 0.0,
+            ugm: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::{align_of, offset_of, size_of};
+
+    const _: () = assert!(size_of::<Grasp>() == 168);
+    const _: () = assert!(align_of::<Grasp>() == 8);
+
+    #[test]
+    fn offsets() {
+        assert_eq!(offset_of!(Grasp, position_in_object), 24);
+        assert_eq!(offset_of!(Grasp, quaternion_object_from_grasp), 48);
+        assert_eq!(offset_of!(Grasp, position_in_robot), 80);
+        assert_eq!(offset_of!(Grasp, quaternion_robot_from_grasp), 104);
+        assert_eq!(offset_of!(Grasp, ugm), 160);
+    }
+
+    #[test]
+    fn approach_is_z_axis_of_rotation() {
+        let mut grasp = Grasp::default();
+        assert_eq!(grasp.approach_in_object(), [0.0, 0.0, 1.0]);
+        // 180° about x: z axis flips to −z.
+        grasp.quaternion_object_from_grasp = [1.0, 0.0, 0.0, 0.0];
+        let a = grasp.approach_in_object();
+        assert!((a[2] + 1.0).abs() < 1e-12 && a[0].abs() < 1e-12 && a[1].abs() < 1e-12);
+    }
+}

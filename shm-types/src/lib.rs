@@ -1,0 +1,29 @@
+//! Zero-copy messages that Pinpoint's processes exchange over iceoryx2 shared memory.
+//!
+//! Every type is `#[repr(C)]`, holds plain arrays and integers only (no glam or nalgebra
+//! types), starts with a `version: u32` field and carries an explicit iceoryx2 type name, so
+//! a C or C++ process built against `include/pinpoint.h` reads the same bytes. Conventions
+//! (DESIGN §2): SI units, timestamps in nanoseconds of `CLOCK_MONOTONIC`, quaternions
+//! `[x, y, z, w]`, transforms named `a_from_b`, points `p_in_a`.
+//!
+//! Explicit `_reserved` fields fill every gap so that no implicit padding exists; the layout
+//! tests in this crate and the C-header test check each offset.
+
+#![deny(missing_docs)]
+
+mod command;
+mod grasp;
+mod object_pose;
+mod pen_sample;
+mod preview;
+mod services;
+
+pub use command::{Command, CommandKind, TaughtGrasp};
+pub use grasp::{Grasp, GripperKind};
+pub use object_pose::ObjectPose;
+pub use pen_sample::{PenSample, PenStatus};
+pub use preview::{GraspPreview, PreviewFlags, MAX_ALTERNATIVES};
+pub use services::{ServiceNames, DEFAULT_PREFIX};
+
+/// Version of the message layouts in this crate; bumped on any layout change.
+pub const MESSAGE_VERSION: u32 = 1;

@@ -1,0 +1,175 @@
+//! Compiles a C program against `include/pinpoint.h` with the system C compiler, runs it,
+//! and compares every struct size, alignment and field offset with the Rust layout.
+
+use core::mem::{align_of, offset_of, size_of};
+use shm_types::{Command, Grasp, GraspPreview, ObjectPose, PenSample, TaughtGrasp};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::Command as Process;
+
+/// (C struct, C field or "", Rust value) for every size, alignment and offset.
+fn rust_layout() -> Vec<(&'static str, String, usize)> {
+    let mut rows = Vec::new();
+    macro_rules! layout {
+        ($c:literal, $t:ty, [$($f:ident),* $(,)?]) => {
+            rows.push(($c, "sizeof".to_string(), size_of::<$t>()));
+            rows.push(($c, "alignof".to_string(), align_of::<$t>()));
+            $(rows.push(($c, stringify!($f).to_string(), offset_of!($t, $f)));)*
+        };
+    }
+    layout!(
+        "pinpoint_pen_sample",
+        PenSample,
+        [
+            version,
+            status,
+            seq,
+            t_sample_ns,
+            t_receive_ns,
+            t_publish_ns,
+            position_in_tracker,
+            quaternion_tracker_from_pen,
+            tip_in_tracker,
+            rms_residual_rad,
+            sensor_mask,
+            station_mask,
+            sweeps_used,
+            buttons
+        ]
+    );
+    layout!(
+        "pinpoint_object_pose",
+        ObjectPose,
+        [
+            version,
+            object_id,
+            seq,
+            t_ns,
+            position_in_camera,
+            quaternion_camera_from_object
+        ]
+    );
+    layout!(
+        "pinpoint_grasp",
+        Grasp,
+        [
+            gripper,
+            view,
+            pixel_uv,
+            candidate_index,
+            _reserved,
+            position_in_object,
+            quaternion_object_from_grasp,
+            position_in_robot,
+            quaternion_robot_from_grasp,
+            width_m,
+            quality,
+            distance_m,
+            ugm
+        ]
+    );
+    layout!(
+        "pinpoint_grasp_preview",
+        GraspPreview,
+        [
+            version,
+            flags,
+            seq,
+            pen_seq,
+            t_sample_ns,
+            t_pen_publish_ns,
+            t_receive_ns,
+            t_publish_ns,
+            object_id,
+            candidates_examined,
+            alternatives_count,
+            epsilon_m,
+            tip_in_object,
+            nearest_distance_m,
+            best,
+            alternatives
+        ]
+    );
+    layout!(
+        "pinpoint_command",
+        Command,
+        [version, kind, seq, t_ns, argument, _reserved]
+    );
+    layout!(
+        "pinpoint_taught_grasp",
+        TaughtGrasp,
+        [
+            version,
+            object_id,
+            seq,
+            t_commit_ns,
+            pen_seq,
+            guess_in_object,
+            library_index,
+            _reserved,
+            grasp
+        ]
+    );
+    rows
+}
+
+fn c_program(rows: &[(&'static str, String, usize)]) -> String {
+    let mut body = String::from(
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"pinpoint.h\"\nint main(void) {\n",
+    );
+    for (ty, field, _) in rows {
+        let expr = match field.as_str() {
+            "sizeof" => format!("sizeof({ty})"),
+            "alignof" => format!("_Alignof({ty})"),
+            f => format!("offsetof({ty}, {f})"),
+        };
+        body.push_str(&format!(
+            "  printf(\"{ty} {field} %zu\\n\", (size_t)({expr}));\n"
+        ));
+    }
+    body.push_str("  return 0;\n}\n");
+    body
+}
+
+#[test]
+fn c_header_matches_rust_layout() {
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
+    let include = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include");
+    let dir = std::env::temp_dir().join(format!("pinpoint-c-header-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rows = rust_layout();
+    let source = dir.join("layout.c");
+    std::fs::write(&source, c_program(&rows)).unwrap();
+    let exe = dir.join("layout");
+    let status = Process::new(&compiler)
+        .args(["-std=c11", "-Wall", "-Werror", "-I"])
+        .arg(&include)
+        .arg(&source)
+        .arg("-o")
+        .arg(&exe)
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run the C compiler `{compiler}`: {e}"));
+    assert!(status.success(), "{compiler} failed on pinpoint.h");
+    let output = Process::new(&exe).output().unwrap();
+    assert!(output.status.success());
+    let stdout = String::from_utf8(output.stdout).unwrap();
+    let c_values: BTreeMap<(String, String), usize> = stdout
+        .lines()
+        .map(|line| {
+            let mut parts = line.split_whitespace();
+            let ty = parts.next().unwrap().to_string();
+            let field = parts.next().unwrap().to_string();
+            let value = parts.next().unwrap().parse().unwrap();
+            ((ty, field), value)
+        })
+        .collect();
+    assert_eq!(c_values.len(), rows.len());
+    for (ty, field, rust_value) in &rows {
+        let c_value = c_values[&(ty.to_string(), field.clone())];
+        assert_eq!(
+            c_value, *rust_value,
+            "{ty}.{field}: C {c_value}, Rust {rust_value}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

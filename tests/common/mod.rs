@@ -1,0 +1,86 @@
+//! Shared helpers of the end-to-end tests: real `pinpoint` processes, real iceoryx2
+//! services under a unique prefix, a real pseudo-terminal.
+
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+
+/// The `pinpoint` binary cargo built for these tests.
+pub fn exe() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_pinpoint"))
+}
+
+/// A service prefix no other test or instance uses.
+pub fn unique_prefix(test: &str) -> String {
+    format!("pinpoint-test-{test}-{}", std::process::id())
+}
+
+/// A fresh temporary folder for one test.
+pub fn temp_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(unique_prefix(test));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes the bundled test block's candidate store into `dir`.
+pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
+    let mesh =
+        grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "test block", 1.0)
+            .unwrap();
+    let store = pinpoint::cmd::precompute::compute_store(&mesh, 1, 2, false).unwrap();
+    let path = dir.join("test_block.ppc");
+    store.write(&path).unwrap();
+    path
+}
+
+/// A `pinpoint` child process, killed when dropped.
+pub struct Proc {
+    pub child: Child,
+}
+
+impl Proc {
+    /// Starts `pinpoint --prefix <prefix> <args>`; stderr is inherited so failures show.
+    pub fn start(prefix: &str, args: &[&str]) -> Self {
+        let child = Command::new(exe())
+            .arg("--prefix")
+            .arg(prefix)
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        Self { child }
+    }
+
+    pub fn pid(&self) -> i32 {
+        self.child.id() as i32
+    }
+
+    /// SIGKILL, as a crash would.
+    pub fn kill_hard(&mut self) {
+        self.child.kill().unwrap();
+        self.child.wait().unwrap();
+    }
+
+    /// SIGTERM and wait; returns whether it exited cleanly.
+    pub fn terminate(&mut self) -> bool {
+        let pid = nix::unistd::Pid::from_raw(self.pid());
+        nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).unwrap();
+        self.child.wait().unwrap().success()
+    }
+
+    pub fn is_running(&mut self) -> bool {
+        matches!(self.child.try_wait(), Ok(None))
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.is_running() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}

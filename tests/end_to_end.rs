@@ -1,0 +1,140 @@
+//! Driver, selector and a subscriber as separate processes on a pseudo-terminal: every pen
+//! sample gets a preview whose `pen_seq` matches, timestamps increase along the path, and
+//! nothing is dropped at 120 Hz. Then a commit through the CLI is stored and published.
+
+mod common;
+
+use common::{bundled_store, temp_dir, unique_prefix, Proc};
+use drivers::clock::monotonic_ns;
+use drivers::serial::Pty;
+use pinpoint::cell::Cell;
+use pinpoint::cmd::demo::{demo_path, play_pen, wait_until_connected};
+use pinpoint::ipc::{self, Inbox};
+use shm_types::{GraspPreview, PenSample, PenStatus, ServiceNames};
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+#[test]
+fn every_pen_sample_gets_its_preview_at_120_hz() {
+    let prefix = unique_prefix("e2e");
+    let dir = temp_dir("e2e");
+    let store = bundled_store(&dir);
+    let library = dir.join("lib.json");
+    let names = ServiceNames::new(&prefix);
+    let node = ipc::node("e2e-test").unwrap();
+    let pens = Inbox::<PenSample>::open(&node, &names.pen).unwrap();
+    let previews = Inbox::<GraspPreview>::open(&node, &names.preview).unwrap();
+
+    let pty = Pty::open().unwrap();
+    let serial = pty.slave_path().to_string_lossy().into_owned();
+    let _selector = Proc::start(
+        &prefix,
+        &[
+            "select",
+            "--candidates",
+            store.to_str().unwrap(),
+            "--library",
+            library.to_str().unwrap(),
+        ],
+    );
+    let mut driver = Proc::start(&prefix, &["driver", "--serial", &serial]);
+    wait_until_connected(&prefix, 2, 1).unwrap();
+
+    let path = demo_path(&Cell::demo(), false);
+    let player = std::thread::spawn(move || {
+        let emitted = play_pen(&pty, &path, 120.0, 3.0, 1e-4).unwrap();
+        (pty, emitted)
+    });
+    let mut pen_samples = BTreeMap::new();
+    let mut received = Vec::new();
+    let mut quiet_since = None;
+    loop {
+        let _ = pens.listener.timed_wait(|_| {}, Duration::from_millis(20));
+        while let Some(s) = pens.receive().unwrap() {
+            pen_samples.insert(s.seq, s);
+        }
+        while let Some(p) = previews.receive().unwrap() {
+            received.push((p, monotonic_ns()));
+        }
+        if player.is_finished() {
+            let since = *quiet_since.get_or_insert_with(std::time::Instant::now);
+            if since.elapsed() > Duration::from_millis(500) {
+                break;
+            }
+        }
+    }
+    let (pty, emitted) = player.join().unwrap();
+    assert!(driver.is_running());
+
+    // Nothing dropped: one sample per simulated sweep, numbered without gaps, one preview each.
+    assert_eq!(
+        pen_samples.len() as u64,
+        emitted,
+        "pen samples vs sweeps written"
+    );
+    assert_eq!(
+        pen_samples.keys().copied().collect::<Vec<_>>(),
+        (0..emitted).collect::<Vec<_>>()
+    );
+    assert_eq!(received.len(), pen_samples.len(), "previews vs pen samples");
+    let ok = pen_samples
+        .values()
+        .filter(|s| s.status == PenStatus::Ok as u32)
+        .count();
+    assert!(
+        ok as u64 >= emitted - 2,
+        "only {ok} of {emitted} samples solved"
+    );
+
+    for (i, (preview, t_test_ns)) in received.iter().enumerate() {
+        let sample = &pen_samples[&preview.pen_seq];
+        assert_eq!(preview.seq, i as u64, "previews arrive in order");
+        assert_eq!(preview.t_sample_ns, sample.t_sample_ns);
+        assert_eq!(preview.t_pen_publish_ns, sample.t_publish_ns);
+        let path = [
+            sample.t_sample_ns,
+            sample.t_receive_ns,
+            sample.t_publish_ns,
+            preview.t_receive_ns,
+            preview.t_publish_ns,
+            *t_test_ns,
+        ];
+        assert!(
+            path.windows(2).all(|w| w[0] <= w[1]),
+            "timestamps must increase along the path: {path:?}"
+        );
+        if sample.status == PenStatus::Ok as u32 {
+            // The demo tip hovers 3 mm over the block's top face, so a grasp is always near.
+            assert!(
+                (preview.tip_in_object[2] - 0.043).abs() < 0.004,
+                "tip z {}",
+                preview.tip_in_object[2]
+            );
+            assert!(preview.best.ugm > 0.5, "UGM {}", preview.best.ugm);
+            assert!(preview.best.distance_m < 0.05);
+        }
+    }
+
+    // A commit from the CLI is stored in the library and answered with the taught grasp.
+    let output = std::process::Command::new(common::exe())
+        .args(["--prefix", &prefix, "commit"])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "commit failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let answer: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(answer["library_index"], 0);
+    let stored = pinpoint::library::GraspLibrary::load(&library).unwrap();
+    assert_eq!(stored.grasps.len(), 1);
+    let last = &received.last().unwrap().0;
+    assert_eq!(
+        stored.grasps[0].position_in_object,
+        last.best.position_in_object
+    );
+    assert_eq!(stored.grasps[0].guess_in_object, last.tip_in_object);
+    drop(pty);
+    assert!(driver.terminate(), "driver exits cleanly on SIGTERM");
+}
