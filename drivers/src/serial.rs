@@ -34,6 +34,8 @@ impl ByteChunk {
 }
 
 /// What a byte source reports to the decoder thread.
+// The chunk is held inline on purpose: boxing it would allocate per chunk.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum SourceEvent {
     /// The device is open.

@@ -4,7 +4,7 @@
 //! reads as its serial port. Ends with the watcher's JSON summary line.
 
 use crate::cell::Cell;
-use crate::cmd::part::test_block_obj;
+use crate::cmd::part::BUNDLED_TEST_BLOCK_OBJ;
 use crate::cmd::precompute::compute_store;
 use crate::ipc;
 use anyhow::{bail, Context, Result};
@@ -160,7 +160,7 @@ pub fn wait_until_connected(
 }
 
 fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
-    let mesh = Mesh::parse_obj(&test_block_obj(), "bundled test block", 1.0)?;
+    let mesh = Mesh::parse_obj(BUNDLED_TEST_BLOCK_OBJ, "assets/test_block.obj", 1.0)?;
     let report = mesh.check();
     eprintln!(
         "demo: bundled test block, {} triangles, {:.0} × {:.0} × {:.0} mm, watertight: {}",

@@ -24,6 +24,9 @@ pub fn test_block_obj() -> String {
     ))
 }
 
+/// The bundled test block as committed in `assets/` (the demo's default part).
+pub const BUNDLED_TEST_BLOCK_OBJ: &str = include_str!("../../../assets/test_block.obj");
+
 /// Runs the subcommand.
 pub fn run(args: PartArgs) -> Result<()> {
     anyhow::ensure!(
@@ -35,4 +38,14 @@ pub fn run(args: PartArgs) -> Result<()> {
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bundled_asset_is_what_the_generator_writes() {
+        assert_eq!(BUNDLED_TEST_BLOCK_OBJ, test_block_obj(), "regenerate with `pinpoint part test-block --out assets/test_block.obj`");
+    }
 }
