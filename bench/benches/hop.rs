@@ -14,14 +14,21 @@ fn hop(c: &mut Criterion) {
     let node = ipc::node("hop-bench").unwrap();
     let ping = Outbox::<PenSample>::open(&node, &format!("{prefix}/ping")).unwrap();
     let pong = Inbox::<PenSample>::open(&node, &format!("{prefix}/pong")).unwrap();
-    let mut peer = Command::new(env!("CARGO_BIN_EXE_hop-peer")).arg(&prefix).spawn().unwrap();
+    let mut peer = Command::new(env!("CARGO_BIN_EXE_hop-peer"))
+        .arg(&prefix)
+        .spawn()
+        .unwrap();
     while ipc::subscriber_count::<PenSample>(&node, &format!("{prefix}/ping")).unwrap() == 0 {
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(200));
     let mut one_way_ns = Vec::with_capacity(1 << 20);
     let round_trip = |seq: u64| {
-        let sample = PenSample { seq, t_publish_ns: monotonic_ns(), ..PenSample::default() };
+        let sample = PenSample {
+            seq,
+            t_publish_ns: monotonic_ns(),
+            ..PenSample::default()
+        };
         ping.send(&sample).unwrap();
         loop {
             if let Some(echo) = pong.receive().unwrap() {
@@ -44,8 +51,16 @@ fn hop(c: &mut Criterion) {
         })
     });
     one_way_ns.sort_unstable();
-    let pick = |p: f64| one_way_ns[((one_way_ns.len() as f64 * p) as usize).min(one_way_ns.len() - 1)] as f64 / 1e3;
-    eprintln!("one-way publish → receive (µs), {} samples: p50 {:.1}, p99 {:.1}, max {:.1}", one_way_ns.len(), pick(0.5), pick(0.99), pick(1.0));
+    let pick = |p: f64| {
+        one_way_ns[((one_way_ns.len() as f64 * p) as usize).min(one_way_ns.len() - 1)] as f64 / 1e3
+    };
+    eprintln!(
+        "one-way publish → receive (µs), {} samples: p50 {:.1}, p99 {:.1}, max {:.1}",
+        one_way_ns.len(),
+        pick(0.5),
+        pick(0.99),
+        pick(1.0)
+    );
     let _ = peer.kill();
     let _ = peer.wait();
 }

@@ -12,7 +12,9 @@ fn rescore(c: &mut Criterion) {
         let candidates = synthetic_candidates(n, 42);
         let index = CandidateIndex::build(&candidates, 0.025);
         // Tips on a path over the top face, as the pen moves.
-        let tips: Vec<[f64; 3]> = (0..64).map(|i| [-0.03 + 0.001 * i as f64, 0.005, 0.043]).collect();
+        let tips: Vec<[f64; 3]> = (0..64)
+            .map(|i| [-0.03 + 0.001 * i as f64, 0.005, 0.043])
+            .collect();
         let mut top = TopK::<5>::default();
         let mut k = 0;
         group.bench_with_input(BenchmarkId::new("indexed", n), &n, |b, _| {
@@ -24,7 +26,13 @@ fn rescore(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("brute_force", n), &n, |b, _| {
             b.iter(|| {
                 k = (k + 1) % tips.len();
-                black_box(brute_force_top_k(&candidates, &tips[k], 0.05, 0b10, &mut top))
+                black_box(brute_force_top_k(
+                    &candidates,
+                    &tips[k],
+                    0.05,
+                    0b10,
+                    &mut top,
+                ))
             })
         });
     }

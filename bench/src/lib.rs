@@ -8,13 +8,27 @@ use grasp::store::Candidates;
 pub fn synthetic_candidates(n: usize, seed: u64) -> Candidates {
     let mut state = seed;
     let mut next = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (state >> 40) as f32 / (1u64 << 24) as f32
     };
     let mut c = Candidates::default();
     for _ in 0..n {
-        let position = [0.075 * next() - 0.0375, 0.030 * next() - 0.015, 0.040 * next()];
-        c.push(&Candidate { position, approach: [0.0, 0.0, -1.0], quality: next(), width: 0.0, view: 0, pixel: [0.0; 2], gripper: 1 });
+        let position = [
+            0.075 * next() - 0.0375,
+            0.030 * next() - 0.015,
+            0.040 * next(),
+        ];
+        c.push(&Candidate {
+            position,
+            approach: [0.0, 0.0, -1.0],
+            quality: next(),
+            width: 0.0,
+            view: 0,
+            pixel: [0.0; 2],
+            gripper: 1,
+        });
     }
     c
 }

@@ -46,6 +46,10 @@ mod tests {
 
     #[test]
     fn bundled_asset_is_what_the_generator_writes() {
-        assert_eq!(BUNDLED_TEST_BLOCK_OBJ, test_block_obj(), "regenerate with `pinpoint part test-block --out assets/test_block.obj`");
+        assert_eq!(
+            BUNDLED_TEST_BLOCK_OBJ,
+            test_block_obj(),
+            "regenerate with `pinpoint part test-block --out assets/test_block.obj`"
+        );
     }
 }
