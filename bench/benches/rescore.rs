@@ -10,7 +10,11 @@ fn rescore(c: &mut Criterion) {
     let mut group = c.benchmark_group("ugm_rescore");
     for n in [10_000usize, 100_000, 1_000_000] {
         let candidates = synthetic_candidates(n, 42);
-        let index = CandidateIndex::build(&candidates, 0.025);
+        let cell_m: f64 = std::env::var("CELL_M")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0.01);
+        let index = CandidateIndex::build(&candidates, cell_m);
         // Tips on a path over the top face, as the pen moves.
         let tips: Vec<[f64; 3]> = (0..64)
             .map(|i| [-0.03 + 0.001 * i as f64, 0.005, 0.043])

@@ -35,7 +35,7 @@ pub struct Selector {
 impl Selector {
     /// A selector for the candidates of `store` in `cell`.
     pub fn new(store: CandidateStore, cell: Cell) -> Self {
-        let index = CandidateIndex::build(&store.candidates, cell.epsilon_m / 2.0);
+        let index = CandidateIndex::build(&store.candidates, cell.epsilon_m / 5.0);
         let camera_from_object = cell.default_camera_from_object;
         let mut selector = Self {
             store,

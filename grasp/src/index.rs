@@ -154,7 +154,7 @@ pub struct CandidateIndex {
 }
 
 impl CandidateIndex {
-    /// Builds the grid with cubic cells of `cell_m` metres (ε/2 is a good choice).
+    /// Builds the grid with cubic cells of `cell_m` metres (ε/5 is a good choice).
     pub fn build(candidates: &Candidates, cell_m: f64) -> Self {
         let cell_m = cell_m.max(1e-4);
         let mut lo = [f64::INFINITY; 3];
@@ -283,17 +283,30 @@ impl CandidateIndex {
             nearest_distance_m: f64::INFINITY,
         };
         if let Some(range) = self.range(tip_in_object, epsilon_m) {
+            // The tip's own cell first: its hits raise the threshold, so the bound then
+            // prunes most other cells; then the rest of the range, skipping it.
+            let home: [usize; 3] = core::array::from_fn(|k| self.cell_coord(tip_in_object[k], k));
+            self.scan_cell(
+                tip_in_object,
+                epsilon_m,
+                gripper_mask,
+                home,
+                top,
+                &mut stats,
+            );
             for z in range[2].0..=range[2].1 {
                 for y in range[1].0..=range[1].1 {
                     for x in range[0].0..=range[0].1 {
-                        self.scan_cell(
-                            tip_in_object,
-                            epsilon_m,
-                            gripper_mask,
-                            [x, y, z],
-                            top,
-                            &mut stats,
-                        );
+                        if [x, y, z] != home {
+                            self.scan_cell(
+                                tip_in_object,
+                                epsilon_m,
+                                gripper_mask,
+                                [x, y, z],
+                                top,
+                                &mut stats,
+                            );
+                        }
                     }
                 }
             }
