@@ -8,10 +8,12 @@
 
 #![deny(missing_docs)]
 
+pub mod calibration;
 pub mod clock;
 pub mod geometry;
 pub mod lfsr;
 pub mod lh2;
+pub mod ootx;
 pub mod pen;
 pub mod serial;
 pub mod sim;
