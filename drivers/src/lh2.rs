@@ -7,6 +7,7 @@
 //! rotor) cross it at plane angles θ1, θ2 with
 //! `θ = 2π·offset/T − π ± π/3` and `offset` in 6 MHz ticks.
 
+use crate::lfsr::{polynomial, LfsrTable};
 use crate::uart::PulseFrame;
 use core::f64::consts::{FRAC_PI_3, FRAC_PI_6, PI, TAU};
 
@@ -106,6 +107,8 @@ pub struct StationSweep {
     pub channel: u8,
     /// Unwrapped 24 MHz timestamp of the newest frame of the turn.
     pub t_last_ticks: u64,
+    /// The OOTX slow bit the turn carried (nPoly & 1).
+    pub slow_bit: u8,
     /// Per sensor.
     pub sensors: [SensorAngles; MAX_SENSORS],
 }
@@ -115,6 +118,7 @@ impl StationSweep {
         Self {
             channel,
             t_last_ticks: 0,
+            slow_bit: 0,
             sensors: [SensorAngles::default(); MAX_SENSORS],
         }
     }
@@ -138,6 +142,10 @@ pub struct SweepCounters {
     pub frames_invalid_poly: u64,
     /// Frames without a sync offset and no frame of the same turn to derive it from.
     pub frames_without_offset: u64,
+    /// Frames whose offset was recovered from the beam word (LFSR inverse lookup).
+    pub offsets_from_beam: u64,
+    /// Frames whose beam word does not match their offset (corrupted; dropped).
+    pub frames_bad_beam: u64,
     /// Frames that repeated a sensor/plane already seen in the current turn before it was
     /// complete (the turn was closed early).
     pub early_closed_turns: u64,
@@ -153,6 +161,7 @@ pub struct SweepCounters {
 #[derive(Debug, Clone)]
 pub struct SweepAssembler {
     expected_sensors: u32,
+    lfsr: LfsrBank,
     current: [StationSweep; CHANNELS],
     /// Unwrapped timestamp and offset of a frame of the current turn that had an offset.
     reference: [Option<(u64, u32)>; CHANNELS],
@@ -165,6 +174,7 @@ impl SweepAssembler {
     pub fn new(expected_sensors: u32) -> Self {
         Self {
             expected_sensors,
+            lfsr: LfsrBank::default(),
             current: core::array::from_fn(|i| StationSweep::empty(i as u8 + 1)),
             reference: [None; CHANNELS],
             first_ticks: [0; CHANNELS],
@@ -175,6 +185,14 @@ impl SweepAssembler {
     /// Counters so far.
     pub fn counters(&self) -> SweepCounters {
         self.counters
+    }
+
+    /// Builds the LFSR tables of `channel` now (1 MB per slow bit) so that the first
+    /// frames of that station do not allocate on the hot path.
+    pub fn prepare_channel(&mut self, channel: u8) {
+        for slow_bit in 0..2 {
+            self.lfsr.table(channel, slow_bit);
+        }
     }
 
     /// Adds one frame with its unwrapped 24 MHz timestamp; returns a turn when one ends.
@@ -190,8 +208,21 @@ impl SweepAssembler {
         if self.reference[index].is_some() && t_ticks > self.first_ticks[index] + period_24mhz {
             delivered = self.close(index);
         }
+        let table = self.lfsr.table(channel, frame.slow_bit());
+        if frame.offset != 0
+            && table.and_then(|t| t.state_after(frame.offset)) != Some(frame.beam_word)
+        {
+            self.counters.frames_bad_beam += 1;
+            return delivered;
+        }
         let offset = if frame.offset != 0 {
             frame.offset
+        } else if let Some(o) = table
+            .and_then(|t| t.steps_to(frame.beam_word))
+            .filter(|&o| o > 0 && f64::from(o) < period)
+        {
+            self.counters.offsets_from_beam += 1;
+            o
         } else if let Some((t_ref, offset_ref)) = self.reference[index] {
             // Same turn: 4 ticks of 24 MHz per 6 MHz offset tick.
             let derived = i64::from(offset_ref) + (t_ticks as i64 - t_ref as i64) / 4;
@@ -220,6 +251,7 @@ impl SweepAssembler {
         turn.sensors[sensor].theta[plane] = plane_angle(f64::from(offset), period, plane);
         turn.sensors[sensor].has[plane] = true;
         turn.t_last_ticks = t_ticks;
+        turn.slow_bit = frame.slow_bit();
         if turn.complete_mask() & self.expected_sensors == self.expected_sensors {
             return delivered.or(self.close(index));
         }
@@ -236,6 +268,24 @@ impl SweepAssembler {
         }
         self.counters.sweeps += 1;
         Some(turn)
+    }
+}
+
+/// LFSR tables of the 32 polynomials, built on first use (or by `prepare_channel`).
+#[derive(Debug, Clone, Default)]
+struct LfsrBank {
+    tables: Vec<Option<LfsrTable>>,
+}
+
+impl LfsrBank {
+    fn table(&mut self, channel: u8, slow_bit: u8) -> Option<&LfsrTable> {
+        let poly = polynomial(channel, slow_bit)?;
+        let period = period_6mhz(channel)?;
+        if self.tables.is_empty() {
+            self.tables = vec![None; 2 * CHANNELS];
+        }
+        let slot = &mut self.tables[2 * (channel as usize - 1) + slow_bit as usize];
+        Some(slot.get_or_insert_with(|| LfsrTable::new(poly, period.ceil() as u32)))
     }
 }
 
@@ -284,9 +334,37 @@ mod tests {
             n_poly: 2,
             width: 0x100,
             offset,
-            beam_word: 0,
+            beam_word: if offset == 0 {
+                0
+            } else {
+                crate::lfsr::state_after(polynomial(2, 0).unwrap(), offset)
+            },
             timestamp,
         }
+    }
+
+    #[test]
+    fn offset_is_recovered_from_the_beam_word() {
+        let mut assembler = SweepAssembler::new(0b1);
+        let period = period_6mhz(2).unwrap();
+        let (first, second) = (40_000u32, 80_000u32);
+        assembler.push(&frame(0, first, 10), 10);
+        let mut lost = frame(0, second, 20);
+        lost.offset = 0; // the FPGA did not find it; only the beam word is there
+        let turn = assembler.push(&lost, 20).unwrap();
+        assert!(
+            (turn.sensors[0].theta[1] - plane_angle(f64::from(second), period, 1)).abs() < 1e-12
+        );
+        assert_eq!(assembler.counters().offsets_from_beam, 1);
+    }
+
+    #[test]
+    fn beam_word_mismatch_drops_the_frame() {
+        let mut assembler = SweepAssembler::new(0b1);
+        let mut bad = frame(0, 40_000, 10);
+        bad.beam_word ^= 0x100;
+        assert!(assembler.push(&bad, 10).is_none());
+        assert_eq!(assembler.counters().frames_bad_beam, 1);
     }
 
     #[test]

@@ -10,8 +10,10 @@
 
 pub mod calibration;
 pub mod clock;
+pub mod decoder;
 pub mod geometry;
 pub mod lfsr;
+pub mod lh1;
 pub mod lh2;
 pub mod ootx;
 pub mod pen;

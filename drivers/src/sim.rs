@@ -1,16 +1,26 @@
 //! A simulated lighthouse pen that emits the deck's exact UART byte stream.
 //!
-//! Given the pen pose, it computes the ideal plane angles of every sensor that faces a
-//! station, adds optional Gaussian angle noise, converts them to sync offsets and LFSR beam
-//! words, and encodes the frames as the deck FPGA does, with an all-0xFF frame every 0.5 s.
-//! One call emits one rotor turn of the next station (round robin) as a burst, so the pen
-//! sample rate is the call rate; the decoder does not rely on the spacing of a turn's hits.
+//! Given the pen pose, it computes through each station's calibration model the measured
+//! angles of every sensor that faces the station, adds optional Gaussian angle noise,
+//! drops occluded sensors, and encodes the frames as the deck FPGA does, with an all-0xFF
+//! frame every 0.5 s and the stations' calibration broadcast bit by bit on OOTX.
+//!
+//! - LH2: one call emits one rotor turn of the next station (round robin) as a burst, so
+//!   the pen sample rate is the call rate; the decoder does not rely on the spacing of a
+//!   turn's hits. Offsets become LFSR beam words; the slow bit selects the polynomial.
+//! - LH1: one call emits one 8.33 ms cycle (flashes of both stations, then the sweeping
+//!   rotor's hits), timed on the device clock from a cycle counter.
+//!
+//! Faults can be injected into the bytes: dropped bytes and flipped bits.
 
+use crate::calibration::{Generation, StationCalibration};
 use crate::geometry::Pose;
 use crate::lfsr::{polynomial, LfsrTable};
-use crate::lh2::{ideal_plane_angles, offset_of_plane_angle, period_6mhz};
+use crate::lh1::{hit_delay_ticks, sync_width, CYCLE_TICKS, ROTOR_TICKS, SLAVE_DELAY_TICKS};
+use crate::lh2::{offset_of_plane_angle, period_6mhz, MAX_SENSORS};
+use crate::ootx::{encode_frame, BaseStationInfo};
 use crate::pen::PenProfile;
-use crate::stations::StationSet;
+use crate::stations::{Station, StationSet};
 use crate::uart::{PulseFrame, SYNC_FRAME};
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 
@@ -20,122 +30,359 @@ const SYNC_INTERVAL_NS: u64 = 500_000_000;
 /// Spacing of the frames of one burst (24 MHz ticks, 0.5 µs).
 const FRAME_SPACING_TICKS: u64 = 12;
 
-/// Pulse width written into simulated frames (24 MHz ticks).
+/// Pulse width written into simulated LH2 frames and LH1 sweep hits (24 MHz ticks).
 const PULSE_WIDTH: u16 = 0x120;
+
+/// nPoly of LH1 frames (bit 0x20 set: no LH2 polynomial).
+const LH1_NPOLY: u8 = 0x3F;
+
+/// Byte-level faults to inject.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Faults {
+    /// Probability that a byte is dropped.
+    pub drop_byte: f64,
+    /// Probability that a byte has one random bit flipped.
+    pub flip_byte: f64,
+}
 
 /// Settings of the simulated pen.
 #[derive(Debug, Clone)]
 pub struct SimConfig {
-    /// Stations sweeping the volume.
+    /// Stations sweeping the volume (their calibration, when present, distorts the angles).
     pub stations: StationSet,
     /// The pen.
     pub profile: PenProfile,
-    /// Standard deviation of the plane-angle noise (rad).
+    /// Standard deviation of the angle noise (rad).
     pub angle_noise_rad: f64,
+    /// Probability that a sensor is occluded for one turn or cycle.
+    pub occlusion: f64,
+    /// Byte faults.
+    pub faults: Faults,
     /// Seed of the noise generator.
     pub seed: u64,
+}
+
+impl SimConfig {
+    /// A clean configuration: no noise, occlusion or faults.
+    pub fn clean(stations: StationSet, profile: PenProfile) -> Self {
+        Self {
+            stations,
+            profile,
+            angle_noise_rad: 0.0,
+            occlusion: 0.0,
+            faults: Faults::default(),
+            seed: 1,
+        }
+    }
+}
+
+/// What the simulator has emitted so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SimCounters {
+    /// Bytes written (after faults).
+    pub bytes: u64,
+    /// Pulse frames encoded (before faults).
+    pub frames: u64,
+    /// Bytes dropped by fault injection.
+    pub dropped_bytes: u64,
+    /// Bytes with a flipped bit.
+    pub flipped_bytes: u64,
+}
+
+/// Per-station state of the simulation.
+#[derive(Debug, Clone)]
+struct SimStation {
+    station: Station,
+    /// LFSR tables for slow bit 0 and 1 (LH2).
+    tables: [Option<LfsrTable>; 2],
+    ootx_bits: Vec<bool>,
+    next_bit: usize,
+}
+
+impl SimStation {
+    fn next_ootx_bit(&mut self) -> bool {
+        if self.ootx_bits.is_empty() {
+            return false;
+        }
+        let bit = self.ootx_bits[self.next_bit];
+        self.next_bit = (self.next_bit + 1) % self.ootx_bits.len();
+        bit
+    }
+
+    fn measured(&self, generation: Generation, p_in_station: [f64; 3]) -> Option<[f64; 2]> {
+        self.station
+            .calibration
+            .unwrap_or_default()
+            .measured(generation, p_in_station)
+    }
 }
 
 /// The simulated pen's deck.
 #[derive(Debug, Clone)]
 pub struct PenSimulator {
     config: SimConfig,
-    /// LFSR table per station (slow bit 0), in `config.stations` order.
-    tables: Vec<LfsrTable>,
+    stations: Vec<SimStation>,
     next_station: usize,
+    lh1_cycle: u64,
+    lh1_start_ticks: Option<u64>,
     last_sync_ns: Option<u64>,
     rng: SplitMix64,
+    counters: SimCounters,
+    scratch: Vec<u8>,
 }
 
 impl PenSimulator {
-    /// A simulator; builds the LFSR tables of the stations' channels.
+    /// A simulator; builds the stations' LFSR tables and OOTX bit streams.
     pub fn new(config: SimConfig) -> Self {
-        let tables = config
+        let generation = config.stations.generation;
+        let stations = config
             .stations
             .stations
             .iter()
-            .map(|s| {
-                let poly = polynomial(s.channel, 0).unwrap_or(0);
-                let len = period_6mhz(s.channel).map_or(0, |p| p.ceil() as u32);
-                LfsrTable::new(poly, len)
+            .map(|station| {
+                let tables = core::array::from_fn(|slow| {
+                    let poly = polynomial(station.channel(), slow as u8)?;
+                    let len = period_6mhz(station.channel())?.ceil() as u32;
+                    (generation == Generation::Lh2).then(|| LfsrTable::new(poly, len))
+                });
+                let calibration = station.calibration.unwrap_or(StationCalibration {
+                    uid: 0x5100_0000 + u32::from(station.id),
+                    ..Default::default()
+                });
+                let info =
+                    BaseStationInfo::for_calibration(&calibration, generation == Generation::Lh2);
+                let mut ootx_bits = encode_frame(&info.to_bytes());
+                // A few idle zeros between frames, as stations send padding.
+                ootx_bits.splice(0..0, [false; 4]);
+                SimStation {
+                    station: station.clone(),
+                    tables,
+                    ootx_bits,
+                    next_bit: 0,
+                }
             })
             .collect();
         let rng = SplitMix64(config.seed);
         Self {
             config,
-            tables,
+            stations,
             next_station: 0,
+            lh1_cycle: 0,
+            lh1_start_ticks: None,
             last_sync_ns: None,
             rng,
+            counters: SimCounters::default(),
+            scratch: Vec::with_capacity(4096),
         }
     }
 
-    /// Appends to `out` the bytes of one rotor turn of the next station at time `t_ns`
-    /// (ns; the deck clock is `t_ns` at 24 MHz) with the pen at `tracker_from_pen`.
-    /// Returns the number of pulse frames written.
-    pub fn emit_turn(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
+    /// Counters so far.
+    pub fn counters(&self) -> SimCounters {
+        self.counters
+    }
+
+    /// Appends one LH2 rotor turn or one LH1 cycle, whichever the stations are.
+    pub fn emit(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
+        match self.config.stations.generation {
+            Generation::Lh2 => self.emit_turn(t_ns, tracker_from_pen, out),
+            Generation::Lh1 => self.emit_lh1_cycle(t_ns, tracker_from_pen, out),
+        }
+    }
+
+    fn sync_if_due(&mut self, t_ns: u64) {
         if self
             .last_sync_ns
             .is_none_or(|last| t_ns >= last + SYNC_INTERVAL_NS)
         {
-            out.extend_from_slice(&SYNC_FRAME);
+            self.scratch.extend_from_slice(&SYNC_FRAME);
             self.last_sync_ns = Some(t_ns);
         }
-        let station_count = self.config.stations.stations.len();
-        if station_count == 0 {
-            return 0;
-        }
-        let index = self.next_station % station_count;
-        self.next_station = (index + 1) % station_count;
-        let station = &self.config.stations.stations[index];
-        let Some(period) = period_6mhz(station.channel) else {
-            return 0;
-        };
-        let n_poly = 2 * (station.channel - 1);
-        let mut ticks = t_ns * 3 / 125;
-        let mut offsets = [[None; 2]; crate::lh2::MAX_SENSORS];
+    }
+
+    /// Whether a sensor faces the station and is not occluded this time.
+    fn visible(
+        &mut self,
+        index: usize,
+        sensor: usize,
+        tracker_from_pen: &Pose,
+    ) -> Option<[f64; 3]> {
+        let station = &self.stations[index].station;
+        let p_in_tracker = tracker_from_pen * self.config.profile.sensors_in_pen[sensor];
+        let normal_in_tracker =
+            tracker_from_pen.rotation * self.config.profile.normals_in_pen[sensor];
         let station_in_tracker = Point3::from(station.tracker_from_station.translation.vector);
-        for (sensor, slot) in offsets
-            .iter_mut()
-            .enumerate()
-            .take(self.config.profile.sensors_in_pen.len())
-        {
-            let p_in_tracker = tracker_from_pen * self.config.profile.sensors_in_pen[sensor];
-            let normal_in_tracker =
-                tracker_from_pen.rotation * self.config.profile.normals_in_pen[sensor];
-            if normal_in_tracker.dot(&(station_in_tracker - p_in_tracker)) <= 0.0 {
-                continue;
-            }
-            let p = station
-                .tracker_from_station
-                .inverse_transform_point(&p_in_tracker);
-            let Some((t1, t2)) = ideal_plane_angles([p.x, p.y, p.z]) else {
+        if normal_in_tracker.dot(&(station_in_tracker - p_in_tracker)) <= 0.0 {
+            return None;
+        }
+        if self.config.occlusion > 0.0 && self.rng.uniform() < self.config.occlusion {
+            return None;
+        }
+        let p = station
+            .tracker_from_station
+            .inverse_transform_point(&p_in_tracker);
+        Some([p.x, p.y, p.z])
+    }
+
+    fn noise(&mut self) -> f64 {
+        if self.config.angle_noise_rad == 0.0 {
+            0.0
+        } else {
+            self.config.angle_noise_rad * self.rng.gaussian()
+        }
+    }
+
+    /// Appends to `out` the bytes of one rotor turn of the next LH2 station at time `t_ns`
+    /// (ns; the deck clock is `t_ns` at 24 MHz) with the pen at `tracker_from_pen`.
+    /// Returns the number of pulse frames encoded.
+    pub fn emit_turn(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
+        self.scratch.clear();
+        self.sync_if_due(t_ns);
+        if self.stations.is_empty() {
+            return self.flush(out, 0);
+        }
+        let index = self.next_station % self.stations.len();
+        self.next_station = (index + 1) % self.stations.len();
+        let channel = self.stations[index].station.channel();
+        let Some(period) = period_6mhz(channel) else {
+            return self.flush(out, 0);
+        };
+        let slow_bit = u8::from(self.stations[index].next_ootx_bit());
+        let mut offsets = [[None; 2]; MAX_SENSORS];
+        for sensor in 0..self.config.profile.sensors_in_pen.len().min(MAX_SENSORS) {
+            let Some(p) = self.visible(index, sensor, tracker_from_pen) else {
                 continue;
             };
-            for (plane, theta) in [(0, t1), (1, t2)] {
-                let noisy = theta + self.config.angle_noise_rad * self.rng.gaussian();
+            let Some(measured) = self.stations[index].measured(Generation::Lh2, p) else {
+                continue;
+            };
+            for (plane, theta) in measured.into_iter().enumerate() {
+                let noisy = theta + self.noise();
                 let offset = offset_of_plane_angle(noisy, period, plane).round();
                 if offset >= 1.0 && offset < period {
-                    slot[plane] = Some(offset as u32);
+                    offsets[sensor][plane] = Some(offset as u32);
                 }
             }
         }
+        let mut ticks = t_ns * 3 / 125;
         let mut frames = 0;
+        let table = self.stations[index].tables[slow_bit as usize].as_ref();
         for plane in 0..2 {
             for (sensor, slot) in offsets.iter().enumerate() {
                 let Some(offset) = slot[plane] else { continue };
                 let frame = PulseFrame {
                     sensor: sensor as u8,
-                    n_poly,
+                    n_poly: 2 * (channel - 1) + slow_bit,
                     width: PULSE_WIDTH,
                     offset,
-                    beam_word: self.tables[index].state_after(offset).unwrap_or(0),
+                    beam_word: table.and_then(|t| t.state_after(offset)).unwrap_or(0),
                     timestamp: (ticks & 0xFF_FFFF) as u32,
                 };
-                out.extend_from_slice(&frame.encode());
+                self.scratch.extend_from_slice(&frame.encode());
                 ticks += FRAME_SPACING_TICKS;
                 frames += 1;
             }
+        }
+        self.flush(out, frames)
+    }
+
+    /// Appends one LH1 cycle (8.33 ms of device time; the call rate should be 120 Hz).
+    /// The device clock advances by exactly one cycle per call from the first call's `t_ns`.
+    pub fn emit_lh1_cycle(
+        &mut self,
+        t_ns: u64,
+        tracker_from_pen: &Pose,
+        out: &mut Vec<u8>,
+    ) -> usize {
+        self.scratch.clear();
+        self.sync_if_due(t_ns);
+        let start = *self.lh1_start_ticks.get_or_insert(t_ns * 3 / 125);
+        let cycle = self.lh1_cycle;
+        self.lh1_cycle += 1;
+        let station_count = self.stations.len().min(2);
+        if station_count == 0 {
+            return self.flush(out, 0);
+        }
+        let flash_ticks = start + cycle * CYCLE_TICKS;
+        let axis = (cycle % 2) as u8;
+        let active = ((cycle / 2) % station_count as u64) as usize;
+        let sensors = self.config.profile.sensors_in_pen.len().min(MAX_SENSORS);
+        let mut frames = 0;
+        let mut visible = [None; MAX_SENSORS];
+        for (sensor, slot) in visible.iter_mut().enumerate().take(sensors) {
+            *slot = self.visible(active, sensor, tracker_from_pen);
+        }
+        for s in 0..station_count {
+            let data = u8::from(self.stations[s].next_ootx_bit());
+            let skip = u8::from(s != active);
+            let width = sync_width(skip << 2 | data << 1 | axis);
+            let t = flash_ticks + s as u64 * SLAVE_DELAY_TICKS;
+            for sensor in 0..sensors {
+                let frame = PulseFrame {
+                    sensor: sensor as u8,
+                    n_poly: LH1_NPOLY,
+                    width,
+                    offset: 0,
+                    beam_word: 0,
+                    timestamp: ((t + sensor as u64) & 0xFF_FFFF) as u32,
+                };
+                self.scratch.extend_from_slice(&frame.encode());
+                frames += 1;
+            }
+        }
+        let active_flash = flash_ticks + active as u64 * SLAVE_DELAY_TICKS;
+        let mut hits = [None; MAX_SENSORS];
+        for (sensor, p) in visible.iter().enumerate() {
+            let Some(p) = p else { continue };
+            let Some(measured) = self.stations[active].measured(Generation::Lh1, *p) else {
+                continue;
+            };
+            let angle = measured[axis as usize] + self.noise();
+            let delay = hit_delay_ticks(angle, ROTOR_TICKS as f64).round();
+            if delay > (SLAVE_DELAY_TICKS * 5 / 4) as f64
+                && delay < (CYCLE_TICKS - SLAVE_DELAY_TICKS) as f64
+            {
+                hits[sensor] = Some(active_flash + delay as u64);
+            }
+        }
+        let mut order: [usize; MAX_SENSORS] = core::array::from_fn(|i| i);
+        order.sort_by_key(|&i| hits[i].unwrap_or(u64::MAX));
+        for sensor in order {
+            let Some(t) = hits[sensor] else { continue };
+            let frame = PulseFrame {
+                sensor: sensor as u8,
+                n_poly: LH1_NPOLY,
+                width: PULSE_WIDTH,
+                offset: 0,
+                beam_word: 0,
+                timestamp: (t & 0xFF_FFFF) as u32,
+            };
+            self.scratch.extend_from_slice(&frame.encode());
+            frames += 1;
+        }
+        self.flush(out, frames)
+    }
+
+    /// Applies byte faults to the scratch bytes and appends them to `out`.
+    fn flush(&mut self, out: &mut Vec<u8>, frames: usize) -> usize {
+        self.counters.frames += frames as u64;
+        let faults = self.config.faults;
+        if faults.drop_byte == 0.0 && faults.flip_byte == 0.0 {
+            out.extend_from_slice(&self.scratch);
+            self.counters.bytes += self.scratch.len() as u64;
+            return frames;
+        }
+        for i in 0..self.scratch.len() {
+            let mut byte = self.scratch[i];
+            if self.rng.uniform() < faults.drop_byte {
+                self.counters.dropped_bytes += 1;
+                continue;
+            }
+            if self.rng.uniform() < faults.flip_byte {
+                byte ^= 1 << (self.rng.next_u64() % 8);
+                self.counters.flipped_bytes += 1;
+            }
+            out.push(byte);
+            self.counters.bytes += 1;
         }
         frames
     }

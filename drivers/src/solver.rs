@@ -1,18 +1,28 @@
-//! Pen pose from station sweeps: crossing beams per sensor, then a rigid fit of the pen.
+//! Pen pose from station observations: crossing beams per sensor, then a rigid fit.
 //!
 //! Each sensor seen by two or more stations is placed at the least-squares intersection of
 //! its rays (the Crazyflie's crossing-beam method), and `tracker_from_pen` is the rigid
 //! transform that best maps the profile's sensor positions onto them (Kabsch). The solve
-//! reports the RMS of the plane-angle residuals of that pose and flags what it cannot solve
+//! reports the RMS of the azimuth/elevation residuals of that pose and flags what it cannot solve
 //! instead of returning a wrong pose. Nothing here allocates.
 
 use crate::geometry::Pose;
-use crate::lh2::{
-    azimuth_elevation, ideal_plane_angles, ray_in_station, StationSweep, CHANNELS, MAX_SENSORS,
-};
+use crate::lh2::{ray_in_station, CHANNELS, MAX_SENSORS};
 use crate::pen::PenProfile;
 use crate::stations::StationSet;
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+/// What one station saw of the pen: per sensor the ideal (calibration-corrected) LH1-style
+/// azimuth and elevation (rad), `atan2(y, x)` and `atan2(z, x)` in the station frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Observation {
+    /// Station id.
+    pub station: u8,
+    /// Unwrapped 24 MHz timestamp of the newest hit.
+    pub t_ticks: u64,
+    /// `[azimuth, elevation]` per sensor.
+    pub sensors: [Option<[f64; 2]>; MAX_SENSORS],
+}
 
 /// Outcome of one solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,7 +48,7 @@ pub struct PenSolution {
     pub tracker_from_pen: Pose,
     /// Tip in the tracker frame (m).
     pub tip_in_tracker: Point3<f64>,
-    /// RMS plane-angle residual (rad).
+    /// RMS azimuth/elevation residual (rad).
     pub rms_residual_rad: f64,
     /// Sensors used (bit per sensor id).
     pub sensor_mask: u32,
@@ -73,7 +83,7 @@ pub struct PenSolver {
     profile: PenProfile,
     config: SolverConfig,
     tracker_from_station: [Option<Pose>; CHANNELS],
-    latest: [Option<StationSweep>; CHANNELS],
+    latest: [Option<Observation>; CHANNELS],
 }
 
 impl PenSolver {
@@ -81,7 +91,7 @@ impl PenSolver {
     pub fn new(profile: PenProfile, stations: &StationSet, config: SolverConfig) -> Self {
         let mut tracker_from_station = [None; CHANNELS];
         for station in &stations.stations {
-            if let Some(slot) = tracker_from_station.get_mut(station.channel as usize - 1) {
+            if let Some(slot) = tracker_from_station.get_mut(station.id as usize) {
                 *slot = Some(station.tracker_from_station);
             }
         }
@@ -98,13 +108,24 @@ impl PenSolver {
         &self.profile
     }
 
-    /// Adds a sweep and solves with it and the recent sweeps of the other stations.
-    pub fn solve(&mut self, sweep: &StationSweep) -> PenSolution {
-        let index = sweep.channel as usize - 1;
-        self.latest[index] = Some(*sweep);
+    /// Adds an observation and solves with it and the recent ones of the other stations.
+    pub fn solve(&mut self, sweep: &Observation) -> PenSolution {
+        let Some(slot) = self.latest.get_mut(sweep.station as usize) else {
+            return PenSolution {
+                status: SolveStatus::Occluded,
+                t_ticks: sweep.t_ticks,
+                tracker_from_pen: Pose::identity(),
+                tip_in_tracker: Point3::origin(),
+                rms_residual_rad: 0.0,
+                sensor_mask: 0,
+                station_mask: 0,
+                sweeps_used: 0,
+            };
+        };
+        *slot = Some(*sweep);
         let mut solution = PenSolution {
             status: SolveStatus::Occluded,
-            t_ticks: sweep.t_last_ticks,
+            t_ticks: sweep.t_ticks,
             tracker_from_pen: Pose::identity(),
             tip_in_tracker: Point3::origin(),
             rms_residual_rad: 0.0,
@@ -115,7 +136,7 @@ impl PenSolver {
         let recent = |k: usize| {
             let s = self.latest[k].as_ref()?;
             let pose = self.tracker_from_station[k].as_ref()?;
-            (sweep.t_last_ticks.saturating_sub(s.t_last_ticks) <= self.config.max_partner_age_ticks)
+            (sweep.t_ticks.saturating_sub(s.t_ticks) <= self.config.max_partner_age_ticks)
                 .then_some((s, pose))
         };
         let mut placed_in_tracker = [Point3::origin(); MAX_SENSORS];
@@ -129,11 +150,9 @@ impl PenSolver {
                 let Some((s, tracker_from_station)) = recent(k) else {
                     continue;
                 };
-                let angles = &s.sensors[sensor];
-                if !angles.is_complete() {
+                let Some([az, el]) = s.sensors[sensor] else {
                     continue;
-                }
-                let (az, el) = azimuth_elevation(angles.theta[0], angles.theta[1]);
+                };
                 let d = tracker_from_station.rotation * Vector3::from(ray_in_station(az, el));
                 let o = tracker_from_station.translation.vector;
                 let projector = Matrix3::identity() - d * d.transpose();
@@ -165,7 +184,7 @@ impl PenSolver {
         solution.tracker_from_pen = tracker_from_pen;
         solution.tip_in_tracker = tracker_from_pen * self.profile.tip_in_pen;
         solution.sensor_mask = placed_mask;
-        let (rms, used) = self.residual(sweep.t_last_ticks, &tracker_from_pen, placed_mask);
+        let (rms, used) = self.residual(sweep.t_ticks, &tracker_from_pen, placed_mask);
         solution.rms_residual_rad = rms;
         solution.sweeps_used = used;
         solution.status = if rms <= self.config.max_rms_rad {
@@ -205,7 +224,7 @@ impl PenSolver {
         ))
     }
 
-    /// RMS plane-angle residual of a pose over the recent sweeps; also the pairs used.
+    /// RMS azimuth/elevation residual of a pose over the recent sweeps; also the pairs used.
     fn residual(&self, t_ticks: u64, tracker_from_pen: &Pose, mask: u32) -> (f64, u32) {
         let (mut sum, mut count, mut pairs) = (0.0, 0u32, 0u32);
         for k in 0..CHANNELS {
@@ -214,21 +233,20 @@ impl PenSolver {
             else {
                 continue;
             };
-            if t_ticks.saturating_sub(s.t_last_ticks) > self.config.max_partner_age_ticks {
+            if t_ticks.saturating_sub(s.t_ticks) > self.config.max_partner_age_ticks {
                 continue;
             }
             for sensor in (0..MAX_SENSORS).filter(|i| mask & (1 << i) != 0) {
-                let angles = &s.sensors[sensor];
-                if !angles.is_complete() {
+                let Some([az, el]) = s.sensors[sensor] else {
                     continue;
-                }
+                };
                 let p = tracker_from_station.inverse_transform_point(
                     &(tracker_from_pen * self.profile.sensors_in_pen[sensor]),
                 );
-                let Some((t1, t2)) = ideal_plane_angles([p.x, p.y, p.z]) else {
+                if p.x <= 0.0 {
                     continue;
-                };
-                sum += (t1 - angles.theta[0]).powi(2) + (t2 - angles.theta[1]).powi(2);
+                }
+                sum += (p.y.atan2(p.x) - az).powi(2) + (p.z.atan2(p.x) - el).powi(2);
                 count += 2;
                 pairs += 1;
             }

@@ -115,7 +115,7 @@ pub struct UartDecoder {
     /// Bytes of the frame being assembled while synchronised.
     pending: [u8; FRAME_LEN],
     pending_len: usize,
-    /// Length of the current run of 0xFF bytes while searching for sync.
+    /// Length of the current run of 0xFF bytes.
     ff_run: usize,
     counters: UartCounters,
 }
@@ -153,6 +153,18 @@ impl UartDecoder {
         if !self.synced {
             return self.search(byte);
         }
+        if byte == 0xFF {
+            self.ff_run += 1;
+        } else {
+            let misaligned = self.ff_run >= FRAME_LEN && self.pending_len != 0;
+            self.ff_run = 0;
+            if misaligned {
+                // A sync frame just ended off our block boundary: realign on it.
+                self.counters.resyncs += 1;
+                self.counters.bytes_dropped += self.pending_len as u64;
+                self.pending_len = 0;
+            }
+        }
         self.pending[self.pending_len] = byte;
         self.pending_len += 1;
         if self.pending_len < FRAME_LEN {
@@ -169,11 +181,30 @@ impl UartDecoder {
                 Some(frame)
             }
             Block::BadPadding => {
+                // Keep the block's trailing 0xFF bytes: they may begin the sync frame we
+                // resynchronise on.
+                let trailing = self
+                    .pending
+                    .iter()
+                    .rev()
+                    .take_while(|&&b| b == 0xFF)
+                    .count();
                 self.synced = false;
                 self.counters.resyncs += 1;
-                self.counters.bytes_dropped += FRAME_LEN as u64;
+                self.counters.bytes_dropped += (FRAME_LEN - trailing) as u64;
+                self.ff_run = trailing;
                 None
             }
+        }
+    }
+
+    /// Bytes held in the decoder, not yet accounted as frame, sync frame or dropped; with
+    /// the counters, `bytes_in = 12·(frames + sync_frames) + bytes_dropped + pending`.
+    pub fn pending_bytes(&self) -> usize {
+        if self.synced {
+            self.pending_len
+        } else {
+            self.ff_run
         }
     }
 

@@ -1,0 +1,315 @@
+//! Simulate → decode round trips through the real decoder, assembler, OOTX decoder,
+//! calibration model and solver, for LH2 and LH1; and corruption of the byte stream.
+
+use drivers::calibration::{Generation, StationCalibration};
+use drivers::decoder::{DecodedEvent, LighthouseDecoder};
+use drivers::lh2::period_6mhz;
+use drivers::ootx::BaseStationInfo;
+use drivers::pen::PenProfile;
+use drivers::sim::{Faults, HoverPath, PenSimulator, SimConfig};
+use drivers::solver::{SolveStatus, SolverConfig};
+use drivers::stations::StationSet;
+use drivers::tracker::PenTracker;
+use drivers::uart::{UartDecoder, FRAME_LEN};
+use nalgebra::Point3;
+use proptest::prelude::*;
+
+fn lh1_stations() -> StationSet {
+    let mut set = StationSet::demo();
+    set.generation = Generation::Lh1;
+    set
+}
+
+fn path() -> HoverPath {
+    HoverPath {
+        centre_in_tracker: Point3::new(0.0, 0.0, 0.05),
+        half_extent_m: [0.03, 0.02],
+        frequency_hz: [0.2, 0.3],
+        tilt_rad: 0.3,
+        turn_rate_rad_s: 0.5,
+    }
+}
+
+/// Emits `n` turns/cycles at 120 Hz; returns the bytes and the poses used.
+fn simulate(config: SimConfig, n: u64) -> (Vec<u8>, Vec<(u64, drivers::geometry::Pose)>) {
+    let tip = config.profile.tip_in_pen;
+    let mut sim = PenSimulator::new(config);
+    let mut bytes = Vec::new();
+    let mut poses = Vec::new();
+    for i in 0..n {
+        let t_ns = 100_000_000 + i * 8_333_333; // device ticks start below 2^24: unwrapped = absolute
+        let pose = path().tracker_from_pen(t_ns as f64 * 1e-9, &tip);
+        sim.emit(t_ns, &pose, &mut bytes);
+        poses.push((t_ns, pose));
+    }
+    (bytes, poses)
+}
+
+/// Decodes `bytes`, returning every (station, measured angles per sensor) and OOTX block.
+fn measured_angles_match_model(generation: Generation) {
+    let stations = if generation == Generation::Lh2 {
+        StationSet::demo()
+    } else {
+        lh1_stations()
+    };
+    let profile = PenProfile::lighthouse_deck();
+    let (bytes, poses) = simulate(SimConfig::clean(stations.clone(), profile.clone()), 1200);
+    let mut decoder = LighthouseDecoder::new(profile.sensor_mask(), &[1, 2]);
+    let mut checked = 0;
+    let mut blocks = Vec::new();
+    let pose_at = |t_ticks: u64| {
+        // The pose emitted closest before this device time.
+        let t_ns = t_ticks * 125 / 3;
+        poses
+            .iter()
+            .rev()
+            .find(|(t, _)| *t <= t_ns + 1_000)
+            .map(|(_, p)| *p)
+    };
+    let quantum = match generation {
+        Generation::Lh2 => core::f64::consts::TAU / period_6mhz(1).unwrap(),
+        Generation::Lh1 => core::f64::consts::TAU / 400_000.0,
+    };
+    decoder.feed(&bytes, |event| match event {
+        DecodedEvent::Lh2(turn) => {
+            let station = stations.by_id(turn.channel - 1).unwrap();
+            let pose = pose_at(turn.t_last_ticks).unwrap();
+            for (sensor, angles) in turn
+                .sensors
+                .iter()
+                .enumerate()
+                .filter(|(_, a)| a.is_complete())
+            {
+                let p = station
+                    .tracker_from_station
+                    .inverse_transform_point(&(pose * profile.sensors_in_pen[sensor]));
+                let model = station
+                    .calibration
+                    .unwrap()
+                    .measured(Generation::Lh2, [p.x, p.y, p.z])
+                    .unwrap();
+                for k in 0..2 {
+                    assert!(
+                        (angles.theta[k] - model[k]).abs() <= 0.51 * quantum,
+                        "θ{k}: {} vs {}",
+                        angles.theta[k],
+                        model[k]
+                    );
+                }
+                checked += 1;
+            }
+        }
+        DecodedEvent::Lh1(sweep) => {
+            let station = stations.by_id(sweep.station).unwrap();
+            let pose = pose_at(sweep.t_last_ticks).unwrap();
+            for (sensor, angle) in sweep.angles.iter().enumerate() {
+                let Some(angle) = angle else { continue };
+                let p = station
+                    .tracker_from_station
+                    .inverse_transform_point(&(pose * profile.sensors_in_pen[sensor]));
+                let model = station
+                    .calibration
+                    .unwrap()
+                    .measured(Generation::Lh1, [p.x, p.y, p.z])
+                    .unwrap();
+                assert!(
+                    (angle - model[sweep.axis as usize]).abs() <= 0.51 * quantum,
+                    "{angle} vs {model:?}"
+                );
+                checked += 1;
+            }
+        }
+        DecodedEvent::Ootx { station, result } => blocks.push((station, result.unwrap())),
+        DecodedEvent::Frame(..) => {}
+    });
+    assert!(checked > 1000, "{checked} angle pairs checked");
+    // Each station broadcast its calibration, received bit for bit (float16 as sent).
+    for station in &stations.stations {
+        let sent = BaseStationInfo::for_calibration(
+            &station.calibration.unwrap(),
+            generation == Generation::Lh2,
+        );
+        let got = blocks
+            .iter()
+            .find(|(s, _)| *s == station.id)
+            .map(|(_, b)| *b)
+            .unwrap_or_else(|| panic!("no OOTX from station {}", station.id));
+        assert_eq!(got.to_bytes(), sent.to_bytes());
+        assert_eq!(got.calibration, sent.calibration);
+    }
+    assert_eq!(decoder.counters().ootx_errors, 0);
+}
+
+#[test]
+fn lh2_angles_and_ootx_round_trip() {
+    measured_angles_match_model(Generation::Lh2);
+}
+
+#[test]
+fn lh1_angles_and_ootx_round_trip() {
+    measured_angles_match_model(Generation::Lh1);
+}
+
+/// Tip errors (m) of a tracked simulated stream.
+fn tip_errors(stations: StationSet, noise_rad: f64, n: u64) -> Vec<f64> {
+    let profile = PenProfile::lighthouse_deck();
+    let config = SimConfig {
+        angle_noise_rad: noise_rad,
+        seed: 7,
+        ..SimConfig::clean(stations.clone(), profile.clone())
+    };
+    let (bytes, poses) = simulate(config, n);
+    let mut tracker = PenTracker::new(profile.clone(), &stations, SolverConfig::default());
+    let mut errors = Vec::new();
+    for chunk in bytes.chunks(97) {
+        tracker.feed(chunk, 0, |sample| {
+            if sample.solution.status != SolveStatus::Ok {
+                return;
+            }
+            let t_ns = sample.solution.t_ticks * 125 / 3;
+            let (_, pose) = poses
+                .iter()
+                .rev()
+                .find(|(t, _)| *t <= t_ns + 1_000)
+                .unwrap();
+            errors.push((sample.solution.tip_in_tracker - pose * profile.tip_in_pen).norm());
+        });
+    }
+    errors.sort_by(f64::total_cmp);
+    errors
+}
+
+#[test]
+fn calibrated_lh2_stream_tracks_the_tip() {
+    let errors = tip_errors(StationSet::demo(), 0.0, 600);
+    assert!(errors.len() > 550, "{} solved", errors.len());
+    // Quantisation (52 µrad) and the partner sweep being 8 ms old bound the error; without
+    // the calibration correction it would be centimetres.
+    let p95 = errors[errors.len() * 95 / 100];
+    assert!(p95 < 2e-3, "p95 {p95}");
+}
+
+#[test]
+fn calibrated_lh1_stream_tracks_the_tip() {
+    let errors = tip_errors(lh1_stations(), 0.0, 1200);
+    assert!(errors.len() > 200, "{} solved", errors.len());
+    let p95 = errors[errors.len() * 95 / 100];
+    assert!(p95 < 3e-3, "p95 {p95}");
+}
+
+#[test]
+fn uncorrected_angles_would_be_far_off() {
+    // The same stream, tracked with stations whose calibration is unknown: the error is
+    // large, which shows the correction above is doing the work.
+    let mut uncalibrated = StationSet::demo();
+    let profile = PenProfile::lighthouse_deck();
+    let (bytes, poses) = simulate(SimConfig::clean(StationSet::demo(), profile.clone()), 1200);
+    for s in &mut uncalibrated.stations {
+        s.calibration = Some(StationCalibration::default());
+    }
+    let mut tracker = PenTracker::new(
+        profile.clone(),
+        &uncalibrated,
+        SolverConfig {
+            max_rms_rad: 1.0,
+            ..SolverConfig::default()
+        },
+    );
+    let mut worst = 0.0f64;
+    tracker.feed(&bytes, 0, |s| {
+        if s.solution.status == SolveStatus::Ok {
+            let t_ns = s.solution.t_ticks * 125 / 3;
+            let (_, pose) = poses
+                .iter()
+                .rev()
+                .find(|(t, _)| *t <= t_ns + 1_000)
+                .unwrap();
+            worst = worst.max((s.solution.tip_in_tracker - pose * profile.tip_in_pen).norm());
+        }
+    });
+    assert!(worst > 5e-3, "worst {worst}");
+    // And the tracker reports that the broadcast calibration differs from the file's.
+    assert!(tracker.station_reports().any(|r| r.differs_from_file));
+}
+
+fn clean_stream() -> Vec<u8> {
+    simulate(
+        SimConfig::clean(StationSet::demo(), PenProfile::lighthouse_deck()),
+        240,
+    )
+    .0
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Bit flips, inserted and deleted bytes in the first part of the stream: every byte is
+    /// accounted for, and from the first sync frame after the damage on, the decoder
+    /// delivers exactly the frames of the clean stream.
+    #[test]
+    fn corruption_resyncs_within_one_sync_frame(
+        damage in proptest::collection::vec((0usize..6000, 0u8..3, any::<u8>()), 1..40),
+    ) {
+        let clean = clean_stream();
+        let mut corrupted = clean.clone();
+        let mut last_damage = 0;
+        let mut sorted = damage.clone();
+        sorted.sort_by_key(|d| std::cmp::Reverse(d.0));
+        for (at, kind, value) in sorted {
+            match kind {
+                0 => corrupted[at] ^= 1 << (value % 8),
+                1 => corrupted.insert(at, value),
+                _ => { corrupted.remove(at); }
+            }
+            last_damage = last_damage.max(at);
+        }
+        let shift = corrupted.len() as i64 - clean.len() as i64;
+        let mut decoder = UartDecoder::new();
+        let frames: Vec<(usize, _)> = {
+            let mut out = Vec::new();
+            let mut pos = 0;
+            for chunk in corrupted.chunks(37) {
+                let before = pos;
+                pos += chunk.len();
+                for f in decoder.feed(chunk) {
+                    out.push((before, f));
+                }
+            }
+            out
+        };
+        let c = decoder.counters();
+        prop_assert_eq!(c.bytes_in, corrupted.len() as u64);
+        prop_assert_eq!(c.bytes_in, FRAME_LEN as u64 * (c.frames + c.sync_frames) + c.bytes_dropped + decoder.pending_bytes() as u64);
+        // The first sync frame of the clean stream that starts after the damage.
+        let sync_positions: Vec<usize> = (0..clean.len() - FRAME_LEN).filter(|&i| clean[i..i + FRAME_LEN].iter().all(|&b| b == 0xFF) && (i == 0 || clean[i - 1] != 0xFF)).collect();
+        let Some(&resync_at) = sync_positions.iter().find(|&&i| i > last_damage + 24) else { return Ok(()) };
+        let mut reference = UartDecoder::new();
+        let expected: Vec<_> = reference.feed(&clean[resync_at..]).collect();
+        let tail_start = (resync_at as i64 + shift) as usize;
+        let got: Vec<_> = frames.iter().filter(|(p, _)| *p + 37 > tail_start + FRAME_LEN).map(|(_, f)| *f).collect();
+        prop_assert!(got.ends_with(&expected), "{} frames after resync, expected {}", got.len(), expected.len());
+    }
+}
+
+#[test]
+fn faults_injected_by_the_simulator_are_counted_and_survived() {
+    let stations = StationSet::demo();
+    let profile = PenProfile::lighthouse_deck();
+    let config = SimConfig {
+        faults: Faults {
+            drop_byte: 2e-5,
+            flip_byte: 2e-5,
+        },
+        occlusion: 0.05,
+        ..SimConfig::clean(stations.clone(), profile.clone())
+    };
+    let (bytes, _) = simulate(config, 1200);
+    let mut tracker = PenTracker::new(profile, &stations, SolverConfig::default());
+    let mut ok = 0;
+    tracker.feed(&bytes, 0, |s| {
+        ok += usize::from(s.solution.status == SolveStatus::Ok)
+    });
+    let c = tracker.counters();
+    assert!(c.uart.resyncs > 0 && c.uart.bytes_dropped > 0, "{c:?}");
+    assert!(ok > 900, "{ok} of 1200 samples solved despite faults");
+}
