@@ -82,3 +82,95 @@ fn bad_inputs_get_clear_errors() {
     assert!(!out.status.success());
     assert!(stderr.contains("no selector"), "{stderr}");
 }
+
+#[test]
+fn simulate_then_decode_prints_raw_and_corrected_angles() {
+    let dir = temp_dir("cli-decode");
+    let bin = dir.join("pen.bin");
+    let yaml = dir.join("stations.yaml");
+    let out = pinpoint(&[
+        "simulate",
+        "--out",
+        bin.to_str().unwrap(),
+        "--stations-out",
+        yaml.to_str().unwrap(),
+        "--seconds",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = pinpoint(&[
+        "decode",
+        "--input",
+        bin.to_str().unwrap(),
+        "--stations",
+        yaml.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (summary, sweeps) = lines.split_last().unwrap();
+    // 360 turns of 4 sensors × 2 planes.
+    assert_eq!(sweeps.len(), 360 * 8);
+    let stations = drivers::stations::StationSet::load(&yaml).unwrap();
+    for pair in sweeps.chunks(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        assert_eq!(
+            (a["sweep"].as_u64(), b["sweep"].as_u64()),
+            (Some(0), Some(1))
+        );
+        assert_eq!(a["sensor"], b["sensor"]);
+        let station = stations
+            .by_id(a["station"].as_u64().unwrap() as u8)
+            .unwrap();
+        let measured = [a["angle"].as_f64().unwrap(), b["angle"].as_f64().unwrap()];
+        let ideal = station
+            .calibration
+            .unwrap()
+            .measured_to_ideal(drivers::calibration::Generation::Lh2, measured);
+        assert!((a["corrected"].as_f64().unwrap() - ideal[0]).abs() < 1e-12);
+        assert!((b["corrected"].as_f64().unwrap() - ideal[1]).abs() < 1e-12);
+        assert!(a["t_s"].as_f64().unwrap() > 0.0);
+    }
+    let c = &summary["counters"];
+    assert_eq!(c["frames"], 360 * 8);
+    assert_eq!(c["bytes_dropped"], 0);
+    assert_eq!(c["sync_frames"], 6);
+
+    // A damaged recording: the decoder resynchronises and says what it dropped.
+    let damaged = dir.join("damaged.bin");
+    let out = pinpoint(&[
+        "simulate",
+        "--out",
+        damaged.to_str().unwrap(),
+        "--seconds",
+        "3",
+        "--drop-bytes",
+        "1e-4",
+        "--seed",
+        "5",
+    ]);
+    assert!(out.status.success());
+    let out = pinpoint(&["decode", "--input", damaged.to_str().unwrap(), "--json"]);
+    let last: serde_json::Value = serde_json::from_str(
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .last()
+            .unwrap(),
+    )
+    .unwrap();
+    assert!(last["counters"]["resyncs"].as_u64().unwrap() > 0, "{last}");
+    assert!(last["counters"]["bytes_dropped"].as_u64().unwrap() > 0);
+}

@@ -1,6 +1,9 @@
-//! Deck UART decoding throughput on a simulated stream (two LH2 stations, four sensors).
+//! Deck stream decoding: UART throughput, and the whole per-frame path (frames → LH2 turns →
+//! calibration-corrected angles) on a simulated stream of two calibrated LH2 stations.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use drivers::calibration::Generation;
+use drivers::decoder::{DecodedEvent, LighthouseDecoder};
 use drivers::pen::PenProfile;
 use drivers::sim::{HoverPath, PenSimulator, SimConfig};
 use drivers::stations::StationSet;
@@ -8,13 +11,11 @@ use drivers::uart::UartDecoder;
 use nalgebra::Point3;
 use std::hint::black_box;
 
-fn decode(c: &mut Criterion) {
+fn stream() -> Vec<u8> {
     let profile = PenProfile::lighthouse_deck();
     let mut sim = PenSimulator::new(SimConfig {
-        stations: StationSet::demo(),
-        profile: profile.clone(),
         angle_noise_rad: 1e-4,
-        seed: 3,
+        ..SimConfig::clean(StationSet::demo(), profile.clone())
     });
     let path = HoverPath {
         centre_in_tracker: Point3::new(0.0, 0.0, 0.05),
@@ -23,21 +24,52 @@ fn decode(c: &mut Criterion) {
         tilt_rad: 0.2,
         turn_rate_rad_s: 0.3,
     };
-    let mut stream = Vec::new();
+    let mut bytes = Vec::new();
     for i in 0..10_000u64 {
         let t_ns = i * 8_333_333;
-        sim.emit_turn(
+        sim.emit(
             t_ns,
             &path.tracker_from_pen(t_ns as f64 * 1e-9, &profile.tip_in_pen),
-            &mut stream,
+            &mut bytes,
         );
     }
+    bytes
+}
+
+fn decode(c: &mut Criterion) {
+    let bytes = stream();
+    let frames = UartDecoder::new().feed(&bytes).count() as u64;
     let mut group = c.benchmark_group("uart_decode");
-    group.throughput(Throughput::Bytes(stream.len() as u64));
+    group.throughput(Throughput::Bytes(bytes.len() as u64));
     group.bench_function("simulated_stream", |b| {
         b.iter(|| {
             let mut decoder = UartDecoder::new();
-            black_box(decoder.feed(&stream).count())
+            black_box(decoder.feed(&bytes).count())
+        })
+    });
+    group.finish();
+
+    let stations = StationSet::demo();
+    let calibrations: Vec<_> = stations
+        .stations
+        .iter()
+        .map(|s| s.calibration.unwrap())
+        .collect();
+    let mut group = c.benchmark_group("angles");
+    group.throughput(Throughput::Elements(frames));
+    group.bench_function("frames_to_corrected_angles", |b| {
+        b.iter(|| {
+            let mut decoder = LighthouseDecoder::new(0b1111, &[1, 2]);
+            let mut sum = 0.0;
+            decoder.feed(&bytes, |event| {
+                if let DecodedEvent::Lh2(turn) = event {
+                    let calibration = &calibrations[(turn.channel - 1) as usize];
+                    for a in turn.sensors.iter().filter(|a| a.is_complete()) {
+                        sum += calibration.measured_to_ideal(Generation::Lh2, a.theta)[0];
+                    }
+                }
+            });
+            black_box(sum)
         })
     });
     group.finish();

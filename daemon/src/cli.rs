@@ -25,6 +25,10 @@ pub enum Command {
     Driver(cmd::driver::DriverArgs),
     /// Selector daemon: re-score candidates with the UGM per pen sample, publish previews, store commits.
     Select(cmd::select::SelectArgs),
+    /// Bring-up tool: print decoded deck frames and sweep angles (raw and corrected).
+    Decode(cmd::decode::DecodeArgs),
+    /// Write the byte stream of a simulated pen (LH1 or LH2, with optional faults).
+    Simulate(cmd::simulate::SimulateArgs),
     /// Print the previews of a running selector.
     Watch(cmd::watch::WatchArgs),
     /// Ask the running selector to store the current grasp; prints the taught grasp.
@@ -50,6 +54,8 @@ pub fn main() -> std::process::ExitCode {
         Command::Driver(args) => cmd::driver::run(&cli.prefix, args),
         Command::Select(args) => cmd::select::run(&cli.prefix, args),
         Command::Watch(args) => cmd::watch::run(&cli.prefix, args),
+        Command::Decode(args) => cmd::decode::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
         Command::Part(args) => cmd::part::run(args),

@@ -153,7 +153,7 @@ impl Lh1Decoder {
             return;
         };
         let d = t_ticks.saturating_sub(flash);
-        if sensor >= MAX_SENSORS || d < SLAVE_DELAY_TICKS * 5 / 4 || d >= CYCLE_TICKS {
+        if sensor >= MAX_SENSORS || !(SLAVE_DELAY_TICKS * 5 / 4..CYCLE_TICKS).contains(&d) {
             self.counters.stray_hits += 1;
             return;
         }

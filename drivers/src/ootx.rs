@@ -284,16 +284,15 @@ impl BaseStationInfo {
         ];
         let mut put = |o: usize, v: u16| out[o..o + 2].copy_from_slice(&v.to_le_bytes());
         put(0, self.firmware_word);
-        let s = &self.calibration.sweeps;
-        for k in 0..2 {
-            put(6 + 2 * k, f64_to_f16(s[k].phase));
-            put(10 + 2 * k, f64_to_f16(s[k].tilt));
-            put(16 + 2 * k, f64_to_f16(s[k].curve));
-            put(23 + 2 * k, f64_to_f16(s[k].gibphase));
-            put(27 + 2 * k, f64_to_f16(s[k].gibmag));
+        for (k, sweep) in self.calibration.sweeps.iter().enumerate() {
+            put(6 + 2 * k, f64_to_f16(sweep.phase));
+            put(10 + 2 * k, f64_to_f16(sweep.tilt));
+            put(16 + 2 * k, f64_to_f16(sweep.curve));
+            put(23 + 2 * k, f64_to_f16(sweep.gibphase));
+            put(27 + 2 * k, f64_to_f16(sweep.gibmag));
             if self.has_ogee {
-                put(33 + 2 * k, f64_to_f16(s[k].ogeephase));
-                put(37 + 2 * k, f64_to_f16(s[k].ogeemag));
+                put(33 + 2 * k, f64_to_f16(sweep.ogeephase));
+                put(37 + 2 * k, f64_to_f16(sweep.ogeemag));
             }
         }
         out[2..6].copy_from_slice(&self.id.to_le_bytes());

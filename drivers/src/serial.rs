@@ -146,10 +146,12 @@ fn send_chunk(tx: &Sender<SourceEvent>, chunk: ByteChunk, counters: &SourceCount
     }
 }
 
-/// Replays a recorded byte file as fast as the consumer takes it (blocking send: a file has
-/// no real-time source to fall behind).
+/// Replays a recorded byte file. Without `pace`, as fast as the consumer takes it
+/// (blocking send: a file has no real-time source to fall behind); with `pace`, at the pace
+/// the deck's own timestamps say the bytes were recorded.
 pub fn run_file_reader(
     path: &Path,
+    pace: bool,
     tx: &Sender<SourceEvent>,
     stop: &AtomicBool,
 ) -> std::io::Result<()> {
@@ -160,10 +162,20 @@ pub fn run_file_reader(
         len: 0,
         bytes: [0; CHUNK_LEN],
     };
+    // Pacing reads a frame at a time and sleeps until its deck time.
+    let read_len = if pace {
+        crate::uart::FRAME_LEN
+    } else {
+        CHUNK_LEN
+    };
+    let mut pacer = Pacer::default();
     while !stop.load(Ordering::Relaxed) {
-        let n = file.read(&mut chunk.bytes)?;
+        let n = file.read(&mut chunk.bytes[..read_len])?;
         if n == 0 {
             break;
+        }
+        if pace {
+            pacer.wait_for(&chunk.bytes[..n]);
         }
         chunk.len = n;
         chunk.t_receive_ns = monotonic_ns();
@@ -173,6 +185,30 @@ pub fn run_file_reader(
     }
     let _ = tx.send(SourceEvent::Ended);
     Ok(())
+}
+
+/// Sleeps so that bytes are released at the pace of the deck timestamps they carry.
+#[derive(Debug, Default)]
+struct Pacer {
+    decoder: crate::uart::UartDecoder,
+    unwrapper: crate::clock::TimestampUnwrapper,
+    start: Option<(u64, u64)>,
+}
+
+impl Pacer {
+    fn wait_for(&mut self, bytes: &[u8]) {
+        let mut last_ticks = None;
+        for frame in self.decoder.feed(bytes) {
+            last_ticks = Some(self.unwrapper.unwrap(frame.timestamp));
+        }
+        let Some(ticks) = last_ticks else { return };
+        let now = monotonic_ns();
+        let (t0_ticks, t0_host) = *self.start.get_or_insert((ticks, now));
+        let due = t0_host + crate::clock::ticks_to_ns(ticks.saturating_sub(t0_ticks));
+        if due > now {
+            std::thread::sleep(Duration::from_nanos(due - now));
+        }
+    }
 }
 
 /// A pseudo-terminal pair in raw mode: the master side is the "pen", the slave path is

@@ -248,7 +248,8 @@ impl PenSimulator {
         };
         let slow_bit = u8::from(self.stations[index].next_ootx_bit());
         let mut offsets = [[None; 2]; MAX_SENSORS];
-        for sensor in 0..self.config.profile.sensors_in_pen.len().min(MAX_SENSORS) {
+        let sensors = self.config.profile.sensors_in_pen.len().min(MAX_SENSORS);
+        for (sensor, slot) in offsets.iter_mut().enumerate().take(sensors) {
             let Some(p) = self.visible(index, sensor, tracker_from_pen) else {
                 continue;
             };
@@ -259,7 +260,7 @@ impl PenSimulator {
                 let noisy = theta + self.noise();
                 let offset = offset_of_plane_angle(noisy, period, plane).round();
                 if offset >= 1.0 && offset < period {
-                    offsets[sensor][plane] = Some(offset as u32);
+                    slot[plane] = Some(offset as u32);
                 }
             }
         }

@@ -49,9 +49,11 @@ pub struct PenTracker {
     file_calibration: [Option<StationCalibration>; CHANNELS],
     broadcast: [Option<StationCalibration>; CHANNELS],
     reported: u32,
-    /// LH1: latest (time, measured angle) per station, axis, sensor.
-    lh1_latest: [[[Option<(u64, f64)>; MAX_SENSORS]; 2]; 2],
+    lh1_latest: Lh1Latest,
 }
+
+/// LH1: latest (time in 24 MHz ticks, measured angle in rad) per station, axis and sensor.
+type Lh1Latest = [[[Option<(u64, f64)>; MAX_SENSORS]; 2]; 2];
 
 impl PenTracker {
     /// A tracker for `profile` in the volume of `stations`.

@@ -88,12 +88,10 @@ fn measured_angles_match_model(generation: Generation) {
                     .unwrap()
                     .measured(Generation::Lh2, [p.x, p.y, p.z])
                     .unwrap();
-                for k in 0..2 {
+                for (k, (got, want)) in angles.theta.iter().zip(model).enumerate() {
                     assert!(
-                        (angles.theta[k] - model[k]).abs() <= 0.51 * quantum,
-                        "θ{k}: {} vs {}",
-                        angles.theta[k],
-                        model[k]
+                        (got - want).abs() <= 0.51 * quantum,
+                        "θ{k}: {got} vs {want}"
                     );
                 }
                 checked += 1;

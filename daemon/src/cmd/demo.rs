@@ -57,10 +57,8 @@ pub fn demo_path(cell: &Cell, still: bool) -> HoverPath {
 pub fn play_pen(pty: &Pty, path: &HoverPath, rate: f64, seconds: f64, noise: f64) -> Result<u64> {
     let profile = PenProfile::lighthouse_deck();
     let mut sim = PenSimulator::new(SimConfig {
-        stations: StationSet::demo(),
-        profile: profile.clone(),
         angle_noise_rad: noise,
-        seed: 1,
+        ..SimConfig::clean(StationSet::demo(), profile.clone())
     });
     let period_ns = (1e9 / rate) as u64;
     let start_ns = monotonic_ns();
@@ -76,7 +74,7 @@ pub fn play_pen(pty: &Pty, path: &HoverPath, rate: f64, seconds: f64, noise: f64
         let t_ns = monotonic_ns();
         let t_s = (t_ns - start_ns) as f64 * 1e-9;
         bytes.clear();
-        sim.emit_turn(
+        sim.emit(
             t_ns,
             &path.tracker_from_pen(t_s, &profile.tip_in_pen),
             &mut bytes,
@@ -214,7 +212,15 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         &prefix,
         &["select", "--candidates", &store_arg, "--library", &library],
     )?;
-    let driver = Daemon::spawn("driver", &prefix, &["driver", "--serial", &serial])?;
+    let stations = dir.join("stations.yaml");
+    std::fs::write(&stations, StationSet::demo().to_yaml())
+        .with_context(|| format!("cannot write {}", stations.display()))?;
+    let stations = stations.to_string_lossy().into_owned();
+    let driver = Daemon::spawn(
+        "driver",
+        &prefix,
+        &["driver", "--serial", &serial, "--stations", &stations],
+    )?;
     wait_until_connected(&prefix, 2, 1)?;
 
     let path = demo_path(&Cell::demo(), args.still);

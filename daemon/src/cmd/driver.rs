@@ -3,7 +3,7 @@
 //! publishes one `PenSample` per completed sweep. Neither waits for a consumer.
 
 use crate::ipc::{self, Outbox};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use crossbeam_channel::RecvTimeoutError;
 use drivers::clock::monotonic_ns;
 use drivers::geometry::pose_to_parts;
@@ -29,13 +29,17 @@ pub struct DriverArgs {
     /// Raw byte file recorded from the deck, replayed as fast as possible.
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub input: Option<PathBuf>,
+    /// Replay --input at the pace of its deck timestamps instead of as fast as possible.
+    #[arg(long, requires = "input")]
+    pub pace: bool,
     /// Baud rate (8N1).
     #[arg(long, default_value_t = DECK_BAUD)]
     pub baud: u32,
     /// Pen profile: `lighthouse-deck`.
     #[arg(long, default_value = "lighthouse-deck")]
     pub pen: String,
-    /// Base stations: `demo` (the demo cell's two LH2 stations).
+    /// Base stations: a cfclient system configuration YAML, or `demo` (the demo cell's two
+    /// LH2 stations).
     #[arg(long, default_value = "demo")]
     pub stations: String,
 }
@@ -71,6 +75,14 @@ pub fn pen_sample(seq: u64, tracked: &TrackedSample) -> PenSample {
     }
 }
 
+/// The stations of `--stations`: `demo` or a cfclient YAML file.
+pub fn load_stations(arg: &str) -> Result<StationSet> {
+    if arg == "demo" {
+        return Ok(StationSet::demo());
+    }
+    Ok(StationSet::load(std::path::Path::new(arg))?)
+}
+
 /// Runs the driver until SIGINT/SIGTERM (or the end of an input file).
 pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
     let profile = PenProfile::builtin(&args.pen).with_context(|| {
@@ -79,13 +91,7 @@ pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
             args.pen
         )
     })?;
-    if args.stations != "demo" {
-        bail!(
-            "--stations {}: only the built-in `demo` layout is supported so far",
-            args.stations
-        );
-    }
-    let stations = StationSet::demo();
+    let stations = load_stations(&args.stations)?;
     let names = ServiceNames::new(prefix);
     let node = ipc::node("pinpoint-driver")?;
     let outbox = Outbox::<PenSample>::open(&node, &names.pen)?;
@@ -100,12 +106,13 @@ pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
             baud: args.baud,
         });
         let input = args.input.clone();
+        let pace = args.pace;
         std::thread::Builder::new()
             .name("pen-reader".into())
             .spawn(move || match (serial, input) {
                 (Some(settings), _) => run_serial_reader(&settings, &tx, &stop, &counters),
                 (None, Some(path)) => {
-                    if let Err(e) = run_file_reader(&path, &tx, &stop) {
+                    if let Err(e) = run_file_reader(&path, pace, &tx, &stop) {
                         tracing::error!("{}: {e}", path.display());
                     }
                 }
@@ -160,15 +167,15 @@ pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
     }
     stop.store(true, Ordering::Relaxed);
     let _ = reader.join();
-    let uart = tracker.uart_counters();
-    let sweeps = tracker.sweep_counters();
+    let decoded = tracker.counters();
+    let (uart, sweeps) = (decoded.uart, decoded.lh2);
     tracing::info!(
         "driver done: {seq} samples, {} frames, {} sync frames, {} bytes dropped, {} resyncs, {} sweeps, {} chunks dropped",
         uart.frames,
         uart.sync_frames,
         uart.bytes_dropped,
         uart.resyncs,
-        sweeps.sweeps,
+        sweeps.sweeps + decoded.lh1.sweeps,
         counters.chunks_dropped.load(Ordering::Relaxed)
     );
     Ok(())

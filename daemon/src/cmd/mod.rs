@@ -1,9 +1,11 @@
 //! One module per subcommand.
 
 pub mod commit;
+pub mod decode;
 pub mod demo;
 pub mod driver;
 pub mod part;
 pub mod precompute;
 pub mod select;
+pub mod simulate;
 pub mod watch;

@@ -1,0 +1,309 @@
+//! `pinpoint decode`: the hardware bring-up tool. Prints the decoded deck frames and, per
+//! station, sensor and sweep, the measured and calibration-corrected angles; ends with the
+//! counters.
+
+use anyhow::{Context, Result};
+use crossbeam_channel::RecvTimeoutError;
+use drivers::calibration::{Generation, StationCalibration};
+use drivers::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
+use drivers::lh2::{CHANNELS, MAX_SENSORS};
+use drivers::ootx::calibrations_differ;
+use drivers::serial::{
+    run_file_reader, run_serial_reader, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
+};
+use drivers::stations::StationSet;
+use serde_json::json;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Arguments of `pinpoint decode`.
+#[derive(Debug, clap::Args)]
+pub struct DecodeArgs {
+    /// Serial device of the deck (read until Ctrl-C).
+    #[arg(long, conflicts_with = "input", required_unless_present = "input")]
+    pub serial: Option<PathBuf>,
+    /// Raw byte file recorded from the deck (read to its end).
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub input: Option<PathBuf>,
+    /// Baud rate (8N1).
+    #[arg(long, default_value_t = DECK_BAUD)]
+    pub baud: u32,
+    /// cfclient system configuration whose calibration corrects the angles (otherwise the
+    /// stations' OOTX broadcast is used once received).
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub stations: Option<PathBuf>,
+    /// One JSON object per sensor sweep.
+    #[arg(long)]
+    pub json: bool,
+}
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_interrupt(_: nix::libc::c_int) {
+    INTERRUPTED.store(true, Ordering::Relaxed);
+}
+
+fn install_interrupt_handler() {
+    use nix::sys::signal::{sigaction, SaFlags, SigAction, SigHandler, SigSet, Signal};
+    let action = SigAction::new(
+        SigHandler::Handler(on_interrupt),
+        SaFlags::empty(),
+        SigSet::empty(),
+    );
+    for signal in [Signal::SIGINT, Signal::SIGTERM] {
+        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+        let _ = unsafe { sigaction(signal, &action) };
+    }
+}
+
+/// Decoding state beyond the stream decoder: calibrations and the latest LH1 angles.
+struct Printer {
+    json: bool,
+    file: [Option<StationCalibration>; CHANNELS],
+    broadcast: [Option<StationCalibration>; CHANNELS],
+    /// LH1: latest measured angle per station, axis, sensor.
+    lh1_latest: [[[Option<f64>; MAX_SENSORS]; 2]; 2],
+    out: std::io::BufWriter<std::io::Stdout>,
+}
+
+impl Printer {
+    fn calibration(&self, station: u8) -> Option<StationCalibration> {
+        let i = station as usize;
+        self.file
+            .get(i)
+            .copied()
+            .flatten()
+            .or(self.broadcast.get(i).copied().flatten())
+    }
+
+    fn sweep_line(
+        &mut self,
+        t_ticks: u64,
+        station: u8,
+        sensor: usize,
+        sweep: usize,
+        angle: f64,
+        corrected: Option<f64>,
+    ) -> std::io::Result<()> {
+        let t_s = t_ticks as f64 / 24e6;
+        if self.json {
+            writeln!(
+                self.out,
+                "{}",
+                json!({"t_s": t_s, "station": station, "sensor": sensor, "sweep": sweep, "angle": angle, "corrected": corrected})
+            )
+        } else {
+            let corrected = corrected.map_or("-".to_string(), |c| format!("{c:+.6}"));
+            writeln!(self.out, "  t {t_s:10.6} s  station {station:2}  sensor {sensor}  sweep {sweep}: angle {angle:+.6} rad  corrected {corrected} rad")
+        }
+    }
+
+    fn event(&mut self, event: DecodedEvent) -> std::io::Result<()> {
+        match event {
+            DecodedEvent::Frame(f, t_ticks) => {
+                if !self.json {
+                    let kind = f.channel().map_or("LH1".to_string(), |c| {
+                        format!("ch {c:2} slow {}", f.slow_bit())
+                    });
+                    writeln!(
+                        self.out,
+                        "frame sensor {} {kind} width {:#06x} offset {:6} beam {:#07x} ts {:#08x} (t {:.6} s)",
+                        f.sensor,
+                        f.width,
+                        f.offset,
+                        f.beam_word,
+                        f.timestamp,
+                        t_ticks as f64 / 24e6
+                    )?;
+                }
+            }
+            DecodedEvent::Lh2(turn) => {
+                let station = turn.channel - 1;
+                let calibration = self.calibration(station);
+                for (sensor, a) in turn.sensors.iter().enumerate() {
+                    let corrected = (a.is_complete()).then(|| {
+                        calibration
+                            .map_or(a.theta, |c| c.measured_to_ideal(Generation::Lh2, a.theta))
+                    });
+                    for sweep in 0..2 {
+                        if a.has[sweep] {
+                            self.sweep_line(
+                                turn.t_last_ticks,
+                                station,
+                                sensor,
+                                sweep,
+                                a.theta[sweep],
+                                corrected.map(|c| c[sweep]),
+                            )?;
+                        }
+                    }
+                }
+            }
+            DecodedEvent::Lh1(s) => {
+                let calibration = self.calibration(s.station);
+                for (sensor, angle) in s.angles.iter().enumerate() {
+                    let Some(angle) = *angle else { continue };
+                    let (st, axis) = (s.station as usize % 2, s.axis as usize % 2);
+                    self.lh1_latest[st][axis][sensor] = Some(angle);
+                    let other = self.lh1_latest[st][1 - axis][sensor];
+                    let corrected = other.map(|o| {
+                        let measured = if axis == 0 { [angle, o] } else { [o, angle] };
+                        calibration
+                            .map_or(measured, |c| c.measured_to_ideal(Generation::Lh1, measured))
+                            [axis]
+                    });
+                    self.sweep_line(s.t_last_ticks, s.station, sensor, axis, angle, corrected)?;
+                }
+            }
+            DecodedEvent::Ootx { station, result } => match result {
+                Ok(info) => {
+                    if let Some(slot) = self.broadcast.get_mut(station as usize) {
+                        *slot = Some(info.calibration);
+                    }
+                    let differs = self
+                        .file
+                        .get(station as usize)
+                        .copied()
+                        .flatten()
+                        .map(|f| calibrations_differ(&f, &info.calibration));
+                    if differs == Some(true) {
+                        eprintln!("station {station}: broadcast calibration (uid {:#010x}) DIFFERS from the stations file", info.id);
+                    }
+                    if !self.json {
+                        writeln!(
+                            self.out,
+                            "station {station}: OOTX calibration received, uid {:#010x}{}",
+                            info.id,
+                            if differs == Some(true) {
+                                " (differs from the file)"
+                            } else {
+                                ""
+                            }
+                        )?;
+                    }
+                }
+                Err(e) => {
+                    if !self.json {
+                        writeln!(self.out, "station {station}: OOTX frame rejected: {e}")?;
+                    }
+                }
+            },
+        }
+        Ok(())
+    }
+
+    fn finish(
+        &mut self,
+        counters: &DecoderCounters,
+        source: &SourceCounters,
+    ) -> std::io::Result<()> {
+        let stations: Vec<_> = (0..CHANNELS)
+            .filter_map(|i| {
+                let b = self.broadcast[i]?;
+                Some(json!({"station": i, "uid": b.uid, "differs_from_file": self.file[i].is_some_and(|f| calibrations_differ(&f, &b))}))
+            })
+            .collect();
+        let c = counters;
+        let summary = json!({"counters": {
+            "bytes": c.uart.bytes_in,
+            "frames": c.uart.frames,
+            "sync_frames": c.uart.sync_frames,
+            "bytes_dropped": c.uart.bytes_dropped,
+            "resyncs": c.uart.resyncs,
+            "lh2_turns": c.lh2.sweeps,
+            "lh2_frames_bad_beam": c.lh2.frames_bad_beam,
+            "lh2_offsets_from_beam": c.lh2.offsets_from_beam,
+            "lh2_frames_without_offset": c.lh2.frames_without_offset,
+            "lh1_syncs": c.lh1.syncs,
+            "lh1_sweeps": c.lh1.sweeps,
+            "ootx_frames": c.ootx_frames,
+            "ootx_errors": c.ootx_errors,
+            "chunks_dropped": source.chunks_dropped.load(Ordering::Relaxed),
+        }, "stations": stations});
+        if self.json {
+            writeln!(self.out, "{summary}")?;
+        } else {
+            writeln!(self.out, "counters: {summary}")?;
+        }
+        self.out.flush()
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(args: DecodeArgs) -> Result<()> {
+    let mut file = [None; CHANNELS];
+    let mut channels = Vec::new();
+    if let Some(path) = &args.stations {
+        let set = StationSet::load(path)?;
+        for s in &set.stations {
+            if let Some(slot) = file.get_mut(s.id as usize) {
+                *slot = s.calibration;
+            }
+            channels.push(s.channel());
+        }
+    }
+    install_interrupt_handler();
+    let (tx, rx) = crossbeam_channel::bounded::<SourceEvent>(256);
+    let stop = Arc::new(AtomicBool::new(false));
+    let source = Arc::new(SourceCounters::default());
+    let reader = {
+        let (stop, source) = (stop.clone(), source.clone());
+        let serial = args.serial.clone().map(|path| SerialSettings {
+            path,
+            baud: args.baud,
+        });
+        let input = args.input.clone();
+        std::thread::Builder::new()
+            .name("deck-reader".into())
+            .spawn(move || match (serial, input) {
+                (Some(settings), _) => run_serial_reader(&settings, &tx, &stop, &source),
+                (None, Some(path)) => {
+                    if let Err(e) = run_file_reader(&path, false, &tx, &stop) {
+                        eprintln!("pinpoint: error: {}: {e}", path.display());
+                    }
+                }
+                (None, None) => {}
+            })?
+    };
+    let mut decoder = LighthouseDecoder::new(0b1111, &channels);
+    let mut printer = Printer {
+        json: args.json,
+        file,
+        broadcast: [None; CHANNELS],
+        lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
+        out: std::io::BufWriter::new(std::io::stdout()),
+    };
+    let mut failure = None;
+    loop {
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(SourceEvent::Bytes(chunk)) => decoder.feed(chunk.as_slice(), |event| {
+                if failure.is_none() {
+                    failure = printer.event(event).err();
+                }
+            }),
+            Ok(SourceEvent::Connected)
+            | Ok(SourceEvent::Disconnected)
+            | Err(RecvTimeoutError::Timeout) => {}
+            Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => break,
+        }
+        if failure.is_some() || INTERRUPTED.load(Ordering::Relaxed) {
+            break;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let _ = reader.join();
+    if let Some(e) = failure {
+        // A closed pipe (`| head`) is a normal way to stop reading.
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            return Err(e).context("cannot write to stdout");
+        }
+        return Ok(());
+    }
+    printer
+        .finish(&decoder.counters(), &source)
+        .context("cannot write to stdout")?;
+    Ok(())
+}

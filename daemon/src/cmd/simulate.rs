@@ -1,0 +1,102 @@
+//! `pinpoint simulate`: writes the byte stream a simulated pen's deck would send, for
+//! bring-up, tests and replays (`pinpoint decode --input`, `pinpoint driver --input`).
+
+use crate::cell::Cell;
+use crate::cmd::demo::demo_path;
+use anyhow::{Context, Result};
+use drivers::calibration::Generation;
+use drivers::pen::PenProfile;
+use drivers::sim::{Faults, PenSimulator, SimConfig};
+use drivers::stations::StationSet;
+use std::path::PathBuf;
+
+/// Arguments of `pinpoint simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Output byte file.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the stations used (cfclient YAML) here.
+    #[arg(long)]
+    pub stations_out: Option<PathBuf>,
+    /// Simulated duration (s).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// LH2 rotor turns per second (LH1 always runs at its 120 cycles per second).
+    #[arg(long, default_value_t = 120.0)]
+    pub rate: f64,
+    /// Base-station generation: lh1 or lh2.
+    #[arg(long, default_value = "lh2")]
+    pub generation: String,
+    /// Standard deviation of the angle noise (rad).
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// Probability that a sensor is occluded for one turn.
+    #[arg(long, default_value_t = 0.0)]
+    pub occlusion: f64,
+    /// Probability that a byte is dropped.
+    #[arg(long, default_value_t = 0.0)]
+    pub drop_bytes: f64,
+    /// Probability that a byte has a bit flipped.
+    #[arg(long, default_value_t = 0.0)]
+    pub flip_bytes: f64,
+    /// Noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// Runs the subcommand.
+pub fn run(args: SimulateArgs) -> Result<()> {
+    let mut stations = StationSet::demo();
+    stations.generation = match args.generation.as_str() {
+        "lh1" => Generation::Lh1,
+        "lh2" => Generation::Lh2,
+        other => anyhow::bail!("--generation {other}: expected lh1 or lh2"),
+    };
+    let rate = if stations.generation == Generation::Lh1 {
+        120.0
+    } else {
+        args.rate
+    };
+    let profile = PenProfile::lighthouse_deck();
+    let config = SimConfig {
+        angle_noise_rad: args.noise,
+        occlusion: args.occlusion,
+        faults: Faults {
+            drop_byte: args.drop_bytes,
+            flip_byte: args.flip_bytes,
+        },
+        seed: args.seed,
+        ..SimConfig::clean(stations.clone(), profile.clone())
+    };
+    let mut sim = PenSimulator::new(config);
+    let path = demo_path(&Cell::demo(), false);
+    let period_ns = 1e9 / rate;
+    let count = (args.seconds * rate) as u64;
+    let mut bytes = Vec::new();
+    for i in 0..count {
+        let t_ns = 100_000_000 + (i as f64 * period_ns) as u64;
+        let t_s = i as f64 / rate;
+        sim.emit(
+            t_ns,
+            &path.tracker_from_pen(t_s, &profile.tip_in_pen),
+            &mut bytes,
+        );
+    }
+    std::fs::write(&args.out, &bytes)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    if let Some(path) = &args.stations_out {
+        std::fs::write(path, stations.to_yaml())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let c = sim.counters();
+    eprintln!(
+        "wrote {}: {} bytes, {} frames, {count} sweeps; faults: {} bytes dropped, {} bits flipped",
+        args.out.display(),
+        c.bytes,
+        c.frames,
+        c.dropped_bytes,
+        c.flipped_bytes
+    );
+    Ok(())
+}

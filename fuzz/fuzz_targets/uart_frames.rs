@@ -1,0 +1,25 @@
+//! Any bytes, any chunking: the deck decoder and the LH1/LH2/OOTX stages never panic, every
+//! byte is accounted for, and no frame with bad padding is delivered.
+#![no_main]
+
+use drivers::decoder::{DecodedEvent, LighthouseDecoder};
+use drivers::uart::{UartDecoder, FRAME_LEN};
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let split = data.first().map_or(1, |&b| usize::from(b).max(1));
+    let mut uart = UartDecoder::new();
+    for chunk in data.chunks(split) {
+        for frame in uart.feed(chunk) {
+            assert!(frame.offset < 1 << 17 && frame.beam_word < 1 << 17);
+        }
+    }
+    let c = uart.counters();
+    assert_eq!(c.bytes_in, FRAME_LEN as u64 * (c.frames + c.sync_frames) + c.bytes_dropped + uart.pending_bytes() as u64);
+    let mut decoder = LighthouseDecoder::new(0b1111, &[1]);
+    decoder.feed(data, |event| {
+        if let DecodedEvent::Lh2(turn) = event {
+            assert!((1..=16).contains(&turn.channel));
+        }
+    });
+});
