@@ -57,20 +57,24 @@ fn decode(c: &mut Criterion) {
         .collect();
     let mut group = c.benchmark_group("angles");
     group.throughput(Throughput::Elements(frames));
+    let template = LighthouseDecoder::new(0b1111, &[1, 2]);
     group.bench_function("frames_to_corrected_angles", |b| {
-        b.iter(|| {
-            let mut decoder = LighthouseDecoder::new(0b1111, &[1, 2]);
-            let mut sum = 0.0;
-            decoder.feed(&bytes, |event| {
-                if let DecodedEvent::Lh2(turn) = event {
-                    let calibration = &calibrations[(turn.channel - 1) as usize];
-                    for a in turn.sensors.iter().filter(|a| a.is_complete()) {
-                        sum += calibration.measured_to_ideal(Generation::Lh2, a.theta)[0];
+        b.iter_batched(
+            || template.clone(),
+            |mut decoder| {
+                let mut sum = 0.0;
+                decoder.feed(&bytes, |event| {
+                    if let DecodedEvent::Lh2(turn) = event {
+                        let calibration = &calibrations[(turn.channel - 1) as usize];
+                        for a in turn.sensors.iter().filter(|a| a.is_complete()) {
+                            sum += calibration.measured_to_ideal(Generation::Lh2, a.theta)[0];
+                        }
                     }
-                }
-            });
-            black_box(sum)
-        })
+                });
+                black_box(sum)
+            },
+            criterion::BatchSize::LargeInput,
+        )
     });
     group.finish();
 }

@@ -136,14 +136,14 @@ impl StationCalibration {
     }
 
     /// Corrected (ideal) angles from measured ones, by fixed-point iteration on the model
-    /// (as the Crazyflie does, iterated to 1e-12 rad or 20 steps).
+    /// (as the Crazyflie does, iterated to 1e-10 rad, 2·10⁻⁶ of the LH2 timing quantum, or 20 steps).
     pub fn measured_to_ideal(&self, generation: Generation, measured: [f64; 2]) -> [f64; 2] {
         let mut estimate = measured;
         for _ in 0..20 {
             let predicted = self.ideal_to_measured(generation, estimate);
             let delta = [measured[0] - predicted[0], measured[1] - predicted[1]];
             estimate = [estimate[0] + delta[0], estimate[1] + delta[1]];
-            if delta[0].abs() < 1e-12 && delta[1].abs() < 1e-12 {
+            if delta[0].abs() < 1e-10 && delta[1].abs() < 1e-10 {
                 break;
             }
         }

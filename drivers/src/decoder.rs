@@ -56,7 +56,9 @@ pub struct LighthouseDecoder {
 
 impl LighthouseDecoder {
     /// A decoder for a pen whose sensors are the bits of `expected_sensors`; builds the
-    /// LFSR tables of `lh2_channels` now.
+    /// LFSR tables of `lh2_channels` now, and never allocates afterwards (frames of other
+    /// channels are used without beam-word checks). With no channels it builds tables on
+    /// first use, as a bring-up tool may.
     pub fn new(expected_sensors: u32, lh2_channels: &[u8]) -> Self {
         let mut lh2 = SweepAssembler::new(expected_sensors);
         for &channel in lh2_channels {

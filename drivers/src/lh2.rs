@@ -187,12 +187,14 @@ impl SweepAssembler {
         self.counters
     }
 
-    /// Builds the LFSR tables of `channel` now (1 MB per slow bit) so that the first
-    /// frames of that station do not allocate on the hot path.
+    /// Builds the LFSR tables of `channel` now (1 MB per slow bit) and stops building
+    /// tables on demand: frames of channels never prepared are then used without beam-word
+    /// checks or recovery, and nothing allocates on the hot path.
     pub fn prepare_channel(&mut self, channel: u8) {
         for slow_bit in 0..2 {
-            self.lfsr.table(channel, slow_bit);
+            self.lfsr.build(channel, slow_bit);
         }
+        self.lfsr.fixed = true;
     }
 
     /// Adds one frame with its unwrapped 24 MHz timestamp; returns a turn when one ends.
@@ -210,7 +212,7 @@ impl SweepAssembler {
         }
         let table = self.lfsr.table(channel, frame.slow_bit());
         if frame.offset != 0
-            && table.and_then(|t| t.state_after(frame.offset)) != Some(frame.beam_word)
+            && table.is_some_and(|t| t.state_after(frame.offset) != Some(frame.beam_word))
         {
             self.counters.frames_bad_beam += 1;
             return delivered;
@@ -275,17 +277,34 @@ impl SweepAssembler {
 #[derive(Debug, Clone, Default)]
 struct LfsrBank {
     tables: Vec<Option<LfsrTable>>,
+    /// Build missing tables on first use (bring-up tools); off on hot paths, where a
+    /// corrupted stream naming random channels must not allocate.
+    fixed: bool,
 }
 
 impl LfsrBank {
-    fn table(&mut self, channel: u8, slow_bit: u8) -> Option<&LfsrTable> {
-        let poly = polynomial(channel, slow_bit)?;
-        let period = period_6mhz(channel)?;
+    fn build(&mut self, channel: u8, slow_bit: u8) {
+        let (Some(poly), Some(period)) = (polynomial(channel, slow_bit), period_6mhz(channel))
+        else {
+            return;
+        };
         if self.tables.is_empty() {
             self.tables = vec![None; 2 * CHANNELS];
         }
         let slot = &mut self.tables[2 * (channel as usize - 1) + slow_bit as usize];
-        Some(slot.get_or_insert_with(|| LfsrTable::new(poly, period.ceil() as u32)))
+        if slot.is_none() {
+            *slot = Some(LfsrTable::new(poly, period.ceil() as u32));
+        }
+    }
+
+    fn table(&mut self, channel: u8, slow_bit: u8) -> Option<&LfsrTable> {
+        polynomial(channel, slow_bit)?;
+        if !self.fixed {
+            self.build(channel, slow_bit);
+        }
+        self.tables
+            .get(2 * (channel as usize - 1) + slow_bit as usize)?
+            .as_ref()
     }
 }
 
