@@ -174,3 +174,59 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
     assert!(last["counters"]["resyncs"].as_u64().unwrap() > 0, "{last}");
     assert!(last["counters"]["bytes_dropped"].as_u64().unwrap() > 0);
 }
+
+#[test]
+fn selector_refuses_a_store_of_another_part() {
+    let dir = temp_dir("cli-cell");
+    let store = common::bundled_store(&dir);
+    let mut cell = pinpoint::cell::Cell::demo();
+    cell.object_id = 2;
+    let cell_path = dir.join("cell.toml");
+    std::fs::write(&cell_path, cell.to_toml()).unwrap();
+    let out = pinpoint(&[
+        "--prefix",
+        "pinpoint-test-refuse-id",
+        "select",
+        "--candidates",
+        store.to_str().unwrap(),
+        "--cell",
+        cell_path.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("part 1") && stderr.contains("part 2"),
+        "{stderr}"
+    );
+    cell.object_id = 1;
+    cell.mesh_hash = Some(0x1234);
+    std::fs::write(&cell_path, cell.to_toml()).unwrap();
+    let out = pinpoint(&[
+        "--prefix",
+        "pinpoint-test-refuse-mesh",
+        "select",
+        "--candidates",
+        store.to_str().unwrap(),
+        "--cell",
+        cell_path.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("mesh"), "{stderr}");
+    std::fs::write(
+        &cell_path,
+        cell.to_toml()
+            .replace("epsilon_m = 0.05", "epsilon_m = 0.0"),
+    )
+    .unwrap();
+    let out = pinpoint(&[
+        "select",
+        "--candidates",
+        store.to_str().unwrap(),
+        "--cell",
+        cell_path.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("cell.toml") && stderr.contains("epsilon_m"),
+        "{stderr}"
+    );
+}

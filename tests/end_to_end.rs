@@ -135,6 +135,27 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
         last.best.position_in_object
     );
     assert_eq!(stored.grasps[0].guess_in_object, last.tip_in_object);
+
+    // The library lists and exports what was taught, in the object frame.
+    let list = std::process::Command::new(common::exe())
+        .args(["grasps", "list", library.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&list.stdout);
+    assert!(
+        list.status.success() && text.contains("1 taught grasps") && text.contains("suction"),
+        "{text}"
+    );
+    let export = std::process::Command::new(common::exe())
+        .args(["grasps", "export", library.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&export.stdout).unwrap();
+    assert_eq!(doc["frame"], "object");
+    assert_eq!(
+        doc["grasps"][0]["position_m"],
+        serde_json::json!(last.best.position_in_object)
+    );
     drop(pty);
     assert!(driver.terminate(), "driver exits cleanly on SIGTERM");
 }

@@ -1,30 +1,152 @@
-//! The work cell: fixed frames between tracker, robot and camera, and the selector's knobs.
+//! The work cell: fixed frames between tracker, robot and camera, and the selector's knobs,
+//! read from a TOML cell file.
 //!
 //! The chain (DESIGN §2): `object_from_tracker = object_from_camera · camera_from_robot ·
 //! robot_from_tracker`; a grasp goes to the robot as `robot_from_camera · camera_from_object`.
+//!
+//! ```toml
+//! object_id = 1                    # the candidate store must carry the same
+//! mesh_hash = "9f2c…"              # optional: refuse stores of another mesh (16 hex digits)
+//! epsilon_m = 0.05                 # radius of the largest graspable size (m)
+//! gripper = "suction"              # suction | parallel-jaw | both
+//! alternatives = 4                 # alternatives published besides the best (0..=4)
+//! [robot_from_tracker]             # each pose: translation (m) and quaternion [x, y, z, w]
+//! translation = [0.55, 0.0, 0.0]
+//! quaternion = [0.0, 0.0, 1.0, 0.0]
+//! [robot_from_camera]
+//! …
+//! [default_camera_from_object]     # used until a pose detector publishes ObjectPose
+//! …
+//! [camera]                         # work-cell camera intrinsics (px)
+//! fx = 552.5
+//! fy = 552.5
+//! cx = 255.5
+//! cy = 191.75
+//! width = 516
+//! height = 386
+//! ```
 
-use drivers::geometry::Pose;
+use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
 use grasp::ugm::DEFAULT_EPSILON_M;
+use grasp::views::Intrinsics;
 use nalgebra::{Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use shm_types::MAX_ALTERNATIVES;
+use std::path::Path;
 
-/// Gripper code bits for `gripper_mask`: bit 1 suction, bit 2 parallel jaw.
+/// Gripper code bits for `gripper_mask`: bit 1 suction.
 pub const GRIPPER_MASK_SUCTION: u32 = 1 << 1;
+/// Gripper code bits for `gripper_mask`: bit 2 parallel jaw.
+pub const GRIPPER_MASK_PARALLEL_JAW: u32 = 1 << 2;
 
 /// A work cell.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cell {
     /// Part identifier the candidate store must carry.
     pub object_id: u32,
+    /// Mesh hash the candidate store must carry, when the cell names one.
+    pub mesh_hash: Option<u64>,
     /// Tracker (lighthouse world) frame in the robot base frame.
     pub robot_from_tracker: Pose,
     /// Work-cell camera in the robot base frame.
     pub robot_from_camera: Pose,
     /// Part in the camera frame until an `ObjectPose` arrives.
     pub default_camera_from_object: Pose,
+    /// Work-cell camera intrinsics (px).
+    pub camera: Intrinsics,
     /// ε (m): radius of the largest graspable size.
     pub epsilon_m: f64,
     /// Allowed grippers (bit g for gripper code g).
     pub gripper_mask: u32,
+    /// Alternatives published besides the best grasp (≤ `MAX_ALTERNATIVES`).
+    pub alternatives: usize,
+}
+
+/// Errors reading a cell file; each names the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum CellError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// File path.
+        path: String,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// TOML syntax, a missing field or a wrong type.
+    #[error("{path}: {message}")]
+    Syntax {
+        /// File path.
+        path: String,
+        /// The parser's message (line, column and key).
+        message: String,
+    },
+    /// A value that parses but makes no sense.
+    #[error("{path}: field `{field}`: {message}")]
+    Invalid {
+        /// File path.
+        path: String,
+        /// Field name.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseEntry {
+    translation: [f64; 3],
+    quaternion: [f64; 4],
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraEntry {
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    width: u32,
+    height: u32,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CellFile {
+    object_id: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    mesh_hash: Option<String>,
+    #[serde(default = "default_epsilon")]
+    epsilon_m: f64,
+    #[serde(default = "default_gripper")]
+    gripper: String,
+    #[serde(default = "default_alternatives")]
+    alternatives: usize,
+    robot_from_tracker: PoseEntry,
+    robot_from_camera: PoseEntry,
+    default_camera_from_object: PoseEntry,
+    camera: CameraEntry,
+}
+
+fn default_epsilon() -> f64 {
+    DEFAULT_EPSILON_M
+}
+
+fn default_gripper() -> String {
+    "suction".into()
+}
+
+fn default_alternatives() -> usize {
+    MAX_ALTERNATIVES
+}
+
+fn pose_entry(pose: &Pose) -> PoseEntry {
+    let (translation, quaternion) = pose_to_parts(pose);
+    PoseEntry {
+        translation,
+        quaternion,
+    }
 }
 
 impl Cell {
@@ -49,17 +171,175 @@ impl Cell {
         let robot_from_tracker = tracker_from_robot.inverse();
         Self {
             object_id: 1,
+            mesh_hash: None,
             robot_from_tracker,
             robot_from_camera: robot_from_tracker * tracker_from_camera,
             default_camera_from_object: tracker_from_camera.inverse() * tracker_from_object,
+            camera: Intrinsics::PHOXI,
             epsilon_m: DEFAULT_EPSILON_M,
             gripper_mask: GRIPPER_MASK_SUCTION,
+            alternatives: MAX_ALTERNATIVES,
         }
     }
 
     /// `tracker_from_object` for a given `camera_from_object`.
     pub fn tracker_from_object(&self, camera_from_object: &Pose) -> Pose {
         self.robot_from_tracker.inverse() * self.robot_from_camera * camera_from_object
+    }
+
+    /// Reads and validates a cell file.
+    pub fn load(path: &Path) -> Result<Self, CellError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| CellError::Io {
+            path: name.clone(),
+            source,
+        })?;
+        Self::parse(&text, &name)
+    }
+
+    /// Parses and validates cell TOML; `name` is used in error messages.
+    pub fn parse(text: &str, name: &str) -> Result<Self, CellError> {
+        let file: CellFile = toml::from_str(text).map_err(|e| CellError::Syntax {
+            path: name.to_string(),
+            message: e.to_string().trim_end().replace('\n', " "),
+        })?;
+        let invalid = |field: &str, message: String| CellError::Invalid {
+            path: name.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let pose = |field: &str, entry: &PoseEntry| -> Result<Pose, CellError> {
+            if entry
+                .translation
+                .iter()
+                .chain(&entry.quaternion)
+                .any(|v| !v.is_finite())
+            {
+                return Err(invalid(
+                    field,
+                    "translation and quaternion must be finite numbers".into(),
+                ));
+            }
+            let norm = entry.quaternion.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if (norm - 1.0).abs() > 1e-6 {
+                return Err(invalid(
+                    &format!("{field}.quaternion"),
+                    format!("has norm {norm}; it must be a unit quaternion [x, y, z, w]"),
+                ));
+            }
+            Ok(pose_from_parts(entry.translation, entry.quaternion))
+        };
+        if !(file.epsilon_m.is_finite() && file.epsilon_m > 0.0 && file.epsilon_m <= 1.0) {
+            return Err(invalid(
+                "epsilon_m",
+                format!("is {}; it must lie in (0, 1] m", file.epsilon_m),
+            ));
+        }
+        let gripper_mask = match file.gripper.as_str() {
+            "suction" => GRIPPER_MASK_SUCTION,
+            "parallel-jaw" => GRIPPER_MASK_PARALLEL_JAW,
+            "both" => GRIPPER_MASK_SUCTION | GRIPPER_MASK_PARALLEL_JAW,
+            other => {
+                return Err(invalid(
+                    "gripper",
+                    format!("is `{other}`; expected suction, parallel-jaw or both"),
+                ))
+            }
+        };
+        if file.alternatives > MAX_ALTERNATIVES {
+            return Err(invalid(
+                "alternatives",
+                format!("is {}; at most {MAX_ALTERNATIVES}", file.alternatives),
+            ));
+        }
+        let mesh_hash = match &file.mesh_hash {
+            None => None,
+            Some(hex) => Some(u64::from_str_radix(hex, 16).map_err(|_| {
+                invalid("mesh_hash", format!("`{hex}` is not 16 hexadecimal digits"))
+            })?),
+        };
+        let c = &file.camera;
+        let camera = Intrinsics {
+            fx: c.fx,
+            fy: c.fy,
+            cx: c.cx,
+            cy: c.cy,
+            width: c.width,
+            height: c.height,
+        };
+        if ![c.fx, c.fy, c.cx, c.cy].iter().all(|v| v.is_finite())
+            || c.fx <= 0.0
+            || c.fy <= 0.0
+            || c.width == 0
+            || c.height == 0
+        {
+            return Err(invalid(
+                "camera",
+                "fx, fy must be positive, cx, cy finite, width and height non-zero".into(),
+            ));
+        }
+        Ok(Self {
+            object_id: file.object_id,
+            mesh_hash,
+            robot_from_tracker: pose("robot_from_tracker", &file.robot_from_tracker)?,
+            robot_from_camera: pose("robot_from_camera", &file.robot_from_camera)?,
+            default_camera_from_object: pose(
+                "default_camera_from_object",
+                &file.default_camera_from_object,
+            )?,
+            camera,
+            epsilon_m: file.epsilon_m,
+            gripper_mask,
+            alternatives: file.alternatives,
+        })
+    }
+
+    /// The cell as TOML.
+    pub fn to_toml(&self) -> String {
+        let gripper = match self.gripper_mask {
+            GRIPPER_MASK_PARALLEL_JAW => "parallel-jaw",
+            m if m == GRIPPER_MASK_SUCTION | GRIPPER_MASK_PARALLEL_JAW => "both",
+            _ => "suction",
+        };
+        let k = &self.camera;
+        let file = CellFile {
+            object_id: self.object_id,
+            mesh_hash: self.mesh_hash.map(|h| format!("{h:016x}")),
+            epsilon_m: self.epsilon_m,
+            gripper: gripper.into(),
+            alternatives: self.alternatives,
+            robot_from_tracker: pose_entry(&self.robot_from_tracker),
+            robot_from_camera: pose_entry(&self.robot_from_camera),
+            default_camera_from_object: pose_entry(&self.default_camera_from_object),
+            camera: CameraEntry {
+                fx: k.fx,
+                fy: k.fy,
+                cx: k.cx,
+                cy: k.cy,
+                width: k.width,
+                height: k.height,
+            },
+        };
+        format!(
+            "# Pinpoint work cell (see daemon/src/cell.rs for every field)\n{}",
+            toml::to_string(&file).unwrap_or_default()
+        )
+    }
+
+    /// Checks that a candidate store belongs to this cell's part (id, and mesh when named).
+    pub fn check_store(&self, store_object_id: u32, store_mesh_hash: u64) -> Result<(), String> {
+        if store_object_id != self.object_id {
+            return Err(format!(
+                "the candidates are of part {store_object_id}, but the cell holds part {}",
+                self.object_id
+            ));
+        }
+        if let Some(hash) = self.mesh_hash {
+            if hash != store_mesh_hash {
+                return Err(format!("the candidates were computed from mesh {store_mesh_hash:016x}, but the cell's part has mesh {hash:016x}; re-run `pinpoint precompute` on the right mesh"));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -77,5 +357,69 @@ mod tests {
         // The robot sees the part 0.55 m in front of it.
         let p = cell.robot_from_camera * cell.default_camera_from_object * Point3::origin();
         assert!((p - Point3::new(0.55, 0.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn toml_round_trips() {
+        let mut cell = Cell::demo();
+        cell.mesh_hash = Some(0xfeed_beef_0000_1234);
+        cell.alternatives = 2;
+        let back = Cell::parse(&cell.to_toml(), "cell.toml").unwrap();
+        assert_eq!(back.object_id, cell.object_id);
+        assert_eq!(back.mesh_hash, cell.mesh_hash);
+        assert_eq!(back.alternatives, 2);
+        assert_eq!(back.gripper_mask, cell.gripper_mask);
+        for (a, b) in [
+            (&back.robot_from_camera, &cell.robot_from_camera),
+            (&back.robot_from_tracker, &cell.robot_from_tracker),
+            (
+                &back.default_camera_from_object,
+                &cell.default_camera_from_object,
+            ),
+        ] {
+            assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
+            assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let good = Cell::demo().to_toml();
+        let cases = [
+            (
+                good.replace("epsilon_m = 0.05", "epsilon_m = -1.0"),
+                "epsilon_m",
+            ),
+            (
+                good.replace("gripper = \"suction\"", "gripper = \"magnet\""),
+                "gripper",
+            ),
+            (
+                good.replace("alternatives = 4", "alternatives = 9"),
+                "alternatives",
+            ),
+            (good.replace("fx = 552.5", "fx = nan"), "camera"),
+        ];
+        for (text, field) in cases {
+            let e = Cell::parse(&text, "cell.toml").unwrap_err().to_string();
+            assert!(e.starts_with("cell.toml:") && e.contains(field), "{e}");
+        }
+        let bad_quaternion = good.replacen("quaternion = [", "quaternion = [0.5, ", 1);
+        let e = Cell::parse(&bad_quaternion, "cell.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cell.toml"), "{e}");
+        let missing = good.replace("object_id = 1\n", "");
+        let e = Cell::parse(&missing, "cell.toml").unwrap_err().to_string();
+        assert!(e.contains("object_id"), "{e}");
+    }
+
+    #[test]
+    fn stores_of_another_part_are_refused() {
+        let mut cell = Cell::demo();
+        assert!(cell.check_store(1, 42).is_ok());
+        assert!(cell.check_store(2, 42).unwrap_err().contains("part 2"));
+        cell.mesh_hash = Some(7);
+        assert!(cell.check_store(1, 42).unwrap_err().contains("mesh"));
     }
 }

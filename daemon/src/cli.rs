@@ -33,6 +33,8 @@ pub enum Command {
     Watch(cmd::watch::WatchArgs),
     /// Ask the running selector to store the current grasp; prints the taught grasp.
     Commit(cmd::commit::CommitArgs),
+    /// List or export a part's taught grasps.
+    Grasps(cmd::grasps::GraspsArgs),
     /// Compute a part's candidate store (.ppc) from its mesh.
     Precompute(cmd::precompute::PrecomputeArgs),
     /// Write a bundled, procedurally generated part as OBJ.
@@ -58,6 +60,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
+        Command::Grasps(args) => cmd::grasps::run(args),
         Command::Part(args) => cmd::part::run(args),
     };
     match result {

@@ -107,10 +107,16 @@ impl Selector {
             } else {
                 preview.flags |= PreviewFlags::NONE_WITHIN_EPSILON;
             }
-            for (slot, hit) in preview.alternatives.iter_mut().zip(hits.iter().skip(1)) {
+            let alternatives = hits.len().saturating_sub(1).min(self.cell.alternatives);
+            for (slot, hit) in preview
+                .alternatives
+                .iter_mut()
+                .zip(hits.iter().skip(1))
+                .take(alternatives)
+            {
                 *slot = self.grasp(hit);
             }
-            preview.alternatives_count = hits.len().saturating_sub(1) as u32;
+            preview.alternatives_count = alternatives as u32;
             self.last = preview;
             self.has_good = true;
             self.selected_alternative = 0;

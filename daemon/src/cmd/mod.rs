@@ -4,6 +4,7 @@ pub mod commit;
 pub mod decode;
 pub mod demo;
 pub mod driver;
+pub mod grasps;
 pub mod part;
 pub mod precompute;
 pub mod select;

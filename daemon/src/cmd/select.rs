@@ -22,6 +22,9 @@ pub struct SelectArgs {
     /// The part's candidate store.
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub candidates: PathBuf,
+    /// Work-cell file (TOML, see `daemon/src/cell.rs`); the built-in demo cell without it.
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub cell: Option<PathBuf>,
     /// Grasp library file taught grasps are appended to (default: beside the store, `.grasps.json`).
     #[arg(long)]
     pub library: Option<PathBuf>,
@@ -38,14 +41,12 @@ struct Ports {
 /// Runs the selector until SIGINT/SIGTERM.
 pub fn run(prefix: &str, args: SelectArgs) -> Result<()> {
     let store = CandidateStore::read(&args.candidates)?;
-    let cell = Cell::demo();
-    anyhow::ensure!(
-        store.meta.object_id == cell.object_id,
-        "{}: candidates of part {}, but the cell holds part {}",
-        args.candidates.display(),
-        store.meta.object_id,
-        cell.object_id
-    );
+    let cell = match &args.cell {
+        Some(path) => Cell::load(path)?,
+        None => Cell::demo(),
+    };
+    cell.check_store(store.meta.object_id, store.meta.mesh_hash)
+        .map_err(|e| anyhow!("{}: {e}", args.candidates.display()))?;
     let library_path = args
         .library
         .clone()
