@@ -114,7 +114,14 @@ pub fn run_serial_reader(
         };
         while !stop.load(Ordering::Relaxed) {
             match port.read(&mut chunk.bytes) {
-                Ok(0) => continue,
+                // A timeout is an error; zero bytes means end of file: the device hung up.
+                Ok(0) => {
+                    tracing::warn!("{} hung up; reconnecting", settings.path.display());
+                    counters.disconnects.fetch_add(1, Ordering::Relaxed);
+                    let _ = tx.try_send(SourceEvent::Disconnected);
+                    reported_down = true;
+                    break;
+                }
                 Ok(n) => {
                     chunk.len = n;
                     chunk.t_receive_ns = monotonic_ns();
@@ -246,6 +253,15 @@ impl Pty {
             let mut attrs = tcgetattr(fd.as_fd()).map_err(sys("tcgetattr"))?;
             cfmakeraw(&mut attrs);
             tcsetattr(fd.as_fd(), SetArg::TCSANOW, &attrs).map_err(sys("tcsetattr"))?;
+        }
+        // Close-on-exec: a child process must not keep the pen's end open (an unplug would
+        // then never reach the driver).
+        for fd in [&pair.master, &pair.slave] {
+            fcntl(
+                fd.as_fd(),
+                FcntlArg::F_SETFD(nix::fcntl::FdFlag::FD_CLOEXEC),
+            )
+            .map_err(sys("F_SETFD"))?;
         }
         let flags = fcntl(pair.master.as_fd(), FcntlArg::F_GETFL).map_err(sys("F_GETFL"))?;
         let flags = OFlag::from_bits_truncate(flags) | OFlag::O_NONBLOCK;
