@@ -351,3 +351,49 @@ fn selector_killed_during_commits_leaves_a_valid_library() {
     assert_eq!(next, stored.grasps.len() as u64);
     player.join().unwrap();
 }
+
+#[test]
+fn shared_memory_is_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let prefix = unique_prefix("perm");
+    let dir = temp_dir("perm");
+    let store = bundled_store(&dir);
+    let _selector = Proc::start(
+        &prefix,
+        &["select", "--candidates", store.to_str().unwrap()],
+    );
+    wait_until_connected_selector(&prefix);
+    let mut checked = 0;
+    for root in ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {
+        let Ok(entries) = std::fs::read_dir(root) else {
+            continue;
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            // iceoryx2's 16-byte node-id counter is shared by all users by design.
+            if !name.starts_with("iox2_") || name.ends_with(".global_mgmt") {
+                continue;
+            }
+            let Ok(meta) = entry.metadata() else { continue };
+            let mode = meta.permissions().mode() & 0o777;
+            if meta.is_file() {
+                assert_eq!(mode & 0o077, 0, "{root}/{name} has mode {mode:o}");
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 5, "only {checked} iceoryx2 files found");
+}
+
+fn wait_until_connected_selector(prefix: &str) {
+    let names = ServiceNames::new(prefix);
+    let node = ipc::node("perm-wait").unwrap();
+    let start = Instant::now();
+    while ipc::publisher_count::<GraspPreview>(&node, &names.preview).unwrap() == 0 {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "selector did not start"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
