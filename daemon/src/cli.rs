@@ -29,6 +29,8 @@ pub enum Command {
     Decode(cmd::decode::DecodeArgs),
     /// Write the byte stream of a simulated pen (LH1 or LH2, with optional faults).
     Simulate(cmd::simulate::SimulateArgs),
+    /// Soak test: the full pipeline for minutes with random faults; prints a JSON report.
+    Soak(cmd::soak::SoakArgs),
     /// Print the previews of a running selector.
     Watch(cmd::watch::WatchArgs),
     /// Ask the running selector to store the current grasp; prints the taught grasp.
@@ -58,6 +60,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Watch(args) => cmd::watch::run(&cli.prefix, args),
         Command::Decode(args) => cmd::decode::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Soak(args) => cmd::soak::run(&cli.prefix, args),
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
         Command::Grasps(args) => cmd::grasps::run(args),

@@ -181,6 +181,11 @@ impl PenSimulator {
         self.counters
     }
 
+    /// Changes the byte faults from the next call on (for fault bursts in soak tests).
+    pub fn set_faults(&mut self, faults: Faults) {
+        self.config.faults = faults;
+    }
+
     /// Appends one LH2 rotor turn or one LH1 cycle, whichever the stations are.
     pub fn emit(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
         match self.config.stations.generation {

@@ -108,6 +108,30 @@ impl Daemon {
         Ok(Self { name, child })
     }
 
+    /// Spawns `pinpoint <args>` with `--prefix`, its standard output discarded.
+    pub fn spawn_quiet(name: &'static str, prefix: &str, args: &[&str]) -> Result<Self> {
+        let exe = std::env::current_exe().context("cannot find the pinpoint executable")?;
+        let child = Command::new(exe)
+            .arg("--prefix")
+            .arg(prefix)
+            .args(args)
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .with_context(|| format!("cannot start {name}"))?;
+        Ok(Self { name, child })
+    }
+
+    /// Process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// SIGKILL, as a crash would, and reap it.
+    pub fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
     /// Sends SIGTERM and waits for the exit.
     pub fn stop(mut self) -> Result<()> {
         terminate(&mut self.child);

@@ -9,4 +9,5 @@ pub mod part;
 pub mod precompute;
 pub mod select;
 pub mod simulate;
+pub mod soak;
 pub mod watch;
