@@ -35,7 +35,7 @@ pub struct DriverArgs {
     /// Baud rate (8N1).
     #[arg(long, default_value_t = DECK_BAUD)]
     pub baud: u32,
-    /// Pen profile: `lighthouse-deck`.
+    /// Pen profile: `lighthouse-deck` or a TOML profile file.
     #[arg(long, default_value = "lighthouse-deck")]
     pub pen: String,
     /// Base stations: a cfclient system configuration YAML, or `demo` (the demo cell's two
@@ -85,9 +85,9 @@ pub fn load_stations(arg: &str) -> Result<StationSet> {
 
 /// Runs the driver until SIGINT/SIGTERM (or the end of an input file).
 pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
-    let profile = PenProfile::builtin(&args.pen).with_context(|| {
+    let profile = PenProfile::builtin_or_file(&args.pen).with_context(|| {
         format!(
-            "--pen {}: unknown profile (built in: lighthouse-deck)",
+            "--pen {}: not a built-in profile (lighthouse-deck) nor a readable profile file",
             args.pen
         )
     })?;
