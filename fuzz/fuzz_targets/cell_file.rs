@@ -10,11 +10,7 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(cell) = Cell::parse(text, "fuzz.toml") {
             assert!(cell.epsilon_m > 0.0 && cell.epsilon_m <= 1.0);
             assert!(cell.robot_from_camera.translation.vector.iter().all(|v| v.is_finite()));
-            assert!(cell.alternatives <= shm_types_max());
+            assert!(cell.alternatives <= 4, "at most MAX_ALTERNATIVES");
         }
     }
 });
-
-fn shm_types_max() -> usize {
-    4
-}
