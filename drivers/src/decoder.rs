@@ -75,6 +75,12 @@ impl LighthouseDecoder {
         }
     }
 
+    /// Forgets the timestamp history after a gap in the stream longer than half a
+    /// timestamp wrap (0.35 s), where the 24-bit deck clock can no longer be unwrapped.
+    pub fn reset_time(&mut self) {
+        self.unwrapper = TimestampUnwrapper::new();
+    }
+
     /// Counters so far.
     pub fn counters(&self) -> DecoderCounters {
         DecoderCounters {

@@ -15,6 +15,10 @@ use crate::stations::StationSet;
 /// Drift allowance of the device clock against the host's (dimensionless, 200 ppm).
 const CLOCK_DRIFT: f64 = 2e-4;
 
+/// A pause in the byte stream longer than this (ns, host time) restarts the time mapping:
+/// the 24-bit deck clock wraps every 0.7 s and cannot be unwrapped across it.
+const STREAM_GAP_NS: u64 = 300_000_000;
+
 /// LH1: the two axes of a station pair up if at most this far apart (24 MHz ticks, 3 cycles).
 const LH1_AXIS_PAIR_TICKS: u64 = 600_000;
 
@@ -50,6 +54,7 @@ pub struct PenTracker {
     broadcast: [Option<StationCalibration>; CHANNELS],
     reported: u32,
     lh1_latest: Lh1Latest,
+    last_receive_ns: Option<u64>,
 }
 
 /// LH1: latest (time in 24 MHz ticks, measured angle in rad) per station, axis and sensor.
@@ -81,6 +86,7 @@ impl PenTracker {
             broadcast: [None; CHANNELS],
             reported: 0,
             lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
+            last_receive_ns: None,
         }
     }
 
@@ -172,6 +178,14 @@ impl PenTracker {
         t_receive_ns: u64,
         mut on_sample: impl FnMut(&TrackedSample),
     ) {
+        if self
+            .last_receive_ns
+            .is_some_and(|last| t_receive_ns.saturating_sub(last) > STREAM_GAP_NS)
+        {
+            self.decoder.reset_time();
+            self.clock = HostClockMap::new(CLOCK_DRIFT);
+        }
+        self.last_receive_ns = Some(t_receive_ns);
         let mut decoder = core::mem::replace(&mut self.decoder, LighthouseDecoder::new(0, &[]));
         decoder.feed(bytes, |event| {
             let observation = match event {

@@ -311,3 +311,37 @@ fn faults_injected_by_the_simulator_are_counted_and_survived() {
     assert!(c.uart.resyncs > 0 && c.uart.bytes_dropped > 0, "{c:?}");
     assert!(ok > 900, "{ok} of 1200 samples solved despite faults");
 }
+
+#[test]
+fn a_long_pause_in_the_stream_does_not_corrupt_the_time_mapping() {
+    // Bytes arrive at their host time; after a 3.1 s unplug (4.4 timestamp wraps, not a whole
+    // number of them) the light times must again map to the receive times.
+    let stations = StationSet::demo();
+    let profile = PenProfile::lighthouse_deck();
+    let mut sim = PenSimulator::new(SimConfig::clean(stations.clone(), profile.clone()));
+    let mut tracker = PenTracker::new(profile.clone(), &stations, SolverConfig::default());
+    let mut worst_after_gap = 0u64;
+    let mut samples_after_gap = 0;
+    for i in 0..600u64 {
+        let gap = if i >= 300 { 3_100_000_000 } else { 0 };
+        let t_ns = 100_000_000 + i * 8_333_333 + gap;
+        let mut bytes = Vec::new();
+        sim.emit(
+            t_ns,
+            &path().tracker_from_pen(t_ns as f64 * 1e-9, &profile.tip_in_pen),
+            &mut bytes,
+        );
+        let t_receive = t_ns + 40_000;
+        tracker.feed(&bytes, t_receive, |s| {
+            if i > 310 {
+                samples_after_gap += 1;
+                worst_after_gap = worst_after_gap.max(t_receive.abs_diff(s.t_sample_ns));
+            }
+        });
+    }
+    assert!(samples_after_gap > 250);
+    assert!(
+        worst_after_gap < 1_000_000,
+        "light time off by {worst_after_gap} ns after the gap"
+    );
+}
