@@ -207,7 +207,9 @@ pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
     let mut first_rss: [Option<(u32, u64)>; 2] = [None, None];
     let mut progress_ns = 0u64;
     while monotonic_ns() < end_ns {
-        let _ = pens.listener.timed_wait(|_| {}, Duration::from_millis(5));
+        // Previews follow pen samples: waking on them measures their latency without a poll delay.
+        let _ = previews.listener.timed_wait(|_| {}, Duration::from_millis(5));
+        pens.clear_events();
         let phase = shared.phase.load(Ordering::Relaxed) as usize;
         while let Some(s) = pens.receive()? {
             pen_by_phase[phase] += 1;
