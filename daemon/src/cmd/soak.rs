@@ -208,7 +208,9 @@ pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
     let mut progress_ns = 0u64;
     while monotonic_ns() < end_ns {
         // Previews follow pen samples: waking on them measures their latency without a poll delay.
-        let _ = previews.listener.timed_wait(|_| {}, Duration::from_millis(5));
+        let _ = previews
+            .listener
+            .timed_wait(|_| {}, Duration::from_millis(5));
         pens.clear_events();
         let phase = shared.phase.load(Ordering::Relaxed) as usize;
         while let Some(s) = pens.receive()? {
