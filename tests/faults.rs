@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{bundled_store, exe, temp_dir, unique_prefix, Proc};
+use common::{bundled_store, collect, exe, temp_dir, unique_prefix, Proc};
 use drivers::serial::Pty;
 use pinpoint::cell::Cell;
 use pinpoint::cmd::demo::{demo_path, play_pen, wait_until_connected};
@@ -15,21 +15,6 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn collect<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
-    inbox: &Inbox<T>,
-    window: Duration,
-) -> Vec<T> {
-    let start = Instant::now();
-    let mut out = Vec::new();
-    while start.elapsed() < window {
-        let _ = inbox.listener.timed_wait(|_| {}, Duration::from_millis(20));
-        while let Some(v) = inbox.receive().unwrap() {
-            out.push(v);
-        }
-    }
-    out
-}
 
 #[test]
 fn driver_reconnects_when_the_serial_device_comes_back() {

@@ -3,29 +3,14 @@
 
 mod common;
 
-use common::{bundled_store, temp_dir, unique_prefix, Proc};
+use common::{bundled_store, collect, temp_dir, unique_prefix, Proc};
 use drivers::serial::Pty;
 use pinpoint::cell::Cell;
 use pinpoint::cmd::demo::{demo_path, play_pen, wait_until_connected};
 use pinpoint::ipc::{self, Inbox};
 use shm_types::{GraspPreview, ServiceNames};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
-
-/// Receives previews for `window`; returns them.
-fn collect(previews: &Inbox<GraspPreview>, window: Duration) -> Vec<GraspPreview> {
-    let start = Instant::now();
-    let mut out = Vec::new();
-    while start.elapsed() < window {
-        let _ = previews
-            .listener
-            .timed_wait(|_| {}, Duration::from_millis(20));
-        while let Some(p) = previews.receive().unwrap() {
-            out.push(p);
-        }
-    }
-    out
-}
+use std::time::Duration;
 
 #[test]
 fn previews_resume_after_selector_and_driver_restarts() {

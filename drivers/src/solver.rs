@@ -58,6 +58,22 @@ pub struct PenSolution {
     pub sweeps_used: u32,
 }
 
+impl PenSolution {
+    /// A solution that saw nothing, at `t_ticks`.
+    fn occluded(t_ticks: u64) -> Self {
+        Self {
+            status: SolveStatus::Occluded,
+            t_ticks,
+            tracker_from_pen: Pose::identity(),
+            tip_in_tracker: Point3::origin(),
+            rms_residual_rad: 0.0,
+            sensor_mask: 0,
+            station_mask: 0,
+            sweeps_used: 0,
+        }
+    }
+}
+
 /// Limits of the solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverConfig {
@@ -111,28 +127,10 @@ impl PenSolver {
     /// Adds an observation and solves with it and the recent ones of the other stations.
     pub fn solve(&mut self, sweep: &Observation) -> PenSolution {
         let Some(slot) = self.latest.get_mut(sweep.station as usize) else {
-            return PenSolution {
-                status: SolveStatus::Occluded,
-                t_ticks: sweep.t_ticks,
-                tracker_from_pen: Pose::identity(),
-                tip_in_tracker: Point3::origin(),
-                rms_residual_rad: 0.0,
-                sensor_mask: 0,
-                station_mask: 0,
-                sweeps_used: 0,
-            };
+            return PenSolution::occluded(sweep.t_ticks);
         };
         *slot = Some(*sweep);
-        let mut solution = PenSolution {
-            status: SolveStatus::Occluded,
-            t_ticks: sweep.t_ticks,
-            tracker_from_pen: Pose::identity(),
-            tip_in_tracker: Point3::origin(),
-            rms_residual_rad: 0.0,
-            sensor_mask: 0,
-            station_mask: 0,
-            sweeps_used: 0,
-        };
+        let mut solution = PenSolution::occluded(sweep.t_ticks);
         let recent = |k: usize| {
             let s = self.latest[k].as_ref()?;
             let pose = self.tracker_from_station[k].as_ref()?;

@@ -84,3 +84,21 @@ impl Drop for Proc {
         }
     }
 }
+
+/// Receives everything `inbox` gets for `window`, woken by its listener.
+pub fn collect<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    inbox: &pinpoint::ipc::Inbox<T>,
+    window: std::time::Duration,
+) -> Vec<T> {
+    let start = std::time::Instant::now();
+    let mut out = Vec::new();
+    while start.elapsed() < window {
+        let _ = inbox
+            .listener
+            .timed_wait(|_| {}, std::time::Duration::from_millis(20));
+        while let Some(v) = inbox.receive().unwrap() {
+            out.push(v);
+        }
+    }
+    out
+}
