@@ -344,23 +344,11 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// The demo station 0's calibration, of the magnitude real stations broadcast.
     fn calibration() -> StationCalibration {
-        let sweep = |phase, tilt, curve, gibmag, gibphase, ogeemag, ogeephase| SweepCalibration {
-            phase,
-            tilt,
-            curve,
-            gibmag,
-            gibphase,
-            ogeemag,
-            ogeephase,
-        };
-        StationCalibration {
-            sweeps: [
-                sweep(-0.0048, -0.047, 0.052, -0.0039, 2.088, -0.049, 0.433),
-                sweep(0.0053, 0.048, 0.122, -0.0039, 2.098, -0.035, 0.632),
-            ],
-            uid: 0xDEAD_BEEF,
-        }
+        crate::stations::StationSet::demo().stations[0]
+            .calibration
+            .unwrap_or_default()
     }
 
     fn decode_all(bits: &[bool]) -> Vec<Result<OotxPayload, OotxError>> {

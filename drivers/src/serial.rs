@@ -218,6 +218,39 @@ impl Pacer {
     }
 }
 
+/// Where a reader thread takes its bytes from.
+#[derive(Debug, Clone)]
+pub enum ByteSource {
+    /// A serial device, reopened with backoff.
+    Serial(SerialSettings),
+    /// A recorded byte file, as fast as possible or at its recorded pace.
+    File {
+        /// File path.
+        path: PathBuf,
+        /// Replay at the pace of the deck timestamps.
+        pace: bool,
+    },
+}
+
+/// Spawns the reader thread of `source`, feeding `tx` until `stop` is set or a file ends.
+pub fn spawn_reader(
+    source: ByteSource,
+    tx: Sender<SourceEvent>,
+    stop: std::sync::Arc<AtomicBool>,
+    counters: std::sync::Arc<SourceCounters>,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    std::thread::Builder::new()
+        .name("deck-reader".into())
+        .spawn(move || match source {
+            ByteSource::Serial(settings) => run_serial_reader(&settings, &tx, &stop, &counters),
+            ByteSource::File { path, pace } => {
+                if let Err(e) = run_file_reader(&path, pace, &tx, &stop) {
+                    tracing::error!("{}: {e}", path.display());
+                }
+            }
+        })
+}
+
 /// A pseudo-terminal pair in raw mode: the master side is the "pen", the slave path is
 /// what the driver opens as its serial device.
 #[derive(Debug)]

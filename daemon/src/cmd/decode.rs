@@ -9,7 +9,7 @@ use drivers::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
 use drivers::lh2::{CHANNELS, MAX_SENSORS};
 use drivers::ootx::calibrations_differ;
 use drivers::serial::{
-    run_file_reader, run_serial_reader, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
+    spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
 };
 use drivers::stations::StationSet;
 use serde_json::json;
@@ -250,23 +250,19 @@ pub fn run(args: DecodeArgs) -> Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     let source = Arc::new(SourceCounters::default());
     let reader = {
-        let (stop, source) = (stop.clone(), source.clone());
-        let serial = args.serial.clone().map(|path| SerialSettings {
-            path,
-            baud: args.baud,
-        });
-        let input = args.input.clone();
-        std::thread::Builder::new()
-            .name("deck-reader".into())
-            .spawn(move || match (serial, input) {
-                (Some(settings), _) => run_serial_reader(&settings, &tx, &stop, &source),
-                (None, Some(path)) => {
-                    if let Err(e) = run_file_reader(&path, false, &tx, &stop) {
-                        eprintln!("pinpoint: error: {}: {e}", path.display());
-                    }
-                }
-                (None, None) => {}
-            })?
+        let (stop, counters) = (stop.clone(), source.clone());
+        let byte_source = match (&args.serial, &args.input) {
+            (Some(path), _) => ByteSource::Serial(SerialSettings {
+                path: path.clone(),
+                baud: args.baud,
+            }),
+            (None, Some(path)) => ByteSource::File {
+                path: path.clone(),
+                pace: false,
+            },
+            (None, None) => anyhow::bail!("give --serial or --input"),
+        };
+        spawn_reader(byte_source, tx, stop, counters)?
     };
     let mut decoder = LighthouseDecoder::new(0b1111, &channels);
     let mut printer = Printer {

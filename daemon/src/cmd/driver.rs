@@ -9,7 +9,7 @@ use drivers::clock::monotonic_ns;
 use drivers::geometry::pose_to_parts;
 use drivers::pen::PenProfile;
 use drivers::serial::{
-    run_file_reader, run_serial_reader, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
+    spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
 };
 use drivers::solver::{SolveStatus, SolverConfig};
 use drivers::stations::StationSet;
@@ -101,23 +101,18 @@ pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
     let counters = Arc::new(SourceCounters::default());
     let reader = {
         let (stop, counters) = (stop.clone(), counters.clone());
-        let serial = args.serial.clone().map(|path| SerialSettings {
-            path,
-            baud: args.baud,
-        });
-        let input = args.input.clone();
-        let pace = args.pace;
-        std::thread::Builder::new()
-            .name("pen-reader".into())
-            .spawn(move || match (serial, input) {
-                (Some(settings), _) => run_serial_reader(&settings, &tx, &stop, &counters),
-                (None, Some(path)) => {
-                    if let Err(e) = run_file_reader(&path, pace, &tx, &stop) {
-                        tracing::error!("{}: {e}", path.display());
-                    }
-                }
-                (None, None) => {}
-            })?
+        let source = match (&args.serial, &args.input) {
+            (Some(path), _) => ByteSource::Serial(SerialSettings {
+                path: path.clone(),
+                baud: args.baud,
+            }),
+            (None, Some(path)) => ByteSource::File {
+                path: path.clone(),
+                pace: args.pace,
+            },
+            (None, None) => anyhow::bail!("give --serial or --input"),
+        };
+        spawn_reader(source, tx, stop, counters)?
     };
 
     let mut tracker = PenTracker::new(profile, &stations, SolverConfig::default());
