@@ -8,6 +8,7 @@
 
 #![deny(missing_docs)]
 
+pub mod accuracy;
 pub mod calibration;
 pub mod clock;
 pub mod decoder;
@@ -17,8 +18,11 @@ pub mod lh1;
 pub mod lh2;
 pub mod ootx;
 pub mod pen;
+pub mod pose_refine;
+pub mod rigid_fit;
 pub mod serial;
 pub mod sim;
+pub mod single_view;
 pub mod solver;
 pub mod stations;
 pub mod tracker;

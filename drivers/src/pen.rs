@@ -4,7 +4,7 @@
 //! ```toml
 //! name = "my-pen"
 //! tip_in_pen = [0.0, 0.0, -0.12]      # m, from pivot calibration
-//! [[sensors]]                         # in deck sensor-id order, 3 or 4 of them
+//! [[sensors]]                         # in sensor-id order, 3 to 8 (the deck reports ids 0–3)
 //! position = [-0.015, 0.0075, 0.0]    # m, pen frame
 //! normal = [0.0, 0.0, 1.0]            # unit, pen frame
 //! ```
@@ -122,12 +122,13 @@ impl PenProfile {
             field,
             message,
         };
-        if !(3..=crate::lh2::MAX_SENSORS).contains(&file.sensors.len()) {
+        if !(3..=crate::solver::MAX_PEN_SENSORS).contains(&file.sensors.len()) {
             return Err(invalid(
                 "sensors".into(),
                 format!(
-                    "has {} entries; the deck addresses 3 to {} sensors",
+                    "has {} entries; a pen has 3 to {} sensors (the deck reports the first {})",
                     file.sensors.len(),
+                    crate::solver::MAX_PEN_SENSORS,
                     crate::lh2::MAX_SENSORS
                 ),
             ));

@@ -1,16 +1,35 @@
-//! Pen pose from station observations: crossing beams per sensor, then a rigid fit.
+//! Pen pose from station observations.
 //!
-//! Each sensor seen by two or more stations is placed at the least-squares intersection of
-//! its rays (the Crazyflie's crossing-beam method), and `tracker_from_pen` is the rigid
-//! transform that best maps the profile's sensor positions onto them (Kabsch). The solve
-//! reports the RMS of the azimuth/elevation residuals of that pose and flags what it cannot solve
-//! instead of returning a wrong pose. Nothing here allocates.
+//! Each solve gathers, for the newest sweep and the recent sweeps of the other stations,
+//! every sensor's ideal azimuth/elevation, and minimises their residuals over the 6-DoF
+//! pose by Levenberg–Marquardt with a robust loss ([`crate::pose_refine`]). The start is
+//! the previous pose when it is recent (warm start), else a closed form that needs no prior:
+//! crossing beams between two stations with a rigid fit ([`crate::rigid_fit`]), or for one
+//! station a DLT of six or more non-coplanar sensors ([`crate::single_view`]).
+//!
+//! It flags what it cannot solve rather than returning a wrong pose: too few sensors,
+//! coplanar sensors seen by one station (two mirrored poses fit equally well), a
+//! near-singular fit, or a residual beyond the limit. The Crazyflie's position-only
+//! crossing-beam solution is available as [`SolveMethod::CrossingBeams`] for comparison.
+//! Nothing here allocates.
 
 use crate::geometry::Pose;
-use crate::lh2::{ray_in_station, CHANNELS, MAX_SENSORS};
+use crate::lh2::{ray_in_station, CHANNELS};
 use crate::pen::PenProfile;
+use crate::pose_refine::{refine, AngleMeasurement, RefineConfig, Refined};
+use crate::rigid_fit::fit_rigid;
+use crate::single_view::{coplanar, station_from_pen_dlt, station_from_pen_planar};
 use crate::stations::StationSet;
-use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Point3, Vector3};
+
+/// Most sensors a pen profile may have (the deck's UART addresses four of them).
+pub const MAX_PEN_SENSORS: usize = 8;
+
+/// Most (station, sensor) angle pairs one solve uses.
+const MAX_MEASUREMENTS: usize = 32;
+
+/// Sensors closer than this to a common plane count as coplanar (m, RMS).
+const COPLANAR_TOLERANCE_M: f64 = 1e-3;
 
 /// What one station saw of the pen: per sensor the ideal (calibration-corrected) LH1-style
 /// azimuth and elevation (rad), `atan2(y, x)` and `atan2(z, x)` in the station frame.
@@ -20,8 +39,19 @@ pub struct Observation {
     pub station: u8,
     /// Unwrapped 24 MHz timestamp of the newest hit.
     pub t_ticks: u64,
-    /// `[azimuth, elevation]` per sensor.
-    pub sensors: [Option<[f64; 2]>; MAX_SENSORS],
+    /// `[azimuth, elevation]` per sensor (rad).
+    pub sensors: [Option<[f64; 2]>; MAX_PEN_SENSORS],
+}
+
+impl Observation {
+    /// An observation of station `station` at `t_ticks` with no sensor seen yet.
+    pub fn empty(station: u8, t_ticks: u64) -> Self {
+        Self {
+            station,
+            t_ticks,
+            sensors: [None; MAX_PEN_SENSORS],
+        }
+    }
 }
 
 /// Outcome of one solve.
@@ -29,12 +59,39 @@ pub struct Observation {
 pub enum SolveStatus {
     /// Pose and tip are valid.
     Ok,
-    /// No sensor was seen by enough stations.
+    /// No sensor was seen by any station.
     Occluded,
-    /// Fewer than three sensors could be placed (or only one station is in view).
+    /// Too few sensors or angles to fix six degrees of freedom (or no way to start cold).
     TooFewSensors,
-    /// The fit's residual exceeds the configured limit.
+    /// The fit did not converge or its residual exceeds the configured limit.
     Diverged,
+    /// The sensors seen cannot fix the pose unambiguously: coplanar sensors seen by a
+    /// single station, or a fit whose uncertainty exceeds the configured limits.
+    Degenerate,
+}
+
+impl SolveStatus {
+    /// Lower-case name used in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ok => "ok",
+            Self::Occluded => "occluded",
+            Self::TooFewSensors => "too_few_sensors",
+            Self::Diverged => "diverged",
+            Self::Degenerate => "degenerate",
+        }
+    }
+}
+
+/// Which solution the solver computes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolveMethod {
+    /// Full 6-DoF least squares on the angle residuals (the default).
+    #[default]
+    Full,
+    /// Crossing beams per sensor and a rigid fit of the placed sensors, as the Crazyflie
+    /// does for position; kept for comparison.
+    CrossingBeams,
 }
 
 /// A solved (or flagged) pen pose.
@@ -56,11 +113,21 @@ pub struct PenSolution {
     pub station_mask: u32,
     /// Number of (station, sensor) angle pairs used.
     pub sweeps_used: u32,
+    /// Standard deviation of the pen origin's position from the fit's covariance (m).
+    pub position_sigma_m: f64,
+    /// Standard deviation of the orientation from the fit's covariance (rad).
+    pub orientation_sigma_rad: f64,
+    /// Levenberg–Marquardt iterations (0 for crossing beams).
+    pub iterations: u32,
+    /// Whether the solve started from the previous pose.
+    pub warm_start: bool,
+    /// Angles beyond the robust loss's threshold.
+    pub outliers: u32,
 }
 
 impl PenSolution {
     /// A solution that saw nothing, at `t_ticks`.
-    fn occluded(t_ticks: u64) -> Self {
+    fn empty(t_ticks: u64) -> Self {
         Self {
             status: SolveStatus::Occluded,
             t_ticks,
@@ -70,6 +137,11 @@ impl PenSolution {
             sensor_mask: 0,
             station_mask: 0,
             sweeps_used: 0,
+            position_sigma_m: 0.0,
+            orientation_sigma_rad: 0.0,
+            iterations: 0,
+            warm_start: false,
+            outliers: 0,
         }
     }
 }
@@ -79,17 +151,51 @@ impl PenSolution {
 pub struct SolverConfig {
     /// Oldest sweep of another station still combined with a new one (24 MHz ticks).
     pub max_partner_age_ticks: u64,
-    /// Largest RMS plane-angle residual of a valid pose (rad).
+    /// Largest RMS angle residual of a valid pose (rad).
     pub max_rms_rad: f64,
+    /// Which solution to compute.
+    pub method: SolveMethod,
+    /// Levenberg–Marquardt settings.
+    pub refine: RefineConfig,
+    /// Oldest previous pose used as a warm start (24 MHz ticks).
+    pub max_warm_age_ticks: u64,
+    /// Largest position standard deviation of a valid pose (m).
+    pub max_position_sigma_m: f64,
+    /// Largest orientation standard deviation of a valid pose (rad).
+    pub max_orientation_sigma_rad: f64,
+    /// A cold solve whose runner-up (a different pose, over 1 cm or 5° away) has a residual
+    /// less than this many times the best one's is ambiguous and flagged degenerate.
+    pub min_ambiguity_ratio: f64,
 }
 
 impl Default for SolverConfig {
     fn default() -> Self {
-        // One LH2 rotor turn (~20 ms) and 10 mrad (~2 cm at 2 m).
+        // One LH2 rotor turn (~20 ms); 10 mrad (~2 cm at 2 m); warm start within 0.1 s;
+        // a pose known worse than 5 cm or 30° is not a pose.
         Self {
             max_partner_age_ticks: 480_000,
             max_rms_rad: 0.01,
+            method: SolveMethod::Full,
+            refine: RefineConfig::default(),
+            max_warm_age_ticks: 2_400_000,
+            max_position_sigma_m: 0.05,
+            max_orientation_sigma_rad: 0.5,
+            min_ambiguity_ratio: 2.0,
         }
+    }
+}
+
+/// The angle pairs of one solve, in a fixed buffer.
+struct Measurements {
+    items: [AngleMeasurement; MAX_MEASUREMENTS],
+    stations: [u8; MAX_MEASUREMENTS],
+    sensors: [u8; MAX_MEASUREMENTS],
+    len: usize,
+}
+
+impl Measurements {
+    fn as_slice(&self) -> &[AngleMeasurement] {
+        &self.items[..self.len]
     }
 }
 
@@ -99,7 +205,11 @@ pub struct PenSolver {
     profile: PenProfile,
     config: SolverConfig,
     tracker_from_station: [Option<Pose>; CHANNELS],
+    station_from_tracker: [Option<Pose>; CHANNELS],
     latest: [Option<Observation>; CHANNELS],
+    previous: Option<(u64, Pose)>,
+    /// Per sensor mask: whether those sensors of the profile are coplanar.
+    coplanar_by_mask: [bool; 1 << MAX_PEN_SENSORS],
 }
 
 impl PenSolver {
@@ -111,11 +221,22 @@ impl PenSolver {
                 *slot = Some(station.tracker_from_station);
             }
         }
+        let sensors = profile.sensors_in_pen.len().min(MAX_PEN_SENSORS);
+        let coplanar_by_mask = core::array::from_fn(|mask| {
+            let used = (0..sensors).filter(move |i| mask & (1 << i) != 0);
+            coplanar(
+                used.map(|i| profile.sensors_in_pen[i]),
+                COPLANAR_TOLERANCE_M,
+            )
+        });
         Self {
+            station_from_tracker: tracker_from_station.map(|p| p.map(|p: Pose| p.inverse())),
+            tracker_from_station,
             profile,
             config,
-            tracker_from_station,
             latest: [None; CHANNELS],
+            previous: None,
+            coplanar_by_mask,
         }
     }
 
@@ -124,40 +245,221 @@ impl PenSolver {
         &self.profile
     }
 
+    /// Gathers the angle pairs of the stations seen within the partner age of `t_ticks`.
+    fn gather(&self, t_ticks: u64) -> Measurements {
+        let filler = AngleMeasurement {
+            station_from_tracker: Pose::identity(),
+            sensor_in_pen: Vector3::zeros(),
+            angles: [0.0; 2],
+        };
+        let mut m = Measurements {
+            items: [filler; MAX_MEASUREMENTS],
+            stations: [0; MAX_MEASUREMENTS],
+            sensors: [0; MAX_MEASUREMENTS],
+            len: 0,
+        };
+        let sensors = self.profile.sensors_in_pen.len().min(MAX_PEN_SENSORS);
+        for k in 0..CHANNELS {
+            let (Some(seen), Some(station_from_tracker)) =
+                (&self.latest[k], self.station_from_tracker[k])
+            else {
+                continue;
+            };
+            if t_ticks.saturating_sub(seen.t_ticks) > self.config.max_partner_age_ticks {
+                continue;
+            }
+            for (sensor, angles) in seen.sensors.iter().enumerate().take(sensors) {
+                let Some(angles) = *angles else { continue };
+                if m.len == MAX_MEASUREMENTS {
+                    return m;
+                }
+                m.items[m.len] = AngleMeasurement {
+                    station_from_tracker,
+                    sensor_in_pen: self.profile.sensors_in_pen[sensor].coords,
+                    angles,
+                };
+                m.stations[m.len] = k as u8;
+                m.sensors[m.len] = sensor as u8;
+                m.len += 1;
+            }
+        }
+        m
+    }
+
     /// Adds an observation and solves with it and the recent ones of the other stations.
     pub fn solve(&mut self, sweep: &Observation) -> PenSolution {
+        let mut solution = PenSolution::empty(sweep.t_ticks);
         let Some(slot) = self.latest.get_mut(sweep.station as usize) else {
-            return PenSolution::occluded(sweep.t_ticks);
+            return solution;
         };
         *slot = Some(*sweep);
-        let mut solution = PenSolution::occluded(sweep.t_ticks);
-        let recent = |k: usize| {
-            let s = self.latest[k].as_ref()?;
-            let pose = self.tracker_from_station[k].as_ref()?;
-            (sweep.t_ticks.saturating_sub(s.t_ticks) <= self.config.max_partner_age_ticks)
-                .then_some((s, pose))
+        let m = self.gather(sweep.t_ticks);
+        for i in 0..m.len {
+            solution.station_mask |= 1 << m.stations[i];
+            solution.sensor_mask |= 1 << m.sensors[i];
+        }
+        solution.sweeps_used = m.len as u32;
+        if m.len == 0 {
+            return solution;
+        }
+        if self.config.method == SolveMethod::CrossingBeams {
+            return self.finish(solution, self.crossing_beams(&m), None, &m);
+        }
+        let stations = solution.station_mask.count_ones();
+        if solution.sensor_mask.count_ones() < 3 || m.len < 4 {
+            solution.status = SolveStatus::TooFewSensors;
+            return solution;
+        }
+        if stations == 1 && self.coplanar_by_mask[solution.sensor_mask as usize] {
+            solution.status = SolveStatus::Degenerate;
+            return solution;
+        }
+        // The previous pose is a start only if it is recent and still roughly fits (the pen
+        // has not jumped): otherwise it may lead into a wrong local minimum.
+        let warm = self
+            .previous
+            .filter(|(t, _)| sweep.t_ticks.saturating_sub(*t) <= self.config.max_warm_age_ticks)
+            .map(|(_, pose)| pose)
+            .filter(|pose| rms_residual(m.as_slice(), pose) <= self.config.max_rms_rad);
+        let mut refined = warm.and_then(|start| refine(m.as_slice(), &start, &self.config.refine));
+        solution.warm_start = refined.is_some();
+        if !refined.is_some_and(|r| r.rms_rad <= self.config.max_rms_rad) {
+            let starts = self.cold_starts(&m);
+            if starts.iter().all(Option::is_none) && refined.is_none() {
+                solution.status = SolveStatus::TooFewSensors;
+                return solution;
+            }
+            // Every closed-form start; the lowest residual wins. (A far previous pose is no
+            // start: with few angles it leads to wrong poses that fit.)
+            let mut runner_up: Option<Refined> = None;
+            for start in starts.iter().flatten() {
+                let Some(candidate) = refine(m.as_slice(), start, &self.config.refine) else {
+                    continue;
+                };
+                match refined {
+                    Some(best) if candidate.rms_rad >= best.rms_rad => {
+                        if runner_up.is_none_or(|r| candidate.rms_rad < r.rms_rad)
+                            && distinct(&candidate, &best)
+                        {
+                            runner_up = Some(candidate);
+                        }
+                    }
+                    _ => {
+                        if let Some(best) = refined.filter(|best| distinct(&candidate, best)) {
+                            runner_up = Some(best);
+                        }
+                        refined = Some(candidate);
+                        solution.warm_start = false;
+                    }
+                }
+            }
+            // Two different poses that fit about equally well: the angles do not decide.
+            if let (Some(best), Some(other)) = (refined, runner_up) {
+                if other.rms_rad <= self.config.max_rms_rad
+                    && other.rms_rad < self.config.min_ambiguity_ratio * best.rms_rad
+                {
+                    solution.status = SolveStatus::Degenerate;
+                    return solution;
+                }
+            }
+        }
+        let Some(refined) = refined else {
+            solution.status = SolveStatus::Diverged;
+            return solution;
         };
-        let mut placed_in_tracker = [Point3::origin(); MAX_SENSORS];
+        let solution = self.finish(solution, Some(refined.tracker_from_pen), Some(&refined), &m);
+        if solution.status == SolveStatus::Ok {
+            self.previous = Some((sweep.t_ticks, solution.tracker_from_pen));
+        }
+        solution
+    }
+
+    /// Fills pose, tip, residual and status.
+    fn finish(
+        &self,
+        mut solution: PenSolution,
+        pose: Option<Pose>,
+        refined: Option<&Refined>,
+        m: &Measurements,
+    ) -> PenSolution {
+        let Some(pose) = pose else {
+            solution.status = SolveStatus::TooFewSensors;
+            return solution;
+        };
+        solution.tracker_from_pen = pose;
+        solution.tip_in_tracker = pose * self.profile.tip_in_pen;
+        solution.rms_residual_rad = match refined {
+            Some(r) => r.rms_rad,
+            None => rms_residual(m.as_slice(), &pose),
+        };
+        if let Some(r) = refined {
+            solution.position_sigma_m = r.position_sigma_m();
+            solution.orientation_sigma_rad = r.orientation_sigma_rad();
+            solution.iterations = r.iterations;
+            solution.outliers = r.outliers;
+        }
+        // Written so that NaN fails each test.
+        let fits = solution.rms_residual_rad <= self.config.max_rms_rad;
+        let determined = solution.position_sigma_m <= self.config.max_position_sigma_m
+            && solution.orientation_sigma_rad <= self.config.max_orientation_sigma_rad;
+        solution.status = if !fits {
+            SolveStatus::Diverged
+        } else if !determined {
+            SolveStatus::Degenerate
+        } else {
+            SolveStatus::Ok
+        };
+        solution
+    }
+
+    /// Poses with no prior: crossing beams when two stations see three sensors, else from the
+    /// station that sees the most sensors a DLT (six or more non-coplanar) or the two
+    /// homography poses of a coplanar set (the other stations' angles then tell them apart).
+    fn cold_starts(&self, m: &Measurements) -> [Option<Pose>; 3] {
+        let mut starts = [self.crossing_beams(m), None, None];
+        if starts[0].is_some() {
+            // Three or more sensors placed by two stations fix the pose: no mirror to fear.
+            return starts;
+        }
+        let mut per_station = [0u32; CHANNELS];
+        for i in 0..m.len {
+            per_station[m.stations[i] as usize] += 1;
+        }
+        let Some((best, _)) = per_station.iter().enumerate().max_by_key(|(_, n)| **n) else {
+            return starts;
+        };
+        let Some(tracker_from_station) = self.tracker_from_station[best] else {
+            return starts;
+        };
+        let views = (0..m.len)
+            .filter(move |&i| m.stations[i] as usize == best)
+            .map(|i| (m.items[i].sensor_in_pen, m.items[i].angles));
+        if let Some(station_from_pen) = station_from_pen_dlt(views.clone()) {
+            starts[1] = Some(tracker_from_station * station_from_pen);
+        } else if let Some(poses) = station_from_pen_planar(views) {
+            starts[1] = Some(tracker_from_station * poses[0]);
+            starts[2] = Some(tracker_from_station * poses[1]);
+        }
+        starts
+    }
+
+    /// Crossing beams: each sensor seen by two or more stations is placed at the least-squares
+    /// intersection of its rays; the pose is the rigid fit of the profile onto them.
+    fn crossing_beams(&self, m: &Measurements) -> Option<Pose> {
+        let mut placed_in_tracker = [Point3::origin(); MAX_PEN_SENSORS];
         let mut placed_mask = 0u32;
-        let sensor_count = self.profile.sensors_in_pen.len().min(MAX_SENSORS);
-        for (sensor, placed) in placed_in_tracker.iter_mut().enumerate().take(sensor_count) {
+        for (sensor, placed) in placed_in_tracker.iter_mut().enumerate() {
             let mut normal = Matrix3::zeros();
             let mut rhs = Vector3::zeros();
             let mut rays = 0u32;
-            for k in 0..CHANNELS {
-                let Some((s, tracker_from_station)) = recent(k) else {
-                    continue;
-                };
-                let Some([az, el]) = s.sensors[sensor] else {
-                    continue;
-                };
+            for i in (0..m.len).filter(|&i| m.sensors[i] as usize == sensor) {
+                let tracker_from_station = self.tracker_from_station[m.stations[i] as usize]?;
+                let [az, el] = m.items[i].angles;
                 let d = tracker_from_station.rotation * Vector3::from(ray_in_station(az, el));
-                let o = tracker_from_station.translation.vector;
                 let projector = Matrix3::identity() - d * d.transpose();
                 normal += projector;
-                rhs += projector * o;
+                rhs += projector * tracker_from_station.translation.vector;
                 rays += 1;
-                solution.station_mask |= 1 << k;
             }
             if rays < 2 {
                 continue;
@@ -167,88 +469,30 @@ impl PenSolver {
                 placed_mask |= 1 << sensor;
             }
         }
-        if placed_mask.count_ones() < 3 {
-            solution.status = if solution.station_mask == 0 {
-                SolveStatus::Occluded
-            } else {
-                SolveStatus::TooFewSensors
-            };
-            return solution;
-        }
-        let Some(tracker_from_pen) = self.fit(&placed_in_tracker, placed_mask) else {
-            solution.status = SolveStatus::Diverged;
-            return solution;
-        };
-        solution.tracker_from_pen = tracker_from_pen;
-        solution.tip_in_tracker = tracker_from_pen * self.profile.tip_in_pen;
-        solution.sensor_mask = placed_mask;
-        let (rms, used) = self.residual(sweep.t_ticks, &tracker_from_pen, placed_mask);
-        solution.rms_residual_rad = rms;
-        solution.sweeps_used = used;
-        solution.status = if rms <= self.config.max_rms_rad {
-            SolveStatus::Ok
-        } else {
-            SolveStatus::Diverged
-        };
-        solution
+        let pairs = (0..MAX_PEN_SENSORS)
+            .filter(move |i| placed_mask & (1 << i) != 0)
+            .map(|i| (placed_in_tracker[i], self.profile.sensors_in_pen[i]));
+        fit_rigid(pairs).map(|fit| fit.a_from_b)
     }
+}
 
-    /// Kabsch fit of the profile's sensors (pen frame) onto the placed points (tracker).
-    fn fit(&self, placed_in_tracker: &[Point3<f64>; MAX_SENSORS], mask: u32) -> Option<Pose> {
-        let used = |i: &usize| mask & (1 << i) != 0;
-        let n = f64::from(mask.count_ones());
-        let (mut centroid_pen, mut centroid_tracker) = (Vector3::zeros(), Vector3::zeros());
-        for i in (0..MAX_SENSORS).filter(used) {
-            centroid_pen += self.profile.sensors_in_pen[i].coords;
-            centroid_tracker += placed_in_tracker[i].coords;
-        }
-        centroid_pen /= n;
-        centroid_tracker /= n;
-        let mut covariance = Matrix3::zeros();
-        for i in (0..MAX_SENSORS).filter(used) {
-            let a = self.profile.sensors_in_pen[i].coords - centroid_pen;
-            let b = placed_in_tracker[i].coords - centroid_tracker;
-            covariance += b * a.transpose();
-        }
-        let svd = covariance.svd(true, true);
-        let (u, v_t) = (svd.u?, svd.v_t?);
-        let sign = (u * v_t).determinant().signum();
-        let correction = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, sign));
-        let rotation = Rotation3::from_matrix_unchecked(u * correction * v_t);
-        let translation = centroid_tracker - rotation * centroid_pen;
-        Some(Pose::from_parts(
-            Translation3::from(translation),
-            UnitQuaternion::from_rotation_matrix(&rotation),
-        ))
-    }
+/// Whether two refined poses are different solutions (over 1 cm or 5° apart).
+fn distinct(a: &Refined, b: &Refined) -> bool {
+    let (pa, pb) = (&a.tracker_from_pen, &b.tracker_from_pen);
+    (pa.translation.vector - pb.translation.vector).norm() > 0.01
+        || pa.rotation.angle_to(&pb.rotation) > 5f64.to_radians()
+}
 
-    /// RMS azimuth/elevation residual of a pose over the recent sweeps; also the pairs used.
-    fn residual(&self, t_ticks: u64, tracker_from_pen: &Pose, mask: u32) -> (f64, u32) {
-        let (mut sum, mut count, mut pairs) = (0.0, 0u32, 0u32);
-        for k in 0..CHANNELS {
-            let (Some(s), Some(tracker_from_station)) =
-                (&self.latest[k], &self.tracker_from_station[k])
-            else {
-                continue;
-            };
-            if t_ticks.saturating_sub(s.t_ticks) > self.config.max_partner_age_ticks {
-                continue;
-            }
-            for sensor in (0..MAX_SENSORS).filter(|i| mask & (1 << i) != 0) {
-                let Some([az, el]) = s.sensors[sensor] else {
-                    continue;
-                };
-                let p = tracker_from_station.inverse_transform_point(
-                    &(tracker_from_pen * self.profile.sensors_in_pen[sensor]),
-                );
-                if p.x <= 0.0 {
-                    continue;
-                }
-                sum += (p.y.atan2(p.x) - az).powi(2) + (p.z.atan2(p.x) - el).powi(2);
-                count += 2;
-                pairs += 1;
-            }
+/// RMS azimuth/elevation residual of a pose (rad); infinite when a sensor is behind its
+/// station.
+pub fn rms_residual(measurements: &[AngleMeasurement], tracker_from_pen: &Pose) -> f64 {
+    let mut sum = 0.0;
+    for m in measurements {
+        let p = m.station_from_tracker * (tracker_from_pen * Point3::from(m.sensor_in_pen));
+        if p.x <= 0.0 {
+            return f64::INFINITY;
         }
-        ((sum / f64::from(count.max(1))).sqrt(), pairs)
+        sum += (p.y.atan2(p.x) - m.angles[0]).powi(2) + (p.z.atan2(p.x) - m.angles[1]).powi(2);
     }
+    (sum / (2 * measurements.len().max(1)) as f64).sqrt()
 }

@@ -9,7 +9,7 @@ use crate::lh1::Lh1Sweep;
 use crate::lh2::{azimuth_elevation, StationSweep, CHANNELS, MAX_SENSORS};
 use crate::ootx::calibrations_differ;
 use crate::pen::PenProfile;
-use crate::solver::{Observation, PenSolution, PenSolver, SolverConfig};
+use crate::solver::{Observation, PenSolution, PenSolver, SolverConfig, MAX_PEN_SENSORS};
 use crate::stations::StationSet;
 
 /// Drift allowance of the device clock against the host's (dimensionless, 200 ppm).
@@ -122,7 +122,7 @@ impl PenTracker {
     fn lh2_observation(&self, turn: &StationSweep) -> Observation {
         let station = turn.channel - 1;
         let calibration = self.calibration(station);
-        let mut sensors = [None; MAX_SENSORS];
+        let mut sensors = [None; MAX_PEN_SENSORS];
         for (slot, angles) in sensors.iter_mut().zip(&turn.sensors) {
             if !angles.is_complete() {
                 continue;
@@ -149,8 +149,8 @@ impl PenTracker {
             self.lh1_latest[s][axis][sensor] = angle.map(|a| (sweep.t_last_ticks, a));
         }
         let calibration = self.calibration(sweep.station);
-        let mut sensors = [None; MAX_SENSORS];
-        for (sensor, slot) in sensors.iter_mut().enumerate() {
+        let mut sensors = [None; MAX_PEN_SENSORS];
+        for (sensor, slot) in sensors.iter_mut().enumerate().take(MAX_SENSORS) {
             let (Some((t0, a0)), Some((t1, a1))) =
                 (self.lh1_latest[s][0][sensor], self.lh1_latest[s][1][sensor])
             else {

@@ -210,6 +210,8 @@ fn uncorrected_angles_would_be_far_off() {
         &uncalibrated,
         SolverConfig {
             max_rms_rad: 1.0,
+            max_position_sigma_m: f64::INFINITY,
+            max_orientation_sigma_rad: f64::INFINITY,
             ..SolverConfig::default()
         },
     );

@@ -16,6 +16,9 @@ pub enum PenStatus {
     Diverged = 3,
     /// The byte source (serial device) is gone; the driver is reconnecting.
     Disconnected = 4,
+    /// The sensors seen cannot fix the pose unambiguously (coplanar sensors seen by one
+    /// station, or a near-singular fit); no pose is given rather than a possibly wrong one.
+    Degenerate = 5,
 }
 
 impl PenStatus {
@@ -27,6 +30,7 @@ impl PenStatus {
             2 => Self::TooFewSensors,
             3 => Self::Diverged,
             4 => Self::Disconnected,
+            5 => Self::Degenerate,
             _ => return None,
         })
     }
@@ -39,6 +43,7 @@ impl PenStatus {
             Self::TooFewSensors => "too_few_sensors",
             Self::Diverged => "diverged",
             Self::Disconnected => "disconnected",
+            Self::Degenerate => "degenerate",
         }
     }
 }

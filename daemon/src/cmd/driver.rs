@@ -56,6 +56,7 @@ pub fn pen_sample(seq: u64, tracked: &TrackedSample) -> PenSample {
         SolveStatus::Occluded => PenStatus::Occluded,
         SolveStatus::TooFewSensors => PenStatus::TooFewSensors,
         SolveStatus::Diverged => PenStatus::Diverged,
+        SolveStatus::Degenerate => PenStatus::Degenerate,
     };
     PenSample {
         version: MESSAGE_VERSION,
