@@ -431,6 +431,35 @@ impl HoverPath {
     }
 }
 
+/// A pen swung about its resting tip, as for a pivot calibration: the pen leans by a cone
+/// angle and the lean direction goes round while the pen also twists about its axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PivotPath {
+    /// The divot the tip rests in (m, tracker frame).
+    pub pivot_in_tracker: Point3<f64>,
+    /// Lean of the pen from vertical (rad).
+    pub lean_rad: f64,
+    /// Turns of the lean direction per second (Hz).
+    pub circle_hz: f64,
+    /// Twist rate about the pen's own axis (rad/s).
+    pub twist_rad_s: f64,
+}
+
+impl PivotPath {
+    /// The pen pose at `t_s` seconds for a pen whose tip is at `tip_in_pen`: the tip stays at
+    /// the pivot.
+    pub fn tracker_from_pen(&self, t_s: f64, tip_in_pen: &Point3<f64>) -> Pose {
+        let direction = core::f64::consts::TAU * self.circle_hz * t_s;
+        let lean_axis = Vector3::new(-direction.sin(), direction.cos(), 0.0);
+        let rotation = UnitQuaternion::from_scaled_axis(lean_axis * self.lean_rad)
+            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.twist_rad_s * t_s);
+        Pose::from_parts(
+            (self.pivot_in_tracker.coords - rotation * tip_in_pen.coords).into(),
+            rotation,
+        )
+    }
+}
+
 /// A small deterministic generator (SplitMix64) for reproducible noise.
 #[derive(Debug, Clone)]
 pub(crate) struct SplitMix64(pub(crate) u64);

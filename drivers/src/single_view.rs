@@ -281,23 +281,61 @@ where
     let r3 = r1.cross(&r2);
     let (rotation, _) = closest_rotation(&Matrix3::from_columns(&[r1, r2, r3]))?;
     let translation: Vector3<f64> = h.column(2) / lambda;
-    // The mirrored pose: the plane normal reflected about the line of sight.
-    let normal = rotation * Vector3::z();
-    let sight = translation.normalize();
+    let camera_from_plane = pose(rotation, translation);
+    let station = Pose::from_parts(Translation3::identity(), station_rotation());
+    let station_from_pen = station * camera_from_plane * pen_from_plane.inverse();
+    Some([
+        station_from_pen,
+        mirrored(&station_from_pen, &Point3::from(centroid), &e3),
+    ])
+}
+
+/// The mirror of a flat pen's pose about the line of sight: the pose that, seen from far
+/// away, projects the sensor plane (centre and unit normal in the pen frame) almost exactly
+/// as `station_from_pen` does. The plane's centre stays where it is; its normal is
+/// reflected about the direction from the station to that centre.
+pub fn mirrored(
+    station_from_pen: &Pose,
+    centre_in_pen: &Point3<f64>,
+    normal_in_pen: &Vector3<f64>,
+) -> Pose {
+    let centre = station_from_pen * centre_in_pen;
+    let normal = station_from_pen.rotation * normal_in_pen;
+    let sight = centre.coords.normalize();
     let mirrored_normal = 2.0 * normal.dot(&sight) * sight - normal;
     let turn = UnitQuaternion::rotation_between(&normal, &mirrored_normal)
         .unwrap_or_else(UnitQuaternion::identity);
-    let camera_from_plane = pose(rotation, translation);
-    let mirrored = Pose::from_parts(
-        Translation3::from(translation),
-        turn * camera_from_plane.rotation,
-    );
-    let station = Pose::from_parts(Translation3::identity(), station_rotation());
-    let plane_from_pen = pen_from_plane.inverse();
-    Some([
-        station * camera_from_plane * plane_from_pen,
-        station * mirrored * plane_from_pen,
-    ])
+    let about_centre = Pose::from_parts(Translation3::from(centre.coords), turn)
+        * Pose::from_parts(
+            Translation3::from(-centre.coords),
+            UnitQuaternion::identity(),
+        );
+    about_centre * station_from_pen
+}
+
+/// Centre and unit normal of the best plane through points (m); `None` for fewer than three.
+pub fn plane_of(
+    points: impl Iterator<Item = Point3<f64>> + Clone,
+) -> Option<(Point3<f64>, Vector3<f64>)> {
+    let (mut centroid, mut n) = (Vector3::zeros(), 0.0);
+    for p in points.clone() {
+        centroid += p.coords;
+        n += 1.0;
+    }
+    if n < 3.0 {
+        return None;
+    }
+    centroid /= n;
+    let mut scatter = Matrix3::zeros();
+    for p in points {
+        scatter += (p.coords - centroid) * (p.coords - centroid).transpose();
+    }
+    let eigen = scatter.symmetric_eigen();
+    let normal = eigen
+        .eigenvectors
+        .column(smallest(eigen.eigenvalues.as_slice()))
+        .into_owned();
+    Some((Point3::from(centroid), normal))
 }
 
 /// Whether points are coplanar to within `tolerance_m` (RMS distance from their best plane).

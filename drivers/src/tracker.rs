@@ -27,6 +27,8 @@ const LH1_AXIS_PAIR_TICKS: u64 = 600_000;
 pub struct TrackedSample {
     /// The solve.
     pub solution: PenSolution,
+    /// The station sweep that triggered it (ideal angles, rad).
+    pub observation: Observation,
     /// Light time of the newest hit, mapped to host `CLOCK_MONOTONIC` (ns).
     pub t_sample_ns: u64,
     /// Host time (ns) the bytes completing the sweep were received.
@@ -212,6 +214,7 @@ impl PenTracker {
                     .unwrap_or(t_receive_ns);
                 on_sample(&TrackedSample {
                     solution,
+                    observation,
                     t_sample_ns,
                     t_receive_ns,
                 });
