@@ -12,7 +12,7 @@ use drivers::solver::SolverConfig;
 use drivers::stations::StationSet;
 use drivers::tracker::PenTracker;
 use pinpoint::cell::Cell;
-use pinpoint::cmd::driver::pen_sample;
+use pinpoint::cmd::track::pen_sample;
 use pinpoint::ipc::{self, Inbox, Outbox};
 use pinpoint::selector::Selector;
 use shm_types::{GraspPreview, PenSample, ServiceNames};
@@ -104,7 +104,9 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
         let mut samples = [PenSample::default(); 4];
         let mut n = 0;
         tracker.feed(bytes, i as u64, |tracked| {
-            samples[n] = pen_sample(seq, tracked);
+            let s = &tracked.solution;
+            let tip = [s.tip_in_tracker.x, s.tip_in_tracker.y, s.tip_in_tracker.z];
+            samples[n] = pen_sample(seq, tracked, &s.tracker_from_pen, tip);
             n += 1;
             seq += 1;
         });

@@ -326,6 +326,44 @@ impl Cell {
         )
     }
 
+    /// Rewrites the cell file text `text` (named `name` in errors) with `robot_from_tracker`
+    /// replaced, keeping every other line and comment; the result is validated.
+    pub fn with_robot_from_tracker(
+        text: &str,
+        name: &str,
+        robot_from_tracker: &Pose,
+    ) -> Result<String, CellError> {
+        let mut document: toml_edit::DocumentMut =
+            text.parse()
+                .map_err(|e: toml_edit::TomlError| CellError::Syntax {
+                    path: name.to_string(),
+                    message: e.to_string().trim_end().replace('\n', " "),
+                })?;
+        let (translation, quaternion) = pose_to_parts(robot_from_tracker);
+        let array = |values: &[f64]| {
+            let mut a = toml_edit::Array::new();
+            for v in values {
+                a.push(*v);
+            }
+            toml_edit::value(a)
+        };
+        let entry = document
+            .entry("robot_from_tracker")
+            .or_insert(toml_edit::table());
+        let Some(table) = entry.as_table_like_mut() else {
+            return Err(CellError::Invalid {
+                path: name.to_string(),
+                field: "robot_from_tracker".into(),
+                message: "is not a table".into(),
+            });
+        };
+        table.insert("translation", array(&translation));
+        table.insert("quaternion", array(&quaternion));
+        let updated = document.to_string();
+        Self::parse(&updated, name)?;
+        Ok(updated)
+    }
+
     /// Checks that a candidate store belongs to this cell's part (id, and mesh when named).
     pub fn check_store(&self, store_object_id: u32, store_mesh_hash: u64) -> Result<(), String> {
         if store_object_id != self.object_id {

@@ -23,6 +23,10 @@ pub enum Command {
     Demo(cmd::demo::DemoArgs),
     /// Driver daemon: read the pen's serial stream, solve poses, publish `PenSample`s.
     Driver(cmd::driver::DriverArgs),
+    /// Solve the pen's poses from its byte stream; print them (--json) or publish them.
+    Track(cmd::track::TrackArgs),
+    /// Calibrate the pen tip (pivot), the base stations, or the tracker-to-robot transform.
+    Calibrate(cmd::calibrate::CalibrateArgs),
     /// Selector daemon: re-score candidates with the UGM per pen sample, publish previews, store commits.
     Select(cmd::select::SelectArgs),
     /// Bring-up tool: print decoded deck frames and sweep angles (raw and corrected).
@@ -56,6 +60,8 @@ pub fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Demo(args) => cmd::demo::run(&cli.prefix, args),
         Command::Driver(args) => cmd::driver::run(&cli.prefix, args),
+        Command::Track(args) => cmd::track::run(&cli.prefix, args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Select(args) => cmd::select::run(&cli.prefix, args),
         Command::Watch(args) => cmd::watch::run(&cli.prefix, args),
         Command::Decode(args) => cmd::decode::run(args),

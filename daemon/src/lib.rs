@@ -7,9 +7,13 @@
 //! The logic they share is small: [`ipc`] (iceoryx2 endpoints), [`cell`] (work-cell
 //! frames), [`selector`] (the re-scoring loop's state), [`library`] (taught grasps on disk).
 
+pub mod atomic_file;
 pub mod cell;
 pub mod cli;
 pub mod cmd;
+pub mod interrupt;
 pub mod ipc;
 pub mod library;
+pub mod pen_input;
+pub mod point_pairs;
 pub mod selector;

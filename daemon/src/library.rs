@@ -7,8 +7,7 @@
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Format tag of the library file.
 pub const FORMAT: &str = "pinpoint-grasp-library";
@@ -118,39 +117,10 @@ impl GraspLibrary {
     }
 
     fn write_atomically(&self, path: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self)?;
-        let tmp = temp_path(path);
-        let result = (|| -> Result<()> {
-            let mut file = std::fs::File::create(&tmp)
-                .with_context(|| format!("cannot create {}", tmp.display()))?;
-            file.write_all(text.as_bytes())
-                .with_context(|| format!("cannot write {}", tmp.display()))?;
-            file.write_all(b"\n")?;
-            file.sync_all()
-                .with_context(|| format!("cannot fsync {}", tmp.display()))?;
-            std::fs::rename(&tmp, path)
-                .with_context(|| format!("cannot replace {}", path.display()))?;
-            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::File::open(dir)
-                    .and_then(|d| d.sync_all())
-                    .with_context(|| format!("cannot fsync {}", dir.display()))?;
-            }
-            Ok(())
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        result
+        let mut text = serde_json::to_string_pretty(self)?;
+        text.push('\n');
+        crate::atomic_file::write_atomically(path, text.as_bytes())
     }
-}
-
-fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(format!(".tmp-{}", std::process::id()));
-    path.with_file_name(name)
 }
 
 #[cfg(test)]

@@ -73,6 +73,10 @@ pub struct PivotFit {
     pub poses_dropped: usize,
     /// Largest angle between two of the poses (rad).
     pub swing_rad: f64,
+    /// The method that produced the fit: [`PivotMethod::Sphere`] falls back to
+    /// [`PivotMethod::Linear`] when the pen origins lie on one circle (the pen leaned by the
+    /// same angle throughout), which fixes no sphere.
+    pub method: PivotMethod,
 }
 
 /// Fit over the poses whose `keep` flag is set by `method`.
@@ -150,6 +154,11 @@ fn tip_distance(pose: &Pose, tip_in_pen: &Point3<f64>, pivot: &Point3<f64>) -> f
 
 /// Fits the tip offset and pivot point to poses of a pen swung about its resting tip.
 pub fn fit_pivot(poses: &[Pose], method: PivotMethod) -> Result<PivotFit, PivotError> {
+    let method = if method == PivotMethod::Sphere && on_one_circle(poses) {
+        PivotMethod::Linear
+    } else {
+        method
+    };
     if poses.len() < MIN_POSES {
         return Err(PivotError::TooFewPoses {
             got: poses.len(),
@@ -223,7 +232,30 @@ pub fn fit_pivot(poses: &[Pose], method: PivotMethod) -> Result<PivotFit, PivotE
         poses_used,
         poses_dropped: poses.len() - poses_used,
         swing_rad,
+        method,
     })
+}
+
+/// Whether the pen origins lie (nearly) in one plane — on one circle about the pivot —
+/// so that the sphere through them is undetermined: their RMS distance from their best
+/// plane is under a tenth of their RMS spread within it.
+fn on_one_circle(poses: &[Pose]) -> bool {
+    let n = poses.len() as f64;
+    let mean = poses
+        .iter()
+        .map(|p| p.translation.vector)
+        .sum::<nalgebra::Vector3<f64>>()
+        / n;
+    let mut scatter = Matrix3::zeros();
+    for p in poses {
+        let d = p.translation.vector - mean;
+        scatter += d * d.transpose();
+    }
+    let mut spread = scatter.symmetric_eigenvalues();
+    spread
+        .as_mut_slice()
+        .sort_by(|a, b| b.partial_cmp(a).unwrap_or(core::cmp::Ordering::Equal));
+    spread[2].max(0.0).sqrt() < 0.1 * spread[1].max(0.0).sqrt()
 }
 
 #[cfg(test)]
@@ -272,5 +304,20 @@ mod tests {
                 Err(PivotError::TooLittleSwing { .. })
             ));
         }
+        // A constant lean with the tip on the pen's axis: the pen origins trace one circle,
+        // which fixes no sphere; the fit falls back to the linear method and is still exact.
+        let on_axis = Point3::new(0.0, 0.0, -0.1);
+        let circle: Vec<Pose> = (0..60)
+            .map(|i| {
+                let a = i as f64 / 60.0 * core::f64::consts::TAU;
+                let rotation =
+                    UnitQuaternion::from_scaled_axis(Vector3::new(-a.sin(), a.cos(), 0.0) * 0.4)
+                        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 2.0 * a);
+                Pose::from_parts((pivot - rotation * on_axis).into(), rotation)
+            })
+            .collect();
+        let fit = fit_pivot(&circle, PivotMethod::Sphere).unwrap();
+        assert_eq!(fit.method, PivotMethod::Linear);
+        assert!((fit.tip_in_pen - on_axis).norm() < 1e-9);
     }
 }

@@ -437,8 +437,13 @@ impl HoverPath {
 pub struct PivotPath {
     /// The divot the tip rests in (m, tracker frame).
     pub pivot_in_tracker: Point3<f64>,
-    /// Lean of the pen from vertical (rad).
+    /// Mean lean of the pen from vertical (rad).
     pub lean_rad: f64,
+    /// Amplitude of the lean's variation about its mean (rad): an operator does not hold
+    /// one angle.
+    pub lean_variation_rad: f64,
+    /// Frequency of that variation (Hz).
+    pub lean_variation_hz: f64,
     /// Turns of the lean direction per second (Hz).
     pub circle_hz: f64,
     /// Twist rate about the pen's own axis (rad/s).
@@ -451,7 +456,10 @@ impl PivotPath {
     pub fn tracker_from_pen(&self, t_s: f64, tip_in_pen: &Point3<f64>) -> Pose {
         let direction = core::f64::consts::TAU * self.circle_hz * t_s;
         let lean_axis = Vector3::new(-direction.sin(), direction.cos(), 0.0);
-        let rotation = UnitQuaternion::from_scaled_axis(lean_axis * self.lean_rad)
+        let lean = self.lean_rad
+            + self.lean_variation_rad
+                * (core::f64::consts::TAU * self.lean_variation_hz * t_s).sin();
+        let rotation = UnitQuaternion::from_scaled_axis(lean_axis * lean)
             * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.twist_rad_s * t_s);
         Pose::from_parts(
             (self.pivot_in_tracker.coords - rotation * tip_in_pen.coords).into(),

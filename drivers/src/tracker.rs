@@ -29,6 +29,9 @@ pub struct TrackedSample {
     pub solution: PenSolution,
     /// The station sweep that triggered it (ideal angles, rad).
     pub observation: Observation,
+    /// Whether a calibration (file or broadcast) corrected its angles; until a station's
+    /// OOTX broadcast is complete, one without a file calibration is uncorrected.
+    pub corrected: bool,
     /// Light time of the newest hit, mapped to host `CLOCK_MONOTONIC` (ns).
     pub t_sample_ns: u64,
     /// Host time (ns) the bytes completing the sweep were received.
@@ -214,6 +217,7 @@ impl PenTracker {
                     .unwrap_or(t_receive_ns);
                 on_sample(&TrackedSample {
                     solution,
+                    corrected: self.calibration(observation.station).is_some(),
                     observation,
                     t_sample_ns,
                     t_receive_ns,

@@ -47,7 +47,9 @@ fn pivot_calibration_recovers_the_tip_from_noisy_poses() {
     pen.tip_in_pen = true_tip;
     let path = PivotPath {
         pivot_in_tracker: Point3::new(0.1, -0.05, 0.0),
-        lean_rad: 25f64.to_radians(),
+        lean_rad: 22f64.to_radians(),
+        lean_variation_rad: 10f64.to_radians(),
+        lean_variation_hz: 0.13,
         circle_hz: 0.25,
         twist_rad_s: 0.7,
     };
@@ -76,6 +78,7 @@ fn pivot_calibration_recovers_the_tip_from_noisy_poses() {
             (linear.tip_in_pen - true_tip).norm() * 1e3
         );
         let fit = fit_pivot(&poses, PivotMethod::Sphere).unwrap();
+        assert_eq!(fit.method, PivotMethod::Sphere);
         let error = (fit.tip_in_pen - true_tip).norm();
         eprintln!(
             "noise {noise}: {} poses, tip error {:.3} mm, pivot error {:.3} mm, rms {:.2} mm",

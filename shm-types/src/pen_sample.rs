@@ -131,9 +131,9 @@ mod tests {
 
     #[test]
     fn status_round_trips() {
-        for code in 0..5 {
+        for code in 0..6 {
             assert_eq!(PenStatus::from_u32(code).map(|s| s as u32), Some(code));
         }
-        assert_eq!(PenStatus::from_u32(5), None);
+        assert_eq!(PenStatus::from_u32(6), None);
     }
 }

@@ -40,25 +40,6 @@ pub struct DecodeArgs {
     pub json: bool,
 }
 
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_interrupt(_: nix::libc::c_int) {
-    INTERRUPTED.store(true, Ordering::Relaxed);
-}
-
-fn install_interrupt_handler() {
-    use nix::sys::signal::{sigaction, SaFlags, SigAction, SigHandler, SigSet, Signal};
-    let action = SigAction::new(
-        SigHandler::Handler(on_interrupt),
-        SaFlags::empty(),
-        SigSet::empty(),
-    );
-    for signal in [Signal::SIGINT, Signal::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        let _ = unsafe { sigaction(signal, &action) };
-    }
-}
-
 /// Decoding state beyond the stream decoder: calibrations and the latest LH1 angles.
 struct Printer {
     json: bool,
@@ -245,7 +226,7 @@ pub fn run(args: DecodeArgs) -> Result<()> {
             channels.push(s.channel());
         }
     }
-    install_interrupt_handler();
+    crate::interrupt::install();
     let (tx, rx) = crossbeam_channel::bounded::<SourceEvent>(256);
     let stop = Arc::new(AtomicBool::new(false));
     let source = Arc::new(SourceCounters::default());
@@ -285,7 +266,7 @@ pub fn run(args: DecodeArgs) -> Result<()> {
             | Err(RecvTimeoutError::Timeout) => {}
             Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => break,
         }
-        if failure.is_some() || INTERRUPTED.load(Ordering::Relaxed) {
+        if failure.is_some() || crate::interrupt::requested() {
             break;
         }
     }

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod calibrate;
 pub mod commit;
 pub mod decode;
 pub mod demo;
@@ -10,4 +11,5 @@ pub mod precompute;
 pub mod select;
 pub mod simulate;
 pub mod soak;
+pub mod track;
 pub mod watch;

@@ -6,7 +6,7 @@ use crate::cmd::demo::demo_path;
 use anyhow::{Context, Result};
 use drivers::calibration::Generation;
 use drivers::pen::PenProfile;
-use drivers::sim::{Faults, PenSimulator, SimConfig};
+use drivers::sim::{Faults, PenSimulator, PivotPath, SimConfig};
 use drivers::stations::StationSet;
 use std::path::PathBuf;
 
@@ -43,6 +43,17 @@ pub struct SimulateArgs {
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Pen motion: `hover` (the demo's tip moving over the part), `pivot` (swung about its
+    /// resting tip, for `calibrate pivot`) or `origin` (lying flat at the tracker origin for
+    /// --still-seconds, then hovering, for `calibrate stations`).
+    #[arg(long, default_value = "hover", value_parser = ["hover", "pivot", "origin"])]
+    pub path: String,
+    /// With `--path origin`: seconds the pen lies still at the origin.
+    #[arg(long, default_value_t = 3.0)]
+    pub still_seconds: f64,
+    /// Pen profile (its tip is where `--path pivot` pivots): `lighthouse-deck` or a TOML file.
+    #[arg(long, default_value = "lighthouse-deck")]
+    pub pen: String,
 }
 
 /// Runs the subcommand.
@@ -58,7 +69,8 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     } else {
         args.rate
     };
-    let profile = PenProfile::lighthouse_deck();
+    let profile =
+        PenProfile::builtin_or_file(&args.pen).with_context(|| format!("--pen {}", args.pen))?;
     let config = SimConfig {
         angle_noise_rad: args.noise,
         occlusion: args.occlusion,
@@ -70,18 +82,27 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         ..SimConfig::clean(stations.clone(), profile.clone())
     };
     let mut sim = PenSimulator::new(config);
-    let path = demo_path(&Cell::demo(), false);
+    let hover = demo_path(&Cell::demo(), false);
+    let pivot = PivotPath {
+        pivot_in_tracker: hover.centre_in_tracker,
+        lean_rad: 22f64.to_radians(),
+        lean_variation_rad: 10f64.to_radians(),
+        lean_variation_hz: 0.13,
+        circle_hz: 0.25,
+        twist_rad_s: 0.7,
+    };
+    let pose_at = |t_s: f64| match args.path.as_str() {
+        "pivot" => pivot.tracker_from_pen(t_s, &profile.tip_in_pen),
+        "origin" if t_s < args.still_seconds => drivers::geometry::Pose::identity(),
+        _ => hover.tracker_from_pen(t_s, &profile.tip_in_pen),
+    };
     let period_ns = 1e9 / rate;
     let count = (args.seconds * rate) as u64;
     let mut bytes = Vec::new();
     for i in 0..count {
         let t_ns = 100_000_000 + (i as f64 * period_ns) as u64;
         let t_s = i as f64 / rate;
-        sim.emit(
-            t_ns,
-            &path.tracker_from_pen(t_s, &profile.tip_in_pen),
-            &mut bytes,
-        );
+        sim.emit(t_ns, &pose_at(t_s), &mut bytes);
     }
     std::fs::write(&args.out, &bytes)
         .with_context(|| format!("cannot write {}", args.out.display()))?;

@@ -1,0 +1,428 @@
+//! `pinpoint calibrate`: the three calibrations of a teaching cell.
+//!
+//! - `pivot`: the pen's tip offset, from poses taken while its tip rests in a divot and the
+//!   pen is swung about it; writes the pen profile.
+//! - `stations`: each base station's pose, from the angles it sees while the pen lies at
+//!   the tracker origin (or a given pose), with the mirror ambiguity of a flat pen resolved
+//!   by the pen moving afterwards; writes the cfclient stations YAML.
+//! - `tracker-robot`: `robot_from_tracker` from points measured by both the pen and the
+//!   robot (Kabsch); writes it into the cell file.
+//!
+//! Every file is written atomically; an earlier calibration is never half overwritten.
+
+use crate::atomic_file::write_atomically;
+use crate::cell::Cell;
+use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
+use crate::point_pairs;
+use anyhow::{Context, Result};
+use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
+use drivers::pivot::{fit_pivot, PivotMethod};
+use drivers::rigid_fit::fit_rigid;
+use drivers::solver::{Observation, SolveStatus, SolverConfig};
+use drivers::station_survey::{resolve_with_motion, StationSurvey, CLEAR_RATIO};
+use drivers::tracker::PenTracker;
+use serde_json::json;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+/// Arguments of `pinpoint calibrate`.
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// Which calibration.
+    #[command(subcommand)]
+    pub what: CalibrateCommand,
+}
+
+/// The calibrations.
+#[derive(Debug, clap::Subcommand)]
+pub enum CalibrateCommand {
+    /// Tip offset of the pen: rest the tip in a divot and swing the pen about it.
+    Pivot(PivotArgs),
+    /// Base-station poses: lay the pen flat at the tracker origin, then move it about.
+    Stations(StationsArgs),
+    /// `robot_from_tracker` from points measured by the pen and by the robot.
+    TrackerRobot(TrackerRobotArgs),
+}
+
+/// Arguments of `pinpoint calibrate pivot`.
+#[derive(Debug, clap::Args)]
+pub struct PivotArgs {
+    /// The pen's byte source, profile and stations.
+    #[command(flatten)]
+    pub input: PenInputArgs,
+    /// Pen profile to write: the --pen profile with the calibrated tip.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop after this many seconds of pen time (default: the end of --input, or Ctrl-C).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// `sphere` (robust to orientation noise) or `linear` (DESIGN §4's least squares).
+    #[arg(long, default_value = "sphere", value_parser = ["sphere", "linear"])]
+    pub method: String,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `pinpoint calibrate stations`.
+#[derive(Debug, clap::Args)]
+pub struct StationsArgs {
+    /// The pen's byte source and profile; --stations gives the station ids and calibration
+    /// (their poses are what is estimated; a missing calibration is taken from OOTX).
+    #[command(flatten)]
+    pub input: PenInputArgs,
+    /// Stations YAML to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seconds (pen time) the pen lies still at the start.
+    #[arg(long, default_value_t = 3.0)]
+    pub still_seconds: f64,
+    /// The resting pose, `x,y,z` (m) or `x,y,z,qx,qy,qz,qw`; default: the tracker origin.
+    #[arg(long)]
+    pub pose: Option<String>,
+    /// Stop after this many seconds of pen time (default: the end of --input, or Ctrl-C).
+    #[arg(long)]
+    pub seconds: Option<f64>,
+    /// Fewest sweeps of a sensor to use it.
+    #[arg(long, default_value_t = 50)]
+    pub min_sweeps: u32,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `pinpoint calibrate tracker-robot`.
+#[derive(Debug, clap::Args)]
+pub struct TrackerRobotArgs {
+    /// CSV of point pairs: tracker x,y,z then robot x,y,z (m), one per line (≥ 3, not
+    /// collinear).
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub pairs: PathBuf,
+    /// Cell file whose `robot_from_tracker` is replaced (other fields and comments kept).
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub cell: Option<PathBuf>,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the subcommand.
+pub fn run(args: CalibrateArgs) -> Result<()> {
+    crate::interrupt::install();
+    match args.what {
+        CalibrateCommand::Pivot(a) => pivot(a),
+        CalibrateCommand::Stations(a) => stations(a),
+        CalibrateCommand::TrackerRobot(a) => tracker_robot(a),
+    }
+}
+
+/// Seconds of pen time of a sample.
+fn pen_time_s(t_ticks: u64) -> f64 {
+    t_ticks as f64 / 24e6
+}
+
+fn pivot(args: PivotArgs) -> Result<()> {
+    let mut profile = args.input.profile()?;
+    let stations = args.input.station_set()?;
+    let mut tracker = PenTracker::new(profile.clone(), &stations, SolverConfig::default());
+    let mut stream = PenStream::open(&args.input)?;
+    let (mut poses, mut start) = (Vec::new(), None);
+    stream.run(&mut tracker, crate::interrupt::requested, |event| {
+        let PenEvent::Sample(s) = event else {
+            return ControlFlow::Continue(());
+        };
+        let t = pen_time_s(s.solution.t_ticks);
+        let t0 = *start.get_or_insert(t);
+        if args.seconds.is_some_and(|limit| t - t0 > limit) {
+            return ControlFlow::Break(());
+        }
+        if s.solution.status == SolveStatus::Ok {
+            poses.push(s.solution.tracker_from_pen);
+        }
+        ControlFlow::Continue(())
+    });
+    let method = if args.method == "linear" {
+        PivotMethod::Linear
+    } else {
+        PivotMethod::Sphere
+    };
+    let fit = fit_pivot(&poses, method).context("pivot calibration failed")?;
+    profile.tip_in_pen = fit.tip_in_pen;
+    write_atomically(&args.out, profile.to_toml().as_bytes())?;
+    let tip = fit.tip_in_pen;
+    let pivot = fit.pivot_in_tracker;
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "tip_in_pen": [tip.x, tip.y, tip.z],
+                "pivot_in_tracker": [pivot.x, pivot.y, pivot.z],
+                "rms_m": fit.rms_m,
+                "max_m": fit.max_m,
+                "poses_used": fit.poses_used,
+                "poses_dropped": fit.poses_dropped,
+                "swing_rad": fit.swing_rad,
+                "out": args.out.display().to_string(),
+            })
+        );
+    } else {
+        println!(
+            "tip_in_pen ({:+.2}, {:+.2}, {:+.2}) mm, {:.1} mm from the pen origin",
+            tip.x * 1e3,
+            tip.y * 1e3,
+            tip.z * 1e3,
+            tip.coords.norm() * 1e3
+        );
+        println!(
+            "pivot_in_tracker ({:+.2}, {:+.2}, {:+.2}) mm",
+            pivot.x * 1e3,
+            pivot.y * 1e3,
+            pivot.z * 1e3
+        );
+        println!(
+            "residual: rms {:.2} mm, max {:.2} mm over {} poses ({} dropped), swing {:.0}°",
+            fit.rms_m * 1e3,
+            fit.max_m * 1e3,
+            fit.poses_used,
+            fit.poses_dropped,
+            fit.swing_rad.to_degrees()
+        );
+        println!("wrote {}", args.out.display());
+    }
+    Ok(())
+}
+
+/// Parses `x,y,z` or `x,y,z,qx,qy,qz,qw`.
+fn parse_pose(text: &str) -> Result<Pose> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("--pose {text}: not numbers"))?;
+    if values.iter().any(|v| !v.is_finite()) {
+        anyhow::bail!("--pose {text}: values must be finite");
+    }
+    match values.as_slice() {
+        [x, y, z] => Ok(pose_from_parts([*x, *y, *z], [0.0, 0.0, 0.0, 1.0])),
+        [x, y, z, qx, qy, qz, qw] => {
+            let norm = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
+            if (norm - 1.0).abs() > 1e-3 {
+                anyhow::bail!("--pose {text}: the quaternion has norm {norm}; it must be unit");
+            }
+            Ok(pose_from_parts([*x, *y, *z], [*qx, *qy, *qz, *qw]))
+        }
+        _ => anyhow::bail!("--pose {text}: expected x,y,z or x,y,z,qx,qy,qz,qw"),
+    }
+}
+
+/// Seconds after the still phase before samples count as motion (the pen is picked up).
+const PICK_UP_S: f64 = 0.5;
+
+fn stations(args: StationsArgs) -> Result<()> {
+    let profile = args.input.profile()?;
+    let base = args.input.station_set()?;
+    let tracker_from_pen = match &args.pose {
+        Some(text) => parse_pose(text)?,
+        None => Pose::identity(),
+    };
+    let mut tracker = PenTracker::new(profile.clone(), &base, SolverConfig::default());
+    let mut stream = PenStream::open(&args.input)?;
+    let mut survey = StationSurvey::new();
+    let mut motion: Vec<Observation> = Vec::new();
+    let mut start = None;
+    let mut uncorrected = 0u64;
+    stream.run(&mut tracker, crate::interrupt::requested, |event| {
+        let PenEvent::Sample(s) = event else {
+            return ControlFlow::Continue(());
+        };
+        let t = pen_time_s(s.observation.t_ticks);
+        let t0 = *start.get_or_insert(t);
+        if args.seconds.is_some_and(|limit| t - t0 > limit) {
+            return ControlFlow::Break(());
+        }
+        if !s.corrected {
+            // Angles corrected by no calibration yet (its OOTX broadcast is still arriving).
+            uncorrected += 1;
+            return ControlFlow::Continue(());
+        }
+        if t - t0 < args.still_seconds {
+            survey.add(&s.observation);
+        } else if t - t0 >= args.still_seconds + PICK_UP_S {
+            motion.push(s.observation);
+        }
+        ControlFlow::Continue(())
+    });
+    // Stations whose calibration came from the broadcast get it written into the file.
+    let mut out_set = base.clone();
+    for report in tracker.station_reports() {
+        if let Some(station) = out_set.stations.iter_mut().find(|s| s.id == report.station) {
+            if station.calibration.is_none() {
+                station.calibration = Some(report.broadcast);
+            }
+        }
+    }
+    let mut estimates = Vec::new();
+    for station in &base.stations {
+        let estimate = survey
+            .estimate(station.id, &profile, &tracker_from_pen, args.min_sweeps)
+            .with_context(|| {
+                format!(
+                    "station {} (channel {}): keep the pen still and in its view for --still-seconds {}",
+                    station.id,
+                    station.channel(),
+                    args.still_seconds
+                )
+            })?;
+        estimates.push(estimate);
+    }
+    let resolved = resolve_with_motion(
+        &out_set,
+        &estimates,
+        &profile,
+        &motion,
+        SolverConfig::default(),
+    );
+    let ambiguous: Vec<u8> = estimates
+        .iter()
+        .filter(|e| e.candidates.len() > 1 && e.ambiguity_ratio() < CLEAR_RATIO)
+        .map(|e| e.id)
+        .collect();
+    if motion.is_empty() && !ambiguous.is_empty() {
+        tracing::warn!(
+            "stations {ambiguous:?}: two mirrored poses fit the resting pen about equally; without the pen moving afterwards the better-fitting one was taken and may be wrong"
+        );
+    }
+    let margin = resolved
+        .runner_up_median_rms_rad
+        .map(|r| r / resolved.median_rms_rad);
+    write_atomically(&args.out, resolved.stations.to_yaml().as_bytes())?;
+    let rows: Vec<_> = estimates
+        .iter()
+        .zip(&resolved.chosen)
+        .map(|(e, &c)| {
+            let (position, quaternion) = pose_to_parts(&e.candidates[c].tracker_from_station);
+            json!({
+                "id": e.id,
+                "position": position,
+                "quaternion": quaternion,
+                "rms_rad": e.candidates[c].rms_rad,
+                "candidates": e.candidates.len(),
+                "ambiguity_ratio": if e.ambiguity_ratio().is_finite() { json!(e.ambiguity_ratio()) } else { json!(null) },
+                "sweeps": e.sweeps,
+                "sensors": e.sensors,
+            })
+        })
+        .collect();
+    if args.json {
+        println!(
+            "{}",
+            json!({
+                "stations": rows,
+                "motion_sweeps": motion.len(),
+                "motion_solved": resolved.solved,
+                "motion_median_rms_rad": resolved.median_rms_rad,
+                "runner_up_ratio": margin,
+                "uncorrected_sweeps_skipped": uncorrected,
+                "out": args.out.display().to_string(),
+            })
+        );
+    } else {
+        for (e, &c) in estimates.iter().zip(&resolved.chosen) {
+            let chosen = &e.candidates[c];
+            let t = chosen.tracker_from_station.translation.vector;
+            let ratio = e.ambiguity_ratio();
+            println!(
+                "station {} (channel {}): at ({:+.3}, {:+.3}, {:+.3}) m, {:.2} m from the pen; rms {:.1} µrad over {} sensors × {} sweeps; {}",
+                e.id,
+                e.id + 1,
+                t.x,
+                t.y,
+                t.z,
+                (t - tracker_from_pen.translation.vector).norm(),
+                chosen.rms_rad * 1e6,
+                e.sensors,
+                e.sweeps,
+                if e.candidates.len() > 1 {
+                    format!("mirror candidate fits {ratio:.1}× worse at rest")
+                } else {
+                    "unique".to_string()
+                }
+            );
+        }
+        match margin {
+            Some(m) => println!(
+                "mirror choice by motion: {} of {} sweeps solved, median residual {:.0} µrad ({m:.1}× lower than the next combination)",
+                resolved.solved,
+                motion.len(),
+                resolved.median_rms_rad * 1e6
+            ),
+            None => println!("no mirror choice needed (or no motion after the still phase)"),
+        }
+        println!("wrote {}", args.out.display());
+    }
+    Ok(())
+}
+
+fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
+    let pairs = point_pairs::load(&args.pairs)?;
+    let fit = fit_rigid(pairs.iter().map(|p| (p.in_robot, p.in_tracker))).with_context(|| {
+        format!(
+            "{}: {} pairs; need at least 3 points that are not on one line",
+            args.pairs.display(),
+            pairs.len()
+        )
+    })?;
+    let robot_from_tracker = fit.a_from_b;
+    let residuals: Vec<f64> = pairs
+        .iter()
+        .map(|p| (p.in_robot - robot_from_tracker * p.in_tracker).norm())
+        .collect();
+    if let Some(path) = &args.cell {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {name}"))?;
+        let updated = Cell::with_robot_from_tracker(&text, &name, &robot_from_tracker)?;
+        write_atomically(path, updated.as_bytes())?;
+    }
+    let (translation, quaternion) = pose_to_parts(&robot_from_tracker);
+    if args.json {
+        let per_point: Vec<_> = pairs
+            .iter()
+            .zip(&residuals)
+            .map(|(p, r)| json!({"line": p.line, "residual_m": r}))
+            .collect();
+        println!(
+            "{}",
+            json!({
+                "robot_from_tracker": {"translation": translation, "quaternion": quaternion},
+                "rms_m": fit.rms_m,
+                "max_m": fit.max_m,
+                "points": per_point,
+                "cell": args.cell.as_ref().map(|p| p.display().to_string()),
+            })
+        );
+    } else {
+        println!(
+            "robot_from_tracker: translation [{:.5}, {:.5}, {:.5}] m, quaternion [{:.6}, {:.6}, {:.6}, {:.6}]",
+            translation[0], translation[1], translation[2], quaternion[0], quaternion[1], quaternion[2], quaternion[3]
+        );
+        for (p, r) in pairs.iter().zip(&residuals) {
+            println!("  line {:3}: residual {:.2} mm", p.line, r * 1e3);
+        }
+        println!(
+            "rms {:.2} mm, max {:.2} mm over {} points",
+            fit.rms_m * 1e3,
+            fit.max_m * 1e3,
+            pairs.len()
+        );
+        if let Some(path) = &args.cell {
+            println!("wrote robot_from_tracker into {}", path.display());
+        }
+    }
+    if fit.max_m > 5e-3 {
+        tracing::warn!(
+            "a point is {:.1} mm off the fit: check it was measured at the same spot by both",
+            fit.max_m * 1e3
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,299 @@
+//! `pinpoint track`: solves the pen's pose from its byte stream and prints it (one JSON
+//! object per solved sample with `--json`) and/or publishes it as `PenSample` (`--publish`:
+//! this is the driver daemon). Runs a file from start to end and exits 0; runs a serial
+//! device until SIGINT/SIGTERM.
+
+use crate::ipc::{self, Outbox};
+use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
+use anyhow::Result;
+use drivers::clock::monotonic_ns;
+use drivers::geometry::{pose_to_parts, Pose};
+use drivers::smoothing::{PoseSmoother, SmootherConfig};
+use drivers::solver::{SolveMethod, SolveStatus, SolverConfig};
+use drivers::tracker::{PenTracker, TrackedSample};
+use serde_json::json;
+use shm_types::{PenSample, PenStatus, ServiceNames, MESSAGE_VERSION};
+use std::io::Write;
+use std::ops::ControlFlow;
+
+/// Arguments of `pinpoint track`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrackArgs {
+    /// The pen's byte source, profile and stations.
+    #[command(flatten)]
+    pub input: PenInputArgs,
+    /// One JSON object per solved sample per line (position, tip: tracker frame, m).
+    #[arg(long)]
+    pub json: bool,
+    /// Also print samples that did not solve (status and counts, no pose).
+    #[arg(long)]
+    pub all: bool,
+    /// Publish every sample as `PenSample` on `<prefix>/pen` (the driver daemon).
+    #[arg(long)]
+    pub publish: bool,
+    /// Smooth poses with a constant-velocity Kalman filter (the raw pose stays in the JSON
+    /// as `raw`); off by default.
+    #[arg(long)]
+    pub smooth: bool,
+    /// Solution: `full` (6-DoF least squares) or `crossing-beams` (the Crazyflie's, for
+    /// comparison).
+    #[arg(long, default_value = "full", value_parser = ["full", "crossing-beams"])]
+    pub method: String,
+}
+
+/// Converts a tracked sample into the shared-memory message (without publish time), with
+/// `pose` (raw or smoothed) as the pen pose.
+pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3]) -> PenSample {
+    let s = &tracked.solution;
+    let (position, quaternion) = pose_to_parts(pose);
+    PenSample {
+        version: MESSAGE_VERSION,
+        status: pen_status(s.status) as u32,
+        seq,
+        t_sample_ns: tracked.t_sample_ns,
+        t_receive_ns: tracked.t_receive_ns,
+        t_publish_ns: 0,
+        position_in_tracker: position,
+        quaternion_tracker_from_pen: quaternion,
+        tip_in_tracker: tip,
+        rms_residual_rad: s.rms_residual_rad,
+        sensor_mask: s.sensor_mask,
+        station_mask: s.station_mask,
+        sweeps_used: s.sweeps_used,
+        buttons: 0,
+    }
+}
+
+fn pen_status(status: SolveStatus) -> PenStatus {
+    match status {
+        SolveStatus::Ok => PenStatus::Ok,
+        SolveStatus::Occluded => PenStatus::Occluded,
+        SolveStatus::TooFewSensors => PenStatus::TooFewSensors,
+        SolveStatus::Diverged => PenStatus::Diverged,
+        SolveStatus::Degenerate => PenStatus::Degenerate,
+    }
+}
+
+/// Samples counted by status, for the closing summary.
+#[derive(Debug, Default)]
+struct Tally {
+    by_status: [u64; 5],
+}
+
+impl Tally {
+    fn add(&mut self, status: SolveStatus) {
+        self.by_status[pen_status(status) as usize % 5] += 1;
+    }
+}
+
+fn triple(p: &nalgebra::Point3<f64>) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+/// Runs the subcommand.
+pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
+    let profile = args.input.profile()?;
+    let stations = args.input.station_set()?;
+    if profile.sensors_in_pen.len() > drivers::lh2::MAX_SENSORS {
+        tracing::warn!(
+            "pen {} has {} sensors; the deck reports the first {}",
+            profile.name,
+            profile.sensors_in_pen.len(),
+            drivers::lh2::MAX_SENSORS
+        );
+    }
+    let config = SolverConfig {
+        method: if args.method == "crossing-beams" {
+            SolveMethod::CrossingBeams
+        } else {
+            SolveMethod::Full
+        },
+        ..SolverConfig::default()
+    };
+    let tip_in_pen = profile.tip_in_pen;
+    let mut tracker = PenTracker::new(profile, &stations, config);
+    let mut smoother = args
+        .smooth
+        .then(|| PoseSmoother::new(SmootherConfig::default()));
+    let names = ServiceNames::new(prefix);
+    let node = if args.publish {
+        Some(ipc::node("pinpoint-driver")?)
+    } else {
+        crate::interrupt::install();
+        None
+    };
+    let outbox = match &node {
+        Some(node) => Some(Outbox::<PenSample>::open(node, &names.pen)?),
+        None => None,
+    };
+    let mut stream = PenStream::open(&args.input)?;
+    let mut out = std::io::BufWriter::new(std::io::stdout());
+    let mut tally = Tally::default();
+    let (mut seq, mut last_cleanup) = (0u64, monotonic_ns());
+    let mut failure: Option<anyhow::Error> = None;
+    let print = args.json || !args.publish;
+    stream.run(
+        &mut tracker,
+        || {
+            let Some(node) = &node else {
+                return crate::interrupt::requested();
+            };
+            let now = monotonic_ns();
+            if now.saturating_sub(last_cleanup) > 1_000_000_000 {
+                node.try_cleanup_dead_nodes();
+                last_cleanup = now;
+            }
+            ipc::termination_requested(node)
+        },
+        |event| {
+            let result = match event {
+                PenEvent::Sample(tracked) => {
+                    let s = &tracked.solution;
+                    tally.add(s.status);
+                    let t_s = s.t_ticks as f64 / 24e6;
+                    let ok = s.status == SolveStatus::Ok;
+                    let pose = match smoother.as_mut() {
+                        Some(f) if ok => f.update(
+                            t_s,
+                            &s.tracker_from_pen,
+                            s.position_sigma_m,
+                            s.orientation_sigma_rad,
+                        ),
+                        _ => s.tracker_from_pen,
+                    };
+                    let tip = triple(&(pose * tip_in_pen));
+                    let mut result = Ok(());
+                    if let Some(outbox) = &outbox {
+                        let mut sample = pen_sample(seq, tracked, &pose, tip);
+                        sample.t_publish_ns = monotonic_ns();
+                        if let Err(e) = outbox.send(&sample) {
+                            tracing::warn!("publish failed: {e:#}");
+                        }
+                    }
+                    seq += 1;
+                    if print && (ok || args.all) {
+                        result = print_sample(
+                            &mut out,
+                            args.json,
+                            tracked,
+                            &pose,
+                            tip,
+                            smoother.is_some(),
+                        );
+                    }
+                    result
+                }
+                PenEvent::Disconnected => {
+                    if let Some(outbox) = &outbox {
+                        let now = monotonic_ns();
+                        let sample = PenSample {
+                            status: PenStatus::Disconnected as u32,
+                            seq,
+                            t_sample_ns: now,
+                            t_receive_ns: now,
+                            t_publish_ns: now,
+                            ..PenSample::default()
+                        };
+                        seq += 1;
+                        if let Err(e) = outbox.send(&sample) {
+                            tracing::warn!("publish failed: {e:#}");
+                        }
+                    }
+                    tracing::warn!("pen source disconnected; reconnecting");
+                    Ok(())
+                }
+                PenEvent::Connected => {
+                    tracing::debug!("pen source connected");
+                    Ok(())
+                }
+            };
+            match result {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    failure = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        },
+    );
+    if let Some(e) = failure {
+        // A closed pipe (`| head`) is a normal way to stop reading.
+        if e.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        {
+            return Ok(());
+        }
+        return Err(e.context("cannot write to stdout"));
+    }
+    let _ = out.flush();
+    let c = tracker.counters();
+    let [ok, occluded, too_few, diverged, degenerate] = tally.by_status;
+    tracing::info!(
+        "{seq} samples: {ok} ok, {occluded} occluded, {too_few} too few sensors, {diverged} diverged, {degenerate} degenerate; {} frames, {} bytes dropped, {} resyncs, {} chunks dropped",
+        c.uart.frames,
+        c.uart.bytes_dropped,
+        c.uart.resyncs,
+        stream.chunks_dropped()
+    );
+    Ok(())
+}
+
+fn print_sample(
+    out: &mut impl Write,
+    json: bool,
+    tracked: &TrackedSample,
+    pose: &Pose,
+    tip: [f64; 3],
+    smoothed: bool,
+) -> Result<()> {
+    let s = &tracked.solution;
+    let t_s = s.t_ticks as f64 / 24e6;
+    let ok = s.status == SolveStatus::Ok;
+    let (position, quaternion) = pose_to_parts(pose);
+    if json {
+        let mut line = if ok {
+            json!({
+                "t_s": t_s,
+                "position": position,
+                "quaternion": quaternion,
+                "tip": tip,
+                "sensors": s.sensor_mask.count_ones(),
+                "stations": s.station_mask.count_ones(),
+                "rms_rad": s.rms_residual_rad,
+                "status": s.status.name(),
+                "position_sigma_m": s.position_sigma_m,
+                "orientation_sigma_rad": s.orientation_sigma_rad,
+            })
+        } else {
+            json!({
+                "t_s": t_s,
+                "sensors": s.sensor_mask.count_ones(),
+                "stations": s.station_mask.count_ones(),
+                "status": s.status.name(),
+            })
+        };
+        if smoothed && ok {
+            let (raw_position, raw_quaternion) = pose_to_parts(&s.tracker_from_pen);
+            line["raw"] = json!({
+                "position": raw_position,
+                "quaternion": raw_quaternion,
+                "tip": triple(&s.tip_in_tracker),
+            });
+        }
+        writeln!(out, "{line}")?;
+    } else if ok {
+        writeln!(
+            out,
+            "t {t_s:10.6} s  tip ({:+8.2}, {:+8.2}, {:+8.2}) mm  rms {:6.1} µrad  {} sensors, {} stations",
+            tip[0] * 1e3,
+            tip[1] * 1e3,
+            tip[2] * 1e3,
+            s.rms_residual_rad * 1e6,
+            s.sensor_mask.count_ones(),
+            s.station_mask.count_ones()
+        )?;
+    } else {
+        writeln!(out, "t {t_s:10.6} s  {}", s.status.name())?;
+    }
+    Ok(())
+}
