@@ -230,3 +230,177 @@ fn selector_refuses_a_store_of_another_part() {
         "{stderr}"
     );
 }
+
+#[test]
+fn precompute_reads_stl_exports_views_and_inspect_validates_the_store() {
+    let dir = temp_dir("cli-precompute-stl");
+    let mesh =
+        grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "block", 1.0).unwrap();
+    // A binary STL in millimetres.
+    let mut stl = vec![0u8; 80];
+    stl.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());
+    for t in &mesh.triangles {
+        stl.extend_from_slice(&[0u8; 12]);
+        for &i in t {
+            for v in mesh.vertices[i as usize] {
+                stl.extend_from_slice(&((v * 1000.0) as f32).to_le_bytes());
+            }
+        }
+        stl.extend_from_slice(&[0, 0]);
+    }
+    let path = dir.join("block_mm.stl");
+    std::fs::write(&path, &stl).unwrap();
+    let ppc = dir.join("block.ppc");
+    let views = dir.join("views");
+    let npy = dir.join("npy");
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        path.to_str().unwrap(),
+        "--scale",
+        "0.001",
+        "--views",
+        "6",
+        "--out",
+        ppc.to_str().unwrap(),
+        "--export-views",
+        views.to_str().unwrap(),
+        "--npy",
+        npy.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("75.0 × 30.0 × 40.0 mm") && stderr.contains("watertight"),
+        "{stderr}"
+    );
+    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    assert_eq!(store.meta.object_from_view.len(), 6);
+    // Exported views: 16-bit PNG and .npy of every view; the .npy depth of the image centre
+    // is the camera's distance to the part's top (0.55 m ring: ≈ 0.53 m).
+    for k in 0..6 {
+        assert!(views.join(format!("view_{k:02}_depth.png")).is_file());
+    }
+    let depth = grasp::depth_image::DepthImage::read_npy(&views.join("view_00_depth.npy")).unwrap();
+    assert_eq!((depth.width, depth.height), (516, 386));
+    let centre = depth.at(258, 193);
+    assert!((0.50..0.56).contains(&centre), "{centre}");
+    let quality = grasp::npy::read(&npy.join("quality.npy")).unwrap();
+    assert_eq!(quality.shape, vec![store.candidates.len()]);
+    let position = grasp::npy::read(&npy.join("position.npy")).unwrap();
+    assert_eq!(position.shape, vec![store.candidates.len(), 3]);
+    // Without --scale the millimetre file is flagged.
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        path.to_str().unwrap(),
+        "--views",
+        "3",
+        "--out",
+        dir.join("x.ppc").to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--scale 0.001"));
+    // inspect: valid store summarised; a damaged one refused with its byte offset.
+    let out = pinpoint(&["inspect", ppc.to_str().unwrap(), "--json"]);
+    assert!(out.status.success());
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        summary["candidates"].as_u64().unwrap() as usize,
+        store.candidates.len()
+    );
+    assert_eq!(summary["views"], 6);
+    let mut bytes = std::fs::read(&ppc).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x40;
+    std::fs::write(dir.join("bad.ppc"), &bytes).unwrap();
+    let out = pinpoint(&["inspect", dir.join("bad.ppc").to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.ppc"));
+}
+
+#[test]
+fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let model_dir = root.join("../shared/data/dexnet4/FC-GQCNN-4.0-SUCTION");
+    if !model_dir.is_dir() {
+        eprintln!("skipped: {} is absent", model_dir.display());
+        return;
+    }
+    let python = Command::new("python3")
+        .args(["-c", "import numpy, onnx"])
+        .output();
+    if !python.is_ok_and(|o| o.status.success()) {
+        eprintln!("skipped: python3 with numpy and onnx is needed (pip install -r tools/requirements.txt)");
+        return;
+    }
+    let dir = temp_dir("cli-precompute-model");
+    let onnx = dir.join("suction.onnx");
+    assert!(Command::new("python3")
+        .arg(root.join("tools/dexnet_to_onnx.py"))
+        .arg(&model_dir)
+        .arg(&onnx)
+        .status()
+        .unwrap()
+        .success());
+    let obj = dir.join("block.obj");
+    assert!(
+        pinpoint(&["part", "test-block", "--out", obj.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let ppc = dir.join("block.ppc");
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--model",
+        onnx.to_str().unwrap(),
+        "--views",
+        "6",
+        "--out",
+        ppc.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    assert_eq!(store.meta.model_name, "suction");
+    assert_ne!(store.meta.model_hash, 0);
+    let n = store.candidates.len();
+    assert!(n > 300, "{n} candidates");
+    // The network likes the block's broad flat top more than its sides.
+    let mean = |top: bool| {
+        let q: Vec<f32> = (0..n)
+            .filter(|&i| (store.candidates.approach[i][2] < -0.9) == top)
+            .map(|i| store.candidates.quality[i])
+            .collect();
+        q.iter().sum::<f32>() / q.len().max(1) as f32
+    };
+    let (top, sides) = (mean(true), mean(false));
+    eprintln!("mean network quality: top faces {top:.3}, other faces {sides:.3}");
+    assert!(top > sides, "top {top} vs sides {sides}");
+    // A parallel-jaw model is refused for suction.
+    let pj = dir.join("pj.onnx");
+    assert!(Command::new("python3")
+        .arg(root.join("tools/dexnet_to_onnx.py"))
+        .arg(root.join("../shared/data/dexnet4/FC-GQCNN-4.0-PJ"))
+        .arg(&pj)
+        .status()
+        .unwrap()
+        .success());
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--model",
+        pj.to_str().unwrap(),
+        "--views",
+        "3",
+        "--out",
+        dir.join("pj.ppc").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("parallel-jaw"));
+}

@@ -43,6 +43,8 @@ pub enum Command {
     Grasps(cmd::grasps::GraspsArgs),
     /// Compute a part's candidate store (.ppc) from its mesh.
     Precompute(cmd::precompute::PrecomputeArgs),
+    /// Validate a candidate store (.ppc) and print its summary.
+    Inspect(cmd::inspect::InspectArgs),
     /// Write a bundled, procedurally generated part as OBJ.
     Part(cmd::part::PartArgs),
 }
@@ -69,6 +71,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Soak(args) => cmd::soak::run(&cli.prefix, args),
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
+        Command::Inspect(args) => cmd::inspect::run(args),
         Command::Grasps(args) => cmd::grasps::run(args),
         Command::Part(args) => cmd::part::run(args),
     };

@@ -4,14 +4,22 @@
 //! [`views`] places Dex-Net-like virtual cameras, [`candidates`] ray-casts each view with
 //! parry3d and rates every surface point, [`store`] writes and validates the `.ppc` file.
 //! Live: [`ugm`] is the metric and [`index`] the spatial index that re-scores the candidates
-//! near the pen tip (with [`index::brute_force_top_k`] as the reference). No IPC here.
+//! near the pen tip (with [`index::brute_force_top_k`] as the reference). [`gqcnn`] runs a
+//! fully convolutional GQ-CNN with tract on [`depth_image`]s; [`npy`] reads and writes
+//! NumPy arrays. No IPC here.
 
 #![deny(missing_docs)]
 
 pub mod candidates;
+pub mod depth_image;
+pub mod gqcnn;
 pub mod index;
 pub mod mesh;
+pub mod mesh_formats;
+pub mod npy;
 pub mod part;
+mod ply;
+pub mod render;
 pub mod store;
 pub mod ugm;
 pub mod views;

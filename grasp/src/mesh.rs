@@ -34,8 +34,24 @@ pub enum MeshError {
         message: String,
     },
     /// The file holds no triangles.
-    #[error("{path}: no faces found (is this an OBJ mesh?)")]
+    #[error("{path}: no faces found (is this a mesh?)")]
     Empty {
+        /// File path.
+        path: String,
+    },
+    /// A binary file is malformed at a byte offset.
+    #[error("{path}: byte {offset}: {message}")]
+    Binary {
+        /// File path.
+        path: String,
+        /// Byte offset of the problem.
+        offset: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file's kind could not be told from its name or content.
+    #[error("{path}: not an OBJ, STL or PLY mesh (by extension or content)")]
+    UnknownFormat {
         /// File path.
         path: String,
     },

@@ -29,9 +29,15 @@ fn main() {
     println!("| stream | solver | solved | position p50 / p95 (mm) | orientation p50 / p95 (°) | tip p50 / p95 (mm) | own σ p50: position (mm) / orientation (°) |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     for noise in [0.0, 1e-4, 3e-4, 1e-3] {
-        for (method, name) in [(SolveMethod::Full, "full"), (SolveMethod::CrossingBeams, "crossing beams")] {
+        for (method, name) in [
+            (SolveMethod::Full, "full"),
+            (SolveMethod::CrossingBeams, "crossing beams"),
+        ] {
             let mut study = AccuracyStudy::demo(noise);
-            study.solver = SolverConfig { method, ..SolverConfig::default() };
+            study.solver = SolverConfig {
+                method,
+                ..SolverConfig::default()
+            };
             row(&format!("LH2, {noise} rad"), name, &study);
         }
     }
@@ -42,12 +48,23 @@ fn main() {
     let mut occluded = AccuracyStudy::demo(1e-4);
     occluded.occlusion = 0.25;
     row("LH2, 0.0001 rad, 25 % occlusion", "full", &occluded);
-    occluded.solver = SolverConfig { method: SolveMethod::CrossingBeams, ..SolverConfig::default() };
-    row("LH2, 0.0001 rad, 25 % occlusion", "crossing beams", &occluded);
+    occluded.solver = SolverConfig {
+        method: SolveMethod::CrossingBeams,
+        ..SolverConfig::default()
+    };
+    row(
+        "LH2, 0.0001 rad, 25 % occlusion",
+        "crossing beams",
+        &occluded,
+    );
     // Design study: the same four sensors spread 4× wider (120 × 60 mm).
     let mut wide = AccuracyStudy::demo(1e-3);
     for s in &mut wide.profile.sensors_in_pen {
         *s = Point3::from(s.coords * 4.0);
     }
-    row("LH2, 0.001 rad, sensors 4× wider (120 × 60 mm)", "full", &wide);
+    row(
+        "LH2, 0.001 rad, sensors 4× wider (120 × 60 mm)",
+        "full",
+        &wide,
+    );
 }

@@ -6,6 +6,7 @@ pub mod decode;
 pub mod demo;
 pub mod driver;
 pub mod grasps;
+pub mod inspect;
 pub mod part;
 pub mod precompute;
 pub mod select;

@@ -1,17 +1,23 @@
 //! `pinpoint precompute`: mesh → virtual views → candidates → `.ppc`.
+//!
+//! The quality of each candidate comes from the analytic suction seal score on the mesh
+//! (`--model analytic`, the default) or from an FC-GQ-CNN run by tract on each rendered view
+//! (`--model FILE.onnx`, suction models; the contract is read from the model's metadata).
 
 use anyhow::{Context, Result};
-use grasp::candidates::{CandidateConfig, Scene};
+use grasp::candidates::{Candidate, CandidateConfig, Scene};
+use grasp::gqcnn::{Gqcnn, GqcnnGripper};
 use grasp::mesh::Mesh;
+use grasp::render::{render, suction_candidates};
 use grasp::store::{CandidateStore, Candidates, StoreMeta};
-use grasp::views::ViewSphere;
+use grasp::views::{View, ViewSphere};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `pinpoint precompute`.
 #[derive(Debug, clap::Args)]
 pub struct PrecomputeArgs {
-    /// The part's mesh (OBJ, metres unless --scale).
+    /// The part's mesh: OBJ, STL (ASCII or binary) or PLY, in metres unless --scale.
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub mesh: PathBuf,
     /// Factor applied to the mesh coordinates (0.001 for millimetre files).
@@ -23,52 +29,189 @@ pub struct PrecomputeArgs {
     /// Part identifier written into the store (the cell must name the same).
     #[arg(long, default_value_t = 1)]
     pub object_id: u32,
+    /// Number of views: three rings (0.55, 0.65, 0.75 m; 5°, 10°, 15° tilt) of N/3 azimuths.
+    #[arg(long, default_value_t = 36)]
+    pub views: usize,
+    /// Quality: `analytic` (suction seal on the mesh) or an FC-GQ-CNN ONNX model file.
+    #[arg(long, default_value = "analytic")]
+    pub model: String,
+    /// Gripper: `suction` (parallel jaw is not computed yet).
+    #[arg(long, default_value = "suction", value_parser = ["suction"])]
+    pub gripper: String,
+    /// Standard deviation of Gaussian depth noise in rendered views (m).
+    #[arg(long, default_value_t = 0.0)]
+    pub depth_noise: f64,
+    /// Write each view's depth as 16-bit PNG (0.1 mm per count) and `.npy` into this folder.
+    #[arg(long)]
+    pub export_views: Option<PathBuf>,
+    /// Write the candidates as NumPy arrays (`position.npy`, `approach.npy`, `quality.npy`,
+    /// `view.npy`, `pixel.npy`) into this folder.
+    #[arg(long)]
+    pub npy: Option<PathBuf>,
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
 }
 
-/// Computes the candidate store of a mesh with the default views; prints progress to stderr
-/// when `progress` is set.
+fn view_sphere(count: usize) -> Result<Vec<View>> {
+    if count < 3 || !count.is_multiple_of(3) {
+        anyhow::bail!("--views {count}: give a multiple of 3 (three rings), at least 3");
+    }
+    Ok(ViewSphere {
+        azimuths: count / 3,
+        ..ViewSphere::dexnet_default()
+    }
+    .views())
+}
+
+fn show(done: usize, total: usize) {
+    eprint!("\rprecompute: view {done}/{total}");
+    let _ = std::io::stderr().flush();
+}
+
+/// Computes the candidate store of a mesh with the default 36 views and the analytic
+/// quality; prints progress to stderr when `progress` is set.
 pub fn compute_store(
     mesh: &Mesh,
     object_id: u32,
     threads: usize,
     progress: bool,
 ) -> Result<CandidateStore> {
+    let views = view_sphere(36)?;
     let scene = Scene::new(mesh)?;
-    let views = ViewSphere::dexnet_default().views();
-    let show = |done: usize, total: usize| {
+    let report = |d: usize, t: usize| {
         if progress {
-            eprint!("\rprecompute: view {done}/{total}");
-            let _ = std::io::stderr().flush();
+            show(d, t)
         }
     };
-    let list = scene.all_candidates(&views, &CandidateConfig::default(), threads, &show);
+    let list = scene.all_candidates(&views, &CandidateConfig::default(), threads, &report);
     if progress {
         eprintln!();
     }
+    Ok(store_of(
+        mesh,
+        object_id,
+        &views,
+        &list,
+        0,
+        "analytic-suction-seal",
+    ))
+}
+
+fn store_of(
+    mesh: &Mesh,
+    object_id: u32,
+    views: &[View],
+    list: &[Candidate],
+    model_hash: u64,
+    model_name: &str,
+) -> CandidateStore {
     let mut candidates = Candidates::default();
-    for c in &list {
+    for c in list {
         candidates.push(c);
     }
     let meta = StoreMeta {
         object_id,
         mesh_hash: mesh.content_hash(),
-        model_hash: 0,
-        model_name: "analytic-suction-seal".to_string(),
+        model_hash,
+        model_name: model_name.chars().take(32).collect(),
         intrinsics: views
             .first()
             .map(|v| v.intrinsics)
             .unwrap_or(grasp::views::Intrinsics::PHOXI),
         object_from_view: views.iter().map(|v| v.object_from_view).collect(),
     };
-    Ok(CandidateStore { meta, candidates })
+    CandidateStore { meta, candidates }
+}
+
+/// FNV-1a of a file's bytes: the model hash written into the store.
+fn file_hash(path: &Path) -> Result<u64> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x100_0000_01b3)
+    }))
+}
+
+/// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on `threads`
+/// threads, the network runs on each in turn.
+fn model_candidates(
+    scene: &Scene,
+    views: &[View],
+    model: &Gqcnn,
+    args: &PrecomputeArgs,
+) -> Result<Vec<Candidate>> {
+    let mut all = Vec::new();
+    for (chunk_index, chunk) in views.chunks(args.threads.max(1)).enumerate() {
+        let first = chunk_index * args.threads.max(1);
+        let rendered: Vec<_> = std::thread::scope(|s| {
+            let handles: Vec<_> = chunk
+                .iter()
+                .enumerate()
+                .map(|(i, view)| {
+                    s.spawn(move || render(scene, view, args.depth_noise, (first + i) as u64))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join())
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(|_| anyhow::anyhow!("a render thread panicked"))?;
+        for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
+            let index = first + i;
+            export_view(args, index, r)?;
+            let map = model.run(&r.depth, 0.0)?;
+            all.extend(suction_candidates(scene, view, index as u32, r, &map));
+            show(index + 1, views.len());
+        }
+    }
+    eprintln!();
+    Ok(all)
+}
+
+fn export_view(args: &PrecomputeArgs, index: usize, r: &grasp::render::RenderedView) -> Result<()> {
+    let Some(dir) = &args.export_views else {
+        return Ok(());
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let png = r.depth.to_png16().context("cannot encode PNG")?;
+    std::fs::write(dir.join(format!("view_{index:02}_depth.png")), png)?;
+    std::fs::write(
+        dir.join(format!("view_{index:02}_depth.npy")),
+        r.depth.to_npy(),
+    )?;
+    Ok(())
+}
+
+fn export_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let n = candidates.len();
+    let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+    let files: [(&str, Vec<usize>, Vec<f32>); 5] = [
+        ("position.npy", vec![n, 3], flat3(&candidates.position)),
+        ("approach.npy", vec![n, 3], flat3(&candidates.approach)),
+        ("quality.npy", vec![n], candidates.quality.clone()),
+        (
+            "view.npy",
+            vec![n],
+            candidates.view.iter().map(|&v| v as f32).collect(),
+        ),
+        (
+            "pixel.npy",
+            vec![n, 2],
+            candidates.pixel.iter().flatten().copied().collect(),
+        ),
+    ];
+    for (name, shape, data) in files {
+        std::fs::write(dir.join(name), grasp::npy::encode_f32(&shape, &data))
+            .with_context(|| format!("cannot write {}", dir.join(name).display()))?;
+    }
+    Ok(())
 }
 
 /// Loads a mesh and prints what its checks found.
 pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
-    let mesh = Mesh::load_obj(path, scale)?;
+    let mesh = Mesh::load(path, scale)?;
     let report = mesh.check();
     let [x, y, z] = report.extent_m.map(|v| v * 1000.0);
     eprintln!(
@@ -91,8 +234,52 @@ pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
 /// Runs the subcommand.
 pub fn run(args: PrecomputeArgs) -> Result<()> {
     let mesh = load_and_check(&args.mesh, args.scale)?;
+    let views = view_sphere(args.views)?;
     let start = std::time::Instant::now();
-    let store = compute_store(&mesh, args.object_id, args.threads, true)?;
+    let scene = Scene::new(&mesh)?;
+    let store = if args.model == "analytic" {
+        if args.export_views.is_some() {
+            for (i, view) in views.iter().enumerate() {
+                export_view(&args, i, &render(&scene, view, args.depth_noise, i as u64))?;
+            }
+        }
+        let list = scene.all_candidates(&views, &CandidateConfig::default(), args.threads, &show);
+        eprintln!();
+        store_of(
+            &mesh,
+            args.object_id,
+            &views,
+            &list,
+            0,
+            "analytic-suction-seal",
+        )
+    } else {
+        let path = PathBuf::from(&args.model);
+        let k = views[0].intrinsics;
+        let model = Gqcnn::load(&path, k.width as usize, k.height as usize)
+            .with_context(|| format!("--model {}", args.model))?;
+        if model.contract().gripper != GqcnnGripper::Suction {
+            anyhow::bail!(
+                "--model {}: a parallel-jaw model; --gripper suction needs a suction model",
+                args.model
+            );
+        }
+        let list = model_candidates(&scene, &views, &model, &args)?;
+        let name = path
+            .file_stem()
+            .map_or("fc-gqcnn".to_string(), |s| s.to_string_lossy().into_owned());
+        store_of(
+            &mesh,
+            args.object_id,
+            &views,
+            &list,
+            file_hash(&path)?,
+            &name,
+        )
+    };
+    if let Some(dir) = &args.npy {
+        export_npy(dir, &store.candidates)?;
+    }
     store
         .write(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;

@@ -1,0 +1,87 @@
+//! `pinpoint inspect FILE.ppc`: validates a candidate store and prints its summary.
+
+use anyhow::Result;
+use grasp::store::CandidateStore;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Arguments of `pinpoint inspect`.
+#[derive(Debug, clap::Args)]
+pub struct InspectArgs {
+    /// The candidate store.
+    pub store: PathBuf,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the subcommand: reading validates the header, sizes, values and checksum.
+pub fn run(args: InspectArgs) -> Result<()> {
+    let store = CandidateStore::read(&args.store)?;
+    let c = &store.candidates;
+    let m = &store.meta;
+    let n = c.len();
+    let (mut low, mut high) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for p in &c.position {
+        for a in 0..3 {
+            low[a] = low[a].min(p[a]);
+            high[a] = high[a].max(p[a]);
+        }
+    }
+    let mut sorted = c.quality.clone();
+    sorted.sort_by(f32::total_cmp);
+    let at = |q: f64| {
+        sorted
+            .get(((n.max(1) - 1) as f64 * q) as usize)
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let above_half = c.quality.iter().filter(|q| **q > 0.5).count();
+    let per_view: Vec<usize> = (0..m.object_from_view.len())
+        .map(|k| c.view.iter().filter(|v| **v as usize == k).count())
+        .collect();
+    let summary = json!({
+        "file": args.store.display().to_string(),
+        "object_id": m.object_id,
+        "mesh_hash": format!("{:016x}", m.mesh_hash),
+        "model": m.model_name,
+        "model_hash": format!("{:016x}", m.model_hash),
+        "views": m.object_from_view.len(),
+        "intrinsics": [m.intrinsics.fx, m.intrinsics.fy, m.intrinsics.cx, m.intrinsics.cy, m.intrinsics.width, m.intrinsics.height],
+        "candidates": n,
+        "candidates_per_view": per_view,
+        "quality": {"min": at(0.0), "median": at(0.5), "max": at(1.0), "above_0_5": above_half},
+        "bounds_m": {"min": low, "max": high},
+    });
+    if args.json {
+        println!("{summary}");
+    } else {
+        println!("{}: valid", args.store.display());
+        println!(
+            "  part {} (mesh {:016x}), model {} ({:016x})",
+            m.object_id, m.mesh_hash, m.model_name, m.model_hash
+        );
+        println!(
+            "  {} views, {n} candidates ({} to {} per view)",
+            m.object_from_view.len(),
+            per_view.iter().min().unwrap_or(&0),
+            per_view.iter().max().unwrap_or(&0)
+        );
+        println!(
+            "  quality min {:.3}, median {:.3}, max {:.3}; {above_half} above 0.5",
+            at(0.0),
+            at(0.5),
+            at(1.0)
+        );
+        println!(
+            "  candidates within [{:.1}, {:.1}] × [{:.1}, {:.1}] × [{:.1}, {:.1}] mm",
+            low[0] * 1e3,
+            high[0] * 1e3,
+            low[1] * 1e3,
+            high[1] * 1e3,
+            low[2] * 1e3,
+            high[2] * 1e3
+        );
+    }
+    Ok(())
+}

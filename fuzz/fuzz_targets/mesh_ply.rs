@@ -1,0 +1,14 @@
+//! Any bytes as a PLY mesh (ASCII or binary): an error naming the line or byte, or a mesh
+//! whose indices are valid and coordinates finite; counts never cause huge allocations.
+#![no_main]
+
+use grasp::mesh::Mesh;
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(mesh) = Mesh::parse_ply(data, "fuzz.ply", 1.0) {
+        assert!(mesh.vertices.iter().flatten().all(|v| v.is_finite()));
+        assert!(mesh.triangles.iter().flatten().all(|&i| (i as usize) < mesh.vertices.len()));
+        let _ = mesh.check();
+    }
+});

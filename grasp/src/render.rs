@@ -1,0 +1,204 @@
+//! Synthetic depth images of a view by ray casting the part and its table plane with
+//! parry3d, with the part's mask, optional Gaussian depth noise, and candidates read off an
+//! FC-GQ-CNN quality map of the rendered image.
+
+use crate::candidates::{Candidate, Scene, GRIPPER_SUCTION};
+use crate::depth_image::DepthImage;
+use crate::gqcnn::QualityMap;
+use crate::views::View;
+use nalgebra::Point3;
+
+/// A rendered view: depth (m, camera z) and which pixels see the part (not the table).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderedView {
+    /// Depth image; 0 where a ray hits nothing.
+    pub depth: DepthImage,
+    /// Whether each pixel sees the part, row-major.
+    pub part_mask: Vec<bool>,
+}
+
+/// Renders `view` of `scene`; `noise_m` is the standard deviation of Gaussian depth noise
+/// (m; 0 for none), drawn from `seed`.
+pub fn render(scene: &Scene, view: &View, noise_m: f64, seed: u64) -> RenderedView {
+    let k = view.intrinsics;
+    let (width, height) = (k.width as usize, k.height as usize);
+    let origin = Point3::from(view.object_from_view.translation.vector);
+    let mut depth = DepthImage::filled(width, height, 0.0);
+    let mut part_mask = vec![false; width * height];
+    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
+    let mut gaussian = move || {
+        // Box–Muller on a 64-bit LCG: reproducible, cheap.
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (uniform(), uniform());
+        (-2.0 * a.ln()).sqrt() * (core::f64::consts::TAU * b).cos()
+    };
+    for v in 0..height {
+        for u in 0..width {
+            let ray_in_view = k.ray(u as f64, v as f64);
+            let dir = view.object_from_view.rotation * ray_in_view;
+            let part = scene.cast_part(&origin, &dir, 10.0).map(|(t, _)| t);
+            let table = scene.cast_table(&origin, &dir);
+            let (t, on_part) = match (part, table) {
+                (Some(p), Some(t)) if p <= t => (p, true),
+                (Some(p), None) => (p, true),
+                (_, Some(t)) => (t, false),
+                (None, None) => (0.0, false),
+            };
+            let mut d = t * ray_in_view.z;
+            if d > 0.0 && noise_m > 0.0 {
+                d += noise_m * gaussian();
+            }
+            depth.depth_m[v * width + u] = d as f32;
+            part_mask[v * width + u] = on_part;
+        }
+    }
+    RenderedView { depth, part_mask }
+}
+
+/// Suction candidates of a view from the network's quality map: every output cell whose
+/// pixel sees the part becomes a candidate at the ray's hit, approaching along −normal,
+/// with the network's P(success) as its quality.
+pub fn suction_candidates(
+    scene: &Scene,
+    view: &View,
+    view_index: u32,
+    rendered: &RenderedView,
+    map: &QualityMap,
+) -> Vec<Candidate> {
+    let k = view.intrinsics;
+    let origin = Point3::from(view.object_from_view.translation.vector);
+    let width = rendered.depth.width;
+    let mut out = Vec::new();
+    for h in 0..map.rows {
+        for w in 0..map.cols {
+            let (u, v) = map.pixel(h, w);
+            if u >= width || v >= rendered.depth.height || !rendered.part_mask[v * width + u] {
+                continue;
+            }
+            let dir = view.object_from_view.rotation * k.ray(u as f64, v as f64);
+            let Some((t, normal)) = scene.cast_part(&origin, &dir, 10.0) else {
+                continue;
+            };
+            let p = origin + t * dir;
+            out.push(Candidate {
+                position: [p.x as f32, p.y as f32, p.z as f32],
+                approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                quality: map.at(0, h, w).clamp(0.0, 1.0),
+                width: 0.0,
+                view: view_index,
+                pixel: [u as f32, v as f32],
+                gripper: GRIPPER_SUCTION,
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Mesh;
+    use crate::views::ViewSphere;
+
+    /// A 60 × 40 × 30 mm box resting on the table, its bottom at z = 0.
+    fn box_mesh() -> Mesh {
+        let (a, b, c) = (0.03, 0.02, 0.03);
+        let vertices = vec![
+            [-a, -b, 0.0],
+            [a, -b, 0.0],
+            [a, b, 0.0],
+            [-a, b, 0.0],
+            [-a, -b, c],
+            [a, -b, c],
+            [a, b, c],
+            [-a, b, c],
+        ];
+        let triangles = vec![
+            [0, 2, 1],
+            [0, 3, 2],
+            [4, 5, 6],
+            [4, 6, 7],
+            [0, 1, 5],
+            [0, 5, 4],
+            [1, 2, 6],
+            [1, 6, 5],
+            [2, 3, 7],
+            [2, 7, 6],
+            [3, 0, 4],
+            [3, 4, 7],
+        ];
+        Mesh {
+            vertices,
+            triangles,
+        }
+    }
+
+    #[test]
+    fn rendered_depth_of_a_box_matches_the_analytic_depth() {
+        let scene = Scene::new(&box_mesh()).unwrap();
+        // A tilted view, so that top face, side faces and table all appear.
+        let view = ViewSphere {
+            rings: vec![(0.6, 12f64.to_radians())],
+            azimuths: 1,
+            ..ViewSphere::dexnet_default()
+        }
+        .views()[0];
+        let rendered = render(&scene, &view, 0.0, 1);
+        let camera_from_object = view.object_from_view.inverse();
+        let k = view.intrinsics;
+        let (mut top, mut table, mut worst) = (0, 0, 0.0f64);
+        for v in 0..k.height as usize {
+            for u in 0..k.width as usize {
+                // Analytic: intersect the pixel's ray with the top plane z = 0.03 and the
+                // table z = 0, in the object frame.
+                let dir = view.object_from_view.rotation * k.ray(u as f64, v as f64);
+                let o = view.object_from_view.translation.vector;
+                let hit = |z: f64| {
+                    let t = (z - o.z) / dir.z;
+                    let p = o + t * dir;
+                    (t, p)
+                };
+                let (t_top, p_top) = hit(0.03);
+                let on_top = p_top.x.abs() < 0.0299 && p_top.y.abs() < 0.0199;
+                let (t_table, p_table) = hit(0.0);
+                let beside = p_table.x.abs() > 0.0301 || p_table.y.abs() > 0.0201;
+                let depth = f64::from(rendered.depth.at(u, v));
+                let expected = if on_top {
+                    top += 1;
+                    Some(t_top)
+                } else if beside && !rendered.part_mask[v * k.width as usize + u] {
+                    table += 1;
+                    Some(t_table)
+                } else {
+                    None
+                };
+                if let Some(t) = expected {
+                    let analytic = (camera_from_object * Point3::from(o + t * dir)).z;
+                    worst = worst.max((depth - analytic).abs());
+                }
+            }
+        }
+        assert!(
+            top > 2000 && table > 100_000,
+            "{top} top pixels, {table} table pixels"
+        );
+        assert!(worst < 1e-4, "worst depth error {worst} m");
+        // Noise has the requested spread.
+        let noisy = render(&scene, &view, 0.001, 7);
+        let differences: Vec<f64> = noisy
+            .depth
+            .depth_m
+            .iter()
+            .zip(&rendered.depth.depth_m)
+            .map(|(a, b)| f64::from(a - b))
+            .collect();
+        let rms =
+            (differences.iter().map(|d| d * d).sum::<f64>() / differences.len() as f64).sqrt();
+        assert!((rms - 0.001).abs() < 1e-4, "noise rms {rms}");
+    }
+}

@@ -1,0 +1,179 @@
+//! The Dex-Net 4.0 FC-GQ-CNN converted by `tools/dexnet_to_onnx.py` (numpy, no TensorFlow)
+//! and run by tract on the real PhoXi image: the maps TensorFlow computed are reproduced,
+//! and after hole filling the best grasps lie on the objects.
+//!
+//! Needs ../shared/data (research-only weights, never committed) and Python with the
+//! packages of tools/requirements.txt; skipped with the reason printed when either is
+//! missing.
+
+use grasp::depth_image::{DepthImage, Mask};
+use grasp::gqcnn::{Gqcnn, GqcnnError, GqcnnGripper};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn shared() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")
+}
+
+fn tools() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools")
+}
+
+/// Converts a model folder; `None` (with the reason printed) when the data or Python is
+/// missing.
+fn convert(model: &str, out: &Path) -> Option<PathBuf> {
+    let dir = shared().join("dexnet4").join(model);
+    if !dir.is_dir() {
+        eprintln!(
+            "skipped: {} is absent (a fresh clone has no ../shared/data)",
+            dir.display()
+        );
+        return None;
+    }
+    let python = Command::new("python3")
+        .args(["-c", "import numpy, onnx"])
+        .output();
+    if !python.is_ok_and(|o| o.status.success()) {
+        eprintln!("skipped: python3 with numpy and onnx is needed (pip install -r tools/requirements.txt)");
+        return None;
+    }
+    let onnx = out.join(format!("{model}.onnx"));
+    let status = Command::new("python3")
+        .arg(tools().join("dexnet_to_onnx.py"))
+        .arg(&dir)
+        .arg(&onnx)
+        .status()
+        .unwrap();
+    assert!(status.success(), "conversion failed");
+    Some(onnx)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("pinpoint-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn max_difference(
+    map: &grasp::gqcnn::QualityMap,
+    reference: &grasp::npy::NpyArray,
+    bins: usize,
+) -> f64 {
+    // Reference layout (H', W', K) or (H', W'); compare the full-patch rows.
+    let mut worst = 0.0f64;
+    for h in 0..map.rows {
+        if 4 * h + 96 > 386 {
+            continue;
+        }
+        for w in 0..map.cols {
+            for k in 0..bins {
+                let r = reference.data[(h * map.cols + w) * bins + k];
+                worst = worst.max((f64::from(map.at(k, h, w)) - r).abs());
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects() {
+    let dir = temp_dir("dexnet4-suction");
+    let Some(onnx) = convert("FC-GQCNN-4.0-SUCTION", &dir) else {
+        return;
+    };
+    let data = shared();
+    let depth = DepthImage::read_npy(&data.join("depth/phoxi_clutter_depth_0.npy")).unwrap();
+    let mask = Mask::read_png(&data.join("depth/phoxi_clutter_segmask_0.png")).unwrap();
+    assert_eq!((depth.width, depth.height), (516, 386));
+    let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
+    assert_eq!(model.contract().gripper, GqcnnGripper::Suction);
+    assert_eq!(model.contract().stride_px, 4);
+
+    // On the raw image: TensorFlow's map, to 1e-4.
+    let map = model.run(&depth, 0.0).unwrap();
+    assert_eq!((map.rows, map.cols, map.bins), (74, 106, 1));
+    let reference = grasp::npy::read(&data.join("dexnet4/reference/suction_q_0.npy")).unwrap();
+    let worst = max_difference(&map, &reference, 1);
+    eprintln!("suction, raw image: largest difference from TensorFlow {worst:.2e}");
+    assert!(worst < 1e-4, "{worst}");
+    // Row 73 has no full patch: masked.
+    assert!((0..map.cols).all(|w| map.at(0, 73, w) == 0.0));
+
+    // Holes filled: the best cell lies on an object, and many on-object cells are good.
+    assert!(depth.hole_fraction() > 0.25);
+    let filled = depth.inpainted();
+    let map = model.run(&filled, 0.0).unwrap();
+    let (_, h, w, q) = map.best(|_, _| true).unwrap();
+    let (u, v) = map.pixel(h, w);
+    let good_on_objects = (0..map.rows)
+        .flat_map(|h| (0..map.cols).map(move |w| (h, w)))
+        .filter(|&(h, w)| {
+            let (u, v) = map.pixel(h, w);
+            mask.contains(u, v) && map.at(0, h, w) > 0.5
+        })
+        .count();
+    eprintln!("suction, filled image: best cell ({h}, {w}) at pixel ({u}, {v}) q {q:.3}; {good_on_objects} on-object cells above 0.5");
+    assert!(
+        mask.contains(u, v),
+        "best grasp at ({u}, {v}) is off the objects"
+    );
+    assert!(q > 0.8);
+    assert!(good_on_objects >= 30);
+}
+
+#[test]
+fn converted_parallel_jaw_model_reproduces_tensorflow() {
+    let dir = temp_dir("dexnet4-pj");
+    let Some(onnx) = convert("FC-GQCNN-4.0-PJ", &dir) else {
+        return;
+    };
+    let data = shared();
+    let depth = DepthImage::read_npy(&data.join("depth/phoxi_clutter_depth_0.npy")).unwrap();
+    let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
+    assert_eq!(model.contract().gripper, GqcnnGripper::ParallelJaw);
+    assert_eq!(model.contract().angle_bins, 16);
+    let depths = grasp::npy::read(&data.join("dexnet4/reference/pj_depths_0.npy")).unwrap();
+    for bin in [0usize, 8, 15] {
+        let map = model.run(&depth, depths.data[bin]).unwrap();
+        assert_eq!((map.rows, map.cols, map.bins), (74, 106, 16));
+        let reference =
+            grasp::npy::read(&data.join(format!("dexnet4/reference/pj_q_0_bin{bin}.npy"))).unwrap();
+        let worst = max_difference(&map, &reference, 16);
+        eprintln!("parallel jaw, depth bin {bin}: largest difference from TensorFlow {worst:.2e}");
+        assert!(worst < 1e-4, "bin {bin}: {worst}");
+    }
+}
+
+#[test]
+fn a_model_that_does_not_fit_is_refused_clearly() {
+    let dir = temp_dir("dexnet4-contract");
+    let Some(onnx) = convert("FC-GQCNN-4.0-SUCTION", &dir) else {
+        return;
+    };
+    // Too small a view for the 96 px receptive field.
+    let e = Gqcnn::load(&onnx, 80, 60).unwrap_err();
+    assert!(matches!(e, GqcnnError::Mismatch { .. }), "{e}");
+    assert!(e.to_string().contains("receptive field"), "{e}");
+    // The same network without its contract metadata.
+    let bare = dir.join("bare.onnx");
+    let status = Command::new("python3")
+        .args([
+            "-c",
+            "import onnx, sys; m = onnx.load(sys.argv[1]); del m.metadata_props[:]; onnx.save(m, sys.argv[2])",
+        ])
+        .arg(&onnx)
+        .arg(&bare)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let e = Gqcnn::load(&bare, 516, 386).unwrap_err().to_string();
+    assert!(
+        e.contains("bare.onnx") && e.contains("pinpoint.contract"),
+        "{e}"
+    );
+    // Not ONNX at all.
+    let junk = dir.join("junk.onnx");
+    std::fs::write(&junk, b"not a model").unwrap();
+    let e = Gqcnn::load(&junk, 516, 386).unwrap_err().to_string();
+    assert!(e.contains("junk.onnx"), "{e}");
+}
