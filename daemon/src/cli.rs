@@ -45,6 +45,8 @@ pub enum Command {
     Precompute(cmd::precompute::PrecomputeArgs),
     /// Validate a candidate store (.ppc) and print its summary.
     Inspect(cmd::inspect::InspectArgs),
+    /// Write training patches of generated parts, labelled by the analytic robust seal.
+    Dataset(cmd::dataset::DatasetArgs),
     /// Write a bundled, procedurally generated part as OBJ.
     Part(cmd::part::PartArgs),
 }
@@ -72,6 +74,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
+        Command::Dataset(args) => cmd::dataset::run(args),
         Command::Grasps(args) => cmd::grasps::run(args),
         Command::Part(args) => cmd::part::run(args),
     };

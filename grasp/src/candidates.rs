@@ -142,13 +142,22 @@ impl Scene {
         t * ray_in_view.z
     }
 
-    /// Suction quality of a contact at `p` with outward normal `n` (both object frame).
+    /// Suction quality of a contact at `p` with outward normal `n` (both object frame): the
+    /// seal ([`Scene::seal_quality`]) times the resistance to the part's weight torque
+    /// ([`Scene::wrench_factor`]).
     pub fn suction_quality(
         &self,
         p: &Point3<f64>,
         n: &Vector3<f64>,
         config: &CandidateConfig,
     ) -> f64 {
+        self.seal_quality(p, n, config) * self.wrench_factor(p, config)
+    }
+
+    /// How well a cup at `p` with outward normal `n` seals, 0..1: a ring of 16 points at the
+    /// cup radius is projected onto the part along −n; 0 when a point misses the part (a
+    /// gap), else 1 − (largest deviation from the contact plane) / (allowed deviation).
+    pub fn seal_quality(&self, p: &Point3<f64>, n: &Vector3<f64>, config: &CandidateConfig) -> f64 {
         const RING_POINTS: usize = 16;
         let standoff = 0.02;
         let helper = if n.x.abs() < 0.9 {
@@ -167,10 +176,62 @@ impl Scene {
                 None => return 0.0,
             }
         }
-        let seal = (1.0 - worst / config.max_seal_deviation_m).max(0.0);
+        (1.0 - worst / config.max_seal_deviation_m).max(0.0)
+    }
+
+    /// Resistance of a seal at `p` to the weight torque about the part's centre of mass,
+    /// 0..1 (halves at a lever of `lever_half_m`).
+    pub fn wrench_factor(&self, p: &Point3<f64>, config: &CandidateConfig) -> f64 {
         let lever = (p - self.centre_of_mass).cross(&Vector3::z()).norm();
-        let wrench = 1.0 / (1.0 + (lever / config.lever_half_m).powi(2));
-        seal * wrench
+        1.0 / (1.0 + (lever / config.lever_half_m).powi(2))
+    }
+
+    /// Probability that a seal at `p`, `n` holds under pose error: the fraction of
+    /// `samples` perturbations (contact moved up to `shift_m` in the tangent plane, normal
+    /// tilted up to `tilt_rad`, deterministic from `seed`) whose seal quality exceeds 0.5.
+    pub fn robust_seal(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        config: &CandidateConfig,
+        perturbation: (f64, f64),
+        samples: usize,
+        seed: u64,
+    ) -> f64 {
+        let (shift_m, tilt_rad) = perturbation;
+        let helper = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = n.cross(&helper).normalize();
+        let v = n.cross(&u);
+        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut held = 0usize;
+        for _ in 0..samples.max(1) {
+            let moved = p + shift_m * (uniform() * u + uniform() * v);
+            let tilted = (n + tilt_rad * (uniform() * u + uniform() * v)).normalize();
+            // Put the moved contact back on the surface along the original approach.
+            let Some((t, surface_normal)) = self.cast_part(&(moved + 0.02 * n), &(-n), 0.04) else {
+                continue;
+            };
+            let contact = moved + 0.02 * n - t * n;
+            let approach = if surface_normal.dot(&tilted) > 0.0 {
+                tilted
+            } else {
+                *n
+            };
+            if self.seal_quality(&contact, &approach, config) > 0.5 {
+                held += 1;
+            }
+        }
+        held as f64 / samples.max(1) as f64
     }
 
     /// The candidates of one view.

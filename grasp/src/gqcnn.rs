@@ -42,6 +42,10 @@ pub struct Contract {
     pub offset_px: usize,
     /// Angle bins of the output (1 for suction).
     pub angle_bins: usize,
+    /// Whether the model rates only the seal (`pinpoint.quality = seal`, the project's own
+    /// model); the resistance to the part's weight is then applied analytically. Absent
+    /// means the whole grasp (Dex-Net).
+    pub seal_only: bool,
 }
 
 /// Why a model cannot be used.
@@ -193,6 +197,10 @@ impl Contract {
             stride_px: number(proto, path, "pinpoint.stride_px")?,
             offset_px: number(proto, path, "pinpoint.offset_px")?,
             angle_bins: number(proto, path, "pinpoint.angle_bins")?,
+            seal_only: proto
+                .metadata_props
+                .iter()
+                .any(|p| p.key == "pinpoint.quality" && p.value == "seal"),
         };
         if !(contract.im_std.is_finite() && contract.im_std > 0.0 && contract.im_mean.is_finite()) {
             return Err(bad(
@@ -229,14 +237,44 @@ impl Gqcnn {
     /// Loads `path`, checks its contract, and prepares it for `width × height` images.
     pub fn load(path: &Path, width: usize, height: usize) -> Result<Self, GqcnnError> {
         let name = path.display().to_string();
+        let proto =
+            tract_onnx::onnx()
+                .proto_model_for_path(path)
+                .map_err(|e| GqcnnError::Load {
+                    path: name.clone(),
+                    message: format!("{e}"),
+                })?;
+        Self::from_proto(proto, &name, width, height)
+    }
+
+    /// Loads a model from its bytes (`name` is used in errors), as [`Gqcnn::load`].
+    pub fn from_bytes(
+        bytes: &[u8],
+        name: &str,
+        width: usize,
+        height: usize,
+    ) -> Result<Self, GqcnnError> {
+        let proto = tract_onnx::onnx()
+            .proto_model_for_read(&mut &bytes[..])
+            .map_err(|e| GqcnnError::Load {
+                path: name.to_string(),
+                message: format!("{e}"),
+            })?;
+        Self::from_proto(proto, name, width, height)
+    }
+
+    fn from_proto(
+        proto: tract_onnx::pb::ModelProto,
+        name: &str,
+        width: usize,
+        height: usize,
+    ) -> Result<Self, GqcnnError> {
+        let name = name.to_string();
         let load = |message: String| GqcnnError::Load {
             path: name.clone(),
             message,
         };
         let onnx = tract_onnx::onnx();
-        let proto = onnx
-            .proto_model_for_path(path)
-            .map_err(|e| load(format!("{e}")))?;
         let contract = Contract::from_proto(&proto, &name)?;
         if width < contract.receptive_field_px || height < contract.receptive_field_px {
             return Err(GqcnnError::Mismatch {

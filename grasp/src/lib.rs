@@ -11,6 +11,7 @@
 #![deny(missing_docs)]
 
 pub mod candidates;
+pub mod dataset;
 pub mod depth_image;
 pub mod gqcnn;
 pub mod index;
@@ -19,6 +20,7 @@ pub mod mesh_formats;
 pub mod npy;
 pub mod part;
 mod ply;
+pub mod procedural;
 pub mod render;
 pub mod store;
 pub mod ugm;

@@ -2,6 +2,7 @@
 
 pub mod calibrate;
 pub mod commit;
+pub mod dataset;
 pub mod decode;
 pub mod demo;
 pub mod driver;

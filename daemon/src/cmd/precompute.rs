@@ -1,8 +1,9 @@
 //! `pinpoint precompute`: mesh → virtual views → candidates → `.ppc`.
 //!
 //! The quality of each candidate comes from the analytic suction seal score on the mesh
-//! (`--model analytic`, the default) or from an FC-GQ-CNN run by tract on each rendered view
-//! (`--model FILE.onnx`, suction models; the contract is read from the model's metadata).
+//! (`--model analytic`, the default), or from an FC-GQ-CNN run by tract on each rendered
+//! view: the project's own (`--model shipped`) or any `FILE.onnx` with the contract in its
+//! metadata (suction models).
 
 use anyhow::{Context, Result};
 use grasp::candidates::{Candidate, CandidateConfig, Scene};
@@ -32,7 +33,8 @@ pub struct PrecomputeArgs {
     /// Number of views: three rings (0.55, 0.65, 0.75 m; 5°, 10°, 15° tilt) of N/3 azimuths.
     #[arg(long, default_value_t = 36)]
     pub views: usize,
-    /// Quality: `analytic` (suction seal on the mesh) or an FC-GQ-CNN ONNX model file.
+    /// Quality: `shipped` (the project's suction FC-GQ-CNN, models/), `analytic` (suction
+    /// seal on the mesh) or an FC-GQ-CNN ONNX model file.
     #[arg(long, default_value = "analytic")]
     pub model: String,
     /// Gripper: `suction` (parallel jaw is not computed yet).
@@ -124,31 +126,64 @@ fn store_of(
     CandidateStore { meta, candidates }
 }
 
-/// FNV-1a of a file's bytes: the model hash written into the store.
-fn file_hash(path: &Path) -> Result<u64> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    Ok(bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+/// FNV-1a of a model's bytes: the model hash written into the store.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ u64::from(*b)).wrapping_mul(0x100_0000_01b3)
-    }))
+    })
 }
 
-/// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on `threads`
-/// threads, the network runs on each in turn.
-fn model_candidates(
+fn file_hash(path: &Path) -> Result<u64> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(fnv1a(&bytes))
+}
+
+/// How views are rendered and where they are exported.
+#[derive(Debug, Clone, Default)]
+pub struct RenderOptions {
+    /// Render threads.
+    pub threads: usize,
+    /// Standard deviation of Gaussian depth noise (m).
+    pub depth_noise_m: f64,
+    /// Folder for each view's depth PNG and `.npy`, if any.
+    pub export_views: Option<PathBuf>,
+}
+
+/// The suction FC-GQ-CNN the project ships (`models/fcgqcnn_suction.onnx`, trained by
+/// `tools/train_gqcnn.py` on `pinpoint dataset` output; see `models/MODEL_CARD.md`).
+pub const SHIPPED_MODEL: &[u8] = include_bytes!("../../../models/fcgqcnn_suction.onnx");
+
+/// The shipped model prepared for `width × height` views.
+pub fn shipped_model(width: usize, height: usize) -> Result<Gqcnn> {
+    Ok(Gqcnn::from_bytes(
+        SHIPPED_MODEL,
+        "models/fcgqcnn_suction.onnx",
+        width,
+        height,
+    )?)
+}
+
+/// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on
+/// `options.threads` threads, the network runs on each in turn. A seal-only model's
+/// quality is multiplied by the analytic resistance to the part's weight torque.
+pub fn model_candidates(
     scene: &Scene,
     views: &[View],
     model: &Gqcnn,
-    args: &PrecomputeArgs,
+    options: &RenderOptions,
+    progress: bool,
 ) -> Result<Vec<Candidate>> {
+    let threads = options.threads.max(1);
+    let config = CandidateConfig::default();
     let mut all = Vec::new();
-    for (chunk_index, chunk) in views.chunks(args.threads.max(1)).enumerate() {
-        let first = chunk_index * args.threads.max(1);
+    for (chunk_index, chunk) in views.chunks(threads).enumerate() {
+        let first = chunk_index * threads;
         let rendered: Vec<_> = std::thread::scope(|s| {
             let handles: Vec<_> = chunk
                 .iter()
                 .enumerate()
                 .map(|(i, view)| {
-                    s.spawn(move || render(scene, view, args.depth_noise, (first + i) as u64))
+                    s.spawn(move || render(scene, view, options.depth_noise_m, (first + i) as u64))
                 })
                 .collect();
             handles
@@ -159,18 +194,56 @@ fn model_candidates(
         .map_err(|_| anyhow::anyhow!("a render thread panicked"))?;
         for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
             let index = first + i;
-            export_view(args, index, r)?;
+            export_view(options.export_views.as_deref(), index, r)?;
             let map = model.run(&r.depth, 0.0)?;
-            all.extend(suction_candidates(scene, view, index as u32, r, &map));
-            show(index + 1, views.len());
+            let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
+            if model.contract().seal_only {
+                for c in &mut candidates {
+                    let p = nalgebra::Point3::from(c.position.map(f64::from));
+                    c.quality *= scene.wrench_factor(&p, &config) as f32;
+                }
+            }
+            all.extend(candidates);
+            if progress {
+                show(index + 1, views.len());
+            }
         }
     }
-    eprintln!();
+    if progress {
+        eprintln!();
+    }
     Ok(all)
 }
 
-fn export_view(args: &PrecomputeArgs, index: usize, r: &grasp::render::RenderedView) -> Result<()> {
-    let Some(dir) = &args.export_views else {
+/// The candidate store of a mesh rated by the shipped model on the default 36 views (what
+/// `pinpoint demo` uses).
+pub fn compute_store_with_shipped_model(
+    mesh: &Mesh,
+    object_id: u32,
+    threads: usize,
+    progress: bool,
+) -> Result<CandidateStore> {
+    let views = view_sphere(36)?;
+    let scene = Scene::new(mesh)?;
+    let k = views[0].intrinsics;
+    let model = shipped_model(k.width as usize, k.height as usize)?;
+    let options = RenderOptions {
+        threads,
+        ..RenderOptions::default()
+    };
+    let list = model_candidates(&scene, &views, &model, &options, progress)?;
+    Ok(store_of(
+        mesh,
+        object_id,
+        &views,
+        &list,
+        fnv1a(SHIPPED_MODEL),
+        "pinpoint-fcgqcnn-suction",
+    ))
+}
+
+fn export_view(dir: Option<&Path>, index: usize, r: &grasp::render::RenderedView) -> Result<()> {
+    let Some(dir) = dir else {
         return Ok(());
     };
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -209,6 +282,14 @@ fn export_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
     Ok(())
 }
 
+fn render_options(args: &PrecomputeArgs) -> RenderOptions {
+    RenderOptions {
+        threads: args.threads,
+        depth_noise_m: args.depth_noise,
+        export_views: args.export_views.clone(),
+    }
+}
+
 /// Loads a mesh and prints what its checks found.
 pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
     let mesh = Mesh::load(path, scale)?;
@@ -240,7 +321,11 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
     let store = if args.model == "analytic" {
         if args.export_views.is_some() {
             for (i, view) in views.iter().enumerate() {
-                export_view(&args, i, &render(&scene, view, args.depth_noise, i as u64))?;
+                export_view(
+                    args.export_views.as_deref(),
+                    i,
+                    &render(&scene, view, args.depth_noise, i as u64),
+                )?;
             }
         }
         let list = scene.all_candidates(&views, &CandidateConfig::default(), args.threads, &show);
@@ -253,6 +338,18 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
             0,
             "analytic-suction-seal",
         )
+    } else if args.model == "shipped" {
+        let k = views[0].intrinsics;
+        let model = shipped_model(k.width as usize, k.height as usize)?;
+        let list = model_candidates(&scene, &views, &model, &render_options(&args), true)?;
+        store_of(
+            &mesh,
+            args.object_id,
+            &views,
+            &list,
+            fnv1a(SHIPPED_MODEL),
+            "pinpoint-fcgqcnn-suction",
+        )
     } else {
         let path = PathBuf::from(&args.model);
         let k = views[0].intrinsics;
@@ -264,7 +361,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
                 args.model
             );
         }
-        let list = model_candidates(&scene, &views, &model, &args)?;
+        let list = model_candidates(&scene, &views, &model, &render_options(&args), true)?;
         let name = path
             .file_stem()
             .map_or("fc-gqcnn".to_string(), |s| s.to_string_lossy().into_owned());

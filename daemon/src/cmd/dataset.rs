@@ -1,0 +1,67 @@
+//! `pinpoint dataset`: training data for the project's suction FC-GQ-CNN — depth patches
+//! of rendered views of procedurally generated parts, labelled with the analytic robust
+//! seal probability — written as NumPy arrays for `tools/train_gqcnn.py`.
+
+use anyhow::{Context, Result};
+use grasp::dataset::{generate, DatasetConfig, PATCH_PX};
+use grasp::npy::encode_f32;
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Arguments of `pinpoint dataset`.
+#[derive(Debug, clap::Args)]
+pub struct DatasetArgs {
+    /// Output folder: `patches.npy` (N, 32, 32) m, `labels.npy` (N,), `parts.npy` (N,).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// First part seed (training and test sets use disjoint seed ranges).
+    #[arg(long, default_value_t = 0)]
+    pub first_seed: u64,
+    /// Number of generated parts.
+    #[arg(long, default_value_t = 70)]
+    pub parts: usize,
+    /// Random views per part.
+    #[arg(long, default_value_t = 3)]
+    pub views: usize,
+    /// Patches per view.
+    #[arg(long, default_value_t = 100)]
+    pub patches: usize,
+}
+
+/// Runs the subcommand.
+pub fn run(args: DatasetArgs) -> Result<()> {
+    let config = DatasetConfig {
+        first_seed: args.first_seed,
+        parts: args.parts,
+        views_per_part: args.views,
+        patches_per_view: args.patches,
+        ..DatasetConfig::default()
+    };
+    let data = generate(&config, &|done, total| {
+        eprint!("\rdataset: part {done}/{total}");
+        let _ = std::io::stderr().flush();
+    });
+    eprintln!();
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let n = data.len();
+    let write = |name: &str, bytes: Vec<u8>| {
+        let path = args.out.join(name);
+        std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    };
+    write(
+        "patches.npy",
+        encode_f32(&[n, PATCH_PX, PATCH_PX], &data.patches),
+    )?;
+    write("labels.npy", encode_f32(&[n], &data.labels))?;
+    let parts: Vec<f32> = data.part_index.iter().map(|&p| p as f32).collect();
+    write("parts.npy", encode_f32(&[n], &parts))?;
+    let sealing = data.labels.iter().filter(|l| **l >= 0.5).count();
+    eprintln!(
+        "wrote {}: {n} patches from {} parts, {sealing} ({:.0} %) labelled sealing",
+        args.out.display(),
+        args.parts,
+        100.0 * sealing as f64 / n.max(1) as f64
+    );
+    Ok(())
+}
