@@ -341,6 +341,27 @@ mod tests {
     }
 
     #[test]
+    fn robust_seal_ranks_flat_face_over_edge_over_corner() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let config = CandidateConfig::default();
+        let robust = |p: Point3<f64>, n: Vector3<f64>| {
+            scene.robust_seal(&p, &n, &config, (0.002, 2f64.to_radians()), 32, 5)
+        };
+        // The tall top face spans x −37.5..12.5 mm (chamfer at −x), y ±15 mm, z = 40 mm.
+        let flat = robust(Point3::new(-0.012, 0.0, 0.04), Vector3::z());
+        // The cup's ring reaches the long edge at y = 15 mm: half the perturbations lose it.
+        let edge = robust(Point3::new(-0.012, 0.0045, 0.04), Vector3::z());
+        // At the corner of the top and the step (x = 12.5 mm, y = 15 mm), tilted 45°.
+        let corner = robust(
+            Point3::new(0.0125, 0.015, 0.04),
+            Vector3::new(1.0, 1.0, 1.0).normalize(),
+        );
+        assert!(flat >= 0.95, "flat {flat}");
+        assert!((0.1..0.9).contains(&edge), "edge {edge}");
+        assert!(corner <= 0.05, "corner {corner}");
+    }
+
+    #[test]
     fn candidates_lie_on_the_part_and_face_the_camera() {
         let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
         let views = ViewSphere::dexnet_default().views();
