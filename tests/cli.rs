@@ -404,3 +404,50 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("parallel-jaw"));
 }
+
+#[test]
+fn evaluate_prints_the_table_as_json() {
+    let dir = temp_dir("cli-evaluate");
+    let obj = dir.join("block.obj");
+    assert!(
+        pinpoint(&["part", "l-bracket", "--out", obj.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let out = pinpoint(&[
+        "evaluate",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--guesses",
+        "30",
+        "--model",
+        "analytic",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["parts"].as_array().unwrap().len(), 1);
+    let overall = &v["overall"];
+    assert_eq!(overall["guesses"], 30);
+    let d_raw = overall["distance_m"]["raw"]["mean"].as_f64().unwrap();
+    let d_ugm = overall["distance_m"]["ugm"]["mean"].as_f64().unwrap();
+    assert!(d_ugm < d_raw, "{d_ugm} vs {d_raw}");
+    assert!(
+        overall["mann_whitney"]["distance"]["p_value"]
+            .as_f64()
+            .unwrap()
+            < 0.05
+    );
+    let out = pinpoint(&[
+        "part",
+        "flange",
+        "--out",
+        dir.join("x.obj").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("l-bracket"));
+}

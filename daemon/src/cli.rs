@@ -47,6 +47,8 @@ pub enum Command {
     Inspect(cmd::inspect::InspectArgs),
     /// Write training patches of generated parts, labelled by the analytic robust seal.
     Dataset(cmd::dataset::DatasetArgs),
+    /// The paper's virtual experiment: raw best-Q against the UGM's choice per guess.
+    Evaluate(cmd::evaluate::EvaluateArgs),
     /// Write a bundled, procedurally generated part as OBJ.
     Part(cmd::part::PartArgs),
 }
@@ -75,6 +77,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Precompute(args) => cmd::precompute::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dataset(args) => cmd::dataset::run(args),
+        Command::Evaluate(args) => cmd::evaluate::run(args),
         Command::Grasps(args) => cmd::grasps::run(args),
         Command::Part(args) => cmd::part::run(args),
     };

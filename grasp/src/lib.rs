@@ -13,6 +13,7 @@
 pub mod candidates;
 pub mod dataset;
 pub mod depth_image;
+pub mod evaluation;
 pub mod gqcnn;
 pub mod index;
 pub mod mesh;
@@ -22,6 +23,8 @@ pub mod part;
 mod ply;
 pub mod procedural;
 pub mod render;
+pub mod stats;
 pub mod store;
+pub mod surface_sampler;
 pub mod ugm;
 pub mod views;

@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod decode;
 pub mod demo;
 pub mod driver;
+pub mod evaluate;
 pub mod grasps;
 pub mod inspect;
 pub mod part;

@@ -2,17 +2,35 @@
 
 use anyhow::{Context, Result};
 use grasp::part::TestBlock;
+use grasp::procedural::{self, FAMILIES};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint part`.
 #[derive(Debug, clap::Args)]
 pub struct PartArgs {
-    /// Which part (`test-block`: the 75 × 30 × 40 mm stepped block).
+    /// Which part: `test-block` (the 75 × 30 × 40 mm stepped block) or a generated family
+    /// (l-bracket, u-channel, stepped-block, gear, shaft-with-flats, hex-bar, t-slot).
     #[arg(default_value = "test-block")]
     pub name: String,
+    /// Seed of a generated family's sizes.
+    #[arg(long, default_value_t = BUNDLED_SEED)]
+    pub seed: u64,
     /// Output OBJ file.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Seed of the bundled generated parts in `assets/parts/`.
+pub const BUNDLED_SEED: u64 = 7;
+
+/// The OBJ text of generated part `family` with `seed`, its generator in the header.
+pub fn generated_obj(family: &str, seed: u64) -> Option<String> {
+    let index = FAMILIES.iter().position(|f| *f == family)?;
+    let (name, mesh) = procedural::part(index, seed);
+    Some(mesh.to_obj(&format!(
+        "Pinpoint part {name}, written by `pinpoint part {family} --seed {seed}` (grasp::procedural::part({index}, {seed})).\n\
+         Object frame: resting on z = 0, centred in x and y; metres."
+    )))
 }
 
 /// The OBJ text of the bundled test block, with its generator parameters in the header.
@@ -29,12 +47,18 @@ pub const BUNDLED_TEST_BLOCK_OBJ: &str = include_str!("../../../assets/test_bloc
 
 /// Runs the subcommand.
 pub fn run(args: PartArgs) -> Result<()> {
-    anyhow::ensure!(
-        args.name == "test-block",
-        "unknown part `{}`; available: test-block",
-        args.name
-    );
-    std::fs::write(&args.out, test_block_obj())
+    let text = if args.name == "test-block" {
+        test_block_obj()
+    } else {
+        generated_obj(&args.name, args.seed).with_context(|| {
+            format!(
+                "unknown part `{}`; available: test-block, {}",
+                args.name,
+                FAMILIES.join(", ")
+            )
+        })?
+    };
+    std::fs::write(&args.out, text)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
@@ -51,5 +75,19 @@ mod tests {
             test_block_obj(),
             "regenerate with `pinpoint part test-block --out assets/test_block.obj`"
         );
+        for family in FAMILIES {
+            let path = format!(
+                "{}/../assets/parts/{family}.obj",
+                env!("CARGO_MANIFEST_DIR")
+            );
+            let committed = std::fs::read_to_string(&path).unwrap_or_default();
+            assert_eq!(
+                committed,
+                generated_obj(family, BUNDLED_SEED).unwrap(),
+                "regenerate with `pinpoint part {family} --out assets/parts/{family}.obj`"
+            );
+            let mesh = grasp::mesh::Mesh::parse_obj(&committed, &path, 1.0).unwrap();
+            assert!(mesh.check().watertight, "{family}");
+        }
     }
 }

@@ -1,0 +1,293 @@
+//! The paper's virtual experiment on one part: simulated initial guesses drawn uniformly by
+//! area over the part's visible surface, and for each the grasp "raw" FC-GQ-CNN would pick
+//! (the best Q anywhere, ignoring the guess) against the one the UGM picks (the selector's
+//! choice near the guess). Each chosen grasp is judged by the analytic robust seal on the
+//! true mesh under pose noise, times the weight-torque factor.
+
+use crate::candidates::{CandidateConfig, Scene};
+use crate::index::{CandidateIndex, TopK};
+use crate::mesh::Mesh;
+use crate::stats::{mann_whitney_u, MannWhitney};
+use crate::store::Candidates;
+use crate::surface_sampler::SurfaceSampler;
+use crate::ugm::ugm;
+use crate::views::View;
+use nalgebra::{Point3, Vector3};
+
+/// Settings of the experiment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvaluationConfig {
+    /// Guesses per part.
+    pub guesses: usize,
+    /// Seed of the guesses.
+    pub seed: u64,
+    /// ε (m).
+    pub epsilon_m: f64,
+    /// Pose noise of the success check: tangent shift (m) and tilt (rad).
+    pub perturbation: (f64, f64),
+    /// Perturbations per success check.
+    pub success_samples: usize,
+}
+
+impl Default for EvaluationConfig {
+    fn default() -> Self {
+        Self {
+            guesses: 100,
+            seed: 1,
+            epsilon_m: crate::ugm::DEFAULT_EPSILON_M,
+            perturbation: (0.002, 2f64.to_radians()),
+            success_samples: 16,
+        }
+    }
+}
+
+/// A chosen grasp and how it scores against the guess.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Choice {
+    /// Index of the candidate (`None`: no candidate within ε for the UGM choice).
+    pub candidate: Option<usize>,
+    /// UGM of the candidate with respect to the guess (0 beyond ε).
+    pub ugm: f64,
+    /// Distance from the guess (m).
+    pub distance_m: f64,
+    /// Quality Q.
+    pub quality: f64,
+    /// Analytic robust success on the true mesh, 0..1.
+    pub success: f64,
+}
+
+/// One guess and both choices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuessOutcome {
+    /// The simulated guess (m, object frame).
+    pub guess: Point3<f64>,
+    /// Best Q anywhere ("raw Dex-Net").
+    pub raw: Choice,
+    /// Best UGM near the guess.
+    pub ugm: Choice,
+}
+
+/// Mean and standard deviation (sample, n − 1).
+pub fn mean_sd(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = values.iter().sum::<f64>() / n;
+    let var = if values.len() > 1 {
+        values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}
+
+/// Whether `p` (on the part) is seen directly by at least one view.
+fn visible(scene: &Scene, views: &[View], p: &Point3<f64>) -> bool {
+    views.iter().any(|v| {
+        let origin = Point3::from(v.object_from_view.translation.vector);
+        let to = p - origin;
+        let distance = to.norm();
+        scene
+            .cast_part(&origin, &(to / distance), distance + 1e-3)
+            .is_some_and(|(t, _)| (t - distance).abs() < 5e-4)
+    })
+}
+
+/// Analytic robust success of a candidate: robust seal times the weight-torque factor.
+fn success(
+    scene: &Scene,
+    candidates: &Candidates,
+    i: usize,
+    config: &EvaluationConfig,
+    seed: u64,
+) -> f64 {
+    let p = Point3::from(candidates.position[i].map(f64::from));
+    let n = -Vector3::from(candidates.approach[i].map(f64::from));
+    let c = CandidateConfig::default();
+    scene.robust_seal(
+        &p,
+        &n,
+        &c,
+        config.perturbation,
+        config.success_samples,
+        seed,
+    ) * scene.wrench_factor(&p, &c)
+}
+
+/// Runs the experiment on one part whose candidates were computed from `views`.
+pub fn evaluate_part(
+    mesh: &Mesh,
+    views: &[View],
+    candidates: &Candidates,
+    config: &EvaluationConfig,
+) -> Option<Vec<GuessOutcome>> {
+    if candidates.is_empty() {
+        return None;
+    }
+    let scene = Scene::new(mesh).ok()?;
+    let sampler = SurfaceSampler::new(mesh)?;
+    let index = CandidateIndex::build(candidates, config.epsilon_m / 5.0);
+    let raw_index = (0..candidates.len()).max_by(|&a, &b| {
+        candidates.quality[a]
+            .total_cmp(&candidates.quality[b])
+            .then(b.cmp(&a))
+    })?;
+    let raw_success = success(&scene, candidates, raw_index, config, 0);
+    let raw_position = Point3::from(candidates.position[raw_index].map(f64::from));
+    let mut state = config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = Vec::with_capacity(config.guesses);
+    let mut top = TopK::<1>::default();
+    let mut tries = 0;
+    while out.len() < config.guesses && tries < 200 * config.guesses.max(1) {
+        tries += 1;
+        let (guess, _) = sampler.point(uniform(), uniform(), uniform());
+        if !visible(&scene, views, &guess) {
+            continue;
+        }
+        let d_raw = (raw_position - guess).norm();
+        let q_raw = f64::from(candidates.quality[raw_index]);
+        let raw = Choice {
+            candidate: Some(raw_index),
+            ugm: ugm(q_raw, d_raw, config.epsilon_m),
+            distance_m: d_raw,
+            quality: q_raw,
+            success: raw_success,
+        };
+        index.top_k(
+            &[guess.x, guess.y, guess.z],
+            config.epsilon_m,
+            u32::MAX,
+            &mut top,
+        );
+        let chosen = match top.hits().first() {
+            Some(hit) => Choice {
+                candidate: Some(hit.index as usize),
+                ugm: hit.ugm,
+                distance_m: hit.distance_m,
+                quality: hit.quality,
+                success: success(
+                    &scene,
+                    candidates,
+                    hit.index as usize,
+                    config,
+                    out.len() as u64 + 1,
+                ),
+            },
+            None => Choice {
+                candidate: None,
+                ugm: 0.0,
+                distance_m: f64::NAN,
+                quality: 0.0,
+                success: 0.0,
+            },
+        };
+        out.push(GuessOutcome {
+            guess,
+            raw,
+            ugm: chosen,
+        });
+    }
+    Some(out)
+}
+
+/// Per-part (or pooled) summary of outcomes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Guesses.
+    pub guesses: usize,
+    /// UGM choice: guesses with a candidate within ε.
+    pub ugm_found: usize,
+    /// Mean and SD of (raw, ugm) UGM.
+    pub ugm: [(f64, f64); 2],
+    /// Mean and SD of (raw, ugm) distance from the guess (m; the UGM choice over found ones).
+    pub distance_m: [(f64, f64); 2],
+    /// Mean and SD of (raw, ugm) Q.
+    pub quality: [(f64, f64); 2],
+    /// Mean and SD of (raw, ugm) analytic robust success.
+    pub success: [(f64, f64); 2],
+    /// Two-sided Mann–Whitney U tests raw vs UGM: UGM, distance, success.
+    pub tests: [Option<MannWhitney>; 3],
+}
+
+/// Summarises outcomes.
+pub fn summarise(outcomes: &[GuessOutcome]) -> Summary {
+    let pick = |f: &dyn Fn(&GuessOutcome) -> (f64, f64)| -> (Vec<f64>, Vec<f64>) {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for o in outcomes {
+            let (x, y) = f(o);
+            if x.is_finite() {
+                a.push(x);
+            }
+            if y.is_finite() {
+                b.push(y);
+            }
+        }
+        (a, b)
+    };
+    let (u_raw, u_ugm) = pick(&|o| (o.raw.ugm, o.ugm.ugm));
+    let (d_raw, d_ugm) = pick(&|o| (o.raw.distance_m, o.ugm.distance_m));
+    let (q_raw, q_ugm) = pick(&|o| (o.raw.quality, o.ugm.quality));
+    let (s_raw, s_ugm) = pick(&|o| (o.raw.success, o.ugm.success));
+    Summary {
+        guesses: outcomes.len(),
+        ugm_found: outcomes
+            .iter()
+            .filter(|o| o.ugm.candidate.is_some())
+            .count(),
+        ugm: [mean_sd(&u_raw), mean_sd(&u_ugm)],
+        distance_m: [mean_sd(&d_raw), mean_sd(&d_ugm)],
+        quality: [mean_sd(&q_raw), mean_sd(&q_ugm)],
+        success: [mean_sd(&s_raw), mean_sd(&s_ugm)],
+        tests: [
+            mann_whitney_u(&u_raw, &u_ugm),
+            mann_whitney_u(&d_raw, &d_ugm),
+            mann_whitney_u(&s_raw, &s_ugm),
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::part::TestBlock;
+    use crate::views::ViewSphere;
+
+    #[test]
+    fn the_ugm_choice_is_never_worse_in_ugm_and_is_closer_to_the_guess() {
+        let mesh = TestBlock::default().mesh();
+        let scene = Scene::new(&mesh).unwrap();
+        let views = ViewSphere::dexnet_default().views();
+        let list = scene.all_candidates(&views[..6], &CandidateConfig::default(), 2, &|_, _| {});
+        let mut candidates = Candidates::default();
+        for c in &list {
+            candidates.push(c);
+        }
+        let config = EvaluationConfig {
+            guesses: 40,
+            ..EvaluationConfig::default()
+        };
+        let outcomes = evaluate_part(&mesh, &views[..6], &candidates, &config).unwrap();
+        assert_eq!(outcomes.len(), 40);
+        for o in &outcomes {
+            // The raw grasp is one of the candidates the UGM ranks, so the UGM's pick scores
+            // at least as well by the UGM.
+            assert!(o.ugm.ugm >= o.raw.ugm - 1e-12, "{o:?}");
+            assert!((0.0..=1.0).contains(&o.ugm.success) && (0.0..=1.0).contains(&o.raw.success));
+            // Every guess lies on the block and is seen by a view.
+            assert!(o.guess.x.abs() <= 0.0376 && o.guess.y.abs() <= 0.0151);
+        }
+        let s = summarise(&outcomes);
+        assert!(s.distance_m[1].0 < s.distance_m[0].0);
+        assert!(s.ugm[1].0 > s.ugm[0].0);
+        let p = s.tests[1].unwrap().p_value;
+        assert!(p < 0.05, "distance p {p}");
+        assert_eq!(mean_sd(&[1.0, 2.0, 3.0]), (2.0, 1.0));
+    }
+}
