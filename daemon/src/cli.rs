@@ -49,6 +49,8 @@ pub enum Command {
     Dataset(cmd::dataset::DatasetArgs),
     /// The paper's virtual experiment: raw best-Q against the UGM's choice per guess.
     Evaluate(cmd::evaluate::EvaluateArgs),
+    /// Draw the view panel (depth, guess, search region, Q map, grasps) for a part and guess.
+    Figure(cmd::evaluate::FigureArgs),
     /// Write a bundled, procedurally generated part as OBJ.
     Part(cmd::part::PartArgs),
 }
@@ -78,6 +80,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dataset(args) => cmd::dataset::run(args),
         Command::Evaluate(args) => cmd::evaluate::run(args),
+        Command::Figure(args) => cmd::evaluate::run_figure(args),
         Command::Grasps(args) => cmd::grasps::run(args),
         Command::Part(args) => cmd::part::run(args),
     };

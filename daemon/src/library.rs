@@ -147,6 +147,34 @@ mod tests {
     }
 
     #[test]
+    fn every_float_survives_the_file_bit_for_bit() {
+        // Values whose shortest decimal form a non-round-tripping parser reads 1 ULP off
+        // (found by the end-to-end test: 0.042903690475206244).
+        let dir = std::env::temp_dir().join(format!("pinpoint-lib-bits-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bits.json");
+        let mut e = entry(1);
+        e.guess_in_object = [
+            0.008649705674672537,
+            -0.01595955430595762,
+            0.042903690475206244,
+        ];
+        e.position_in_robot = [0.1 + 0.2, 1.0 / 3.0, f64::MIN_POSITIVE];
+        let mut library = GraspLibrary::new(1, 2);
+        library.append_atomically(&path, e.clone()).unwrap();
+        let back = GraspLibrary::load(&path).unwrap();
+        assert_eq!(
+            back.grasps[0].guess_in_object.map(f64::to_bits),
+            e.guess_in_object.map(f64::to_bits)
+        );
+        assert_eq!(
+            back.grasps[0].position_in_robot.map(f64::to_bits),
+            e.position_in_robot.map(f64::to_bits)
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn appends_survive_reload_and_keep_history() {
         let dir = std::env::temp_dir().join(format!("pinpoint-lib-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -115,54 +115,57 @@ fn success(
     ) * scene.wrench_factor(&p, &c)
 }
 
-/// Runs the experiment on one part whose candidates were computed from `views`.
-pub fn evaluate_part(
-    mesh: &Mesh,
-    views: &[View],
-    candidates: &Candidates,
-    config: &EvaluationConfig,
-) -> Option<Vec<GuessOutcome>> {
-    if candidates.is_empty() {
-        return None;
-    }
-    let scene = Scene::new(mesh).ok()?;
-    let sampler = SurfaceSampler::new(mesh)?;
-    let index = CandidateIndex::build(candidates, config.epsilon_m / 5.0);
-    let raw_index = (0..candidates.len()).max_by(|&a, &b| {
-        candidates.quality[a]
-            .total_cmp(&candidates.quality[b])
-            .then(b.cmp(&a))
-    })?;
-    let raw_success = success(&scene, candidates, raw_index, config, 0);
-    let raw_position = Point3::from(candidates.position[raw_index].map(f64::from));
-    let mut state = config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut uniform = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut out = Vec::with_capacity(config.guesses);
-    let mut top = TopK::<1>::default();
-    let mut tries = 0;
-    while out.len() < config.guesses && tries < 200 * config.guesses.max(1) {
-        tries += 1;
-        let (guess, _) = sampler.point(uniform(), uniform(), uniform());
-        if !visible(&scene, views, &guess) {
-            continue;
+/// The choices for guesses on one part.
+pub struct Evaluator<'a> {
+    scene: Scene,
+    candidates: &'a Candidates,
+    index: CandidateIndex,
+    raw_index: usize,
+    raw_success: f64,
+    config: EvaluationConfig,
+}
+
+impl<'a> Evaluator<'a> {
+    /// Prepares the part; `None` without candidates or for a mesh that cannot be ray cast.
+    pub fn new(mesh: &Mesh, candidates: &'a Candidates, config: &EvaluationConfig) -> Option<Self> {
+        if candidates.is_empty() {
+            return None;
         }
+        let scene = Scene::new(mesh).ok()?;
+        let index = CandidateIndex::build(candidates, config.epsilon_m / 5.0);
+        let raw_index = (0..candidates.len()).max_by(|&a, &b| {
+            candidates.quality[a]
+                .total_cmp(&candidates.quality[b])
+                .then(b.cmp(&a))
+        })?;
+        let raw_success = success(&scene, candidates, raw_index, config, 0);
+        Some(Self {
+            scene,
+            candidates,
+            index,
+            raw_index,
+            raw_success,
+            config: *config,
+        })
+    }
+
+    /// Both choices for `guess` (m, object frame); `seed` varies the success check.
+    pub fn outcome(&self, guess: &Point3<f64>, seed: u64) -> GuessOutcome {
+        let c = self.candidates;
+        let raw_position = Point3::from(c.position[self.raw_index].map(f64::from));
         let d_raw = (raw_position - guess).norm();
-        let q_raw = f64::from(candidates.quality[raw_index]);
+        let q_raw = f64::from(c.quality[self.raw_index]);
         let raw = Choice {
-            candidate: Some(raw_index),
-            ugm: ugm(q_raw, d_raw, config.epsilon_m),
+            candidate: Some(self.raw_index),
+            ugm: ugm(q_raw, d_raw, self.config.epsilon_m),
             distance_m: d_raw,
             quality: q_raw,
-            success: raw_success,
+            success: self.raw_success,
         };
-        index.top_k(
+        let mut top = TopK::<1>::default();
+        self.index.top_k(
             &[guess.x, guess.y, guess.z],
-            config.epsilon_m,
+            self.config.epsilon_m,
             u32::MAX,
             &mut top,
         );
@@ -172,13 +175,7 @@ pub fn evaluate_part(
                 ugm: hit.ugm,
                 distance_m: hit.distance_m,
                 quality: hit.quality,
-                success: success(
-                    &scene,
-                    candidates,
-                    hit.index as usize,
-                    config,
-                    out.len() as u64 + 1,
-                ),
+                success: success(&self.scene, c, hit.index as usize, &self.config, seed),
             },
             None => Choice {
                 candidate: None,
@@ -188,11 +185,39 @@ pub fn evaluate_part(
                 success: 0.0,
             },
         };
-        out.push(GuessOutcome {
-            guess,
+        GuessOutcome {
+            guess: *guess,
             raw,
             ugm: chosen,
-        });
+        }
+    }
+}
+
+/// Runs the experiment on one part whose candidates were computed from `views`.
+pub fn evaluate_part(
+    mesh: &Mesh,
+    views: &[View],
+    candidates: &Candidates,
+    config: &EvaluationConfig,
+) -> Option<Vec<GuessOutcome>> {
+    let evaluator = Evaluator::new(mesh, candidates, config)?;
+    let sampler = SurfaceSampler::new(mesh)?;
+    let mut state = config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = Vec::with_capacity(config.guesses);
+    let mut tries = 0;
+    while out.len() < config.guesses && tries < 200 * config.guesses.max(1) {
+        tries += 1;
+        let (guess, _) = sampler.point(uniform(), uniform(), uniform());
+        if !visible(&evaluator.scene, views, &guess) {
+            continue;
+        }
+        out.push(evaluator.outcome(&guess, out.len() as u64 + 1));
     }
     Some(out)
 }

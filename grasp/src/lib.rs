@@ -14,6 +14,7 @@ pub mod candidates;
 pub mod dataset;
 pub mod depth_image;
 pub mod evaluation;
+pub mod figures;
 pub mod gqcnn;
 pub mod index;
 pub mod mesh;

@@ -41,6 +41,192 @@ pub struct EvaluateArgs {
     /// Worker threads for rendering.
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
+    /// Write, per part, the first guess's view panel and box plots (PNG) into this folder,
+    /// and the pooled box plots.
+    #[arg(long)]
+    pub figures: Option<PathBuf>,
+}
+
+/// Arguments of `pinpoint figure`.
+#[derive(Debug, clap::Args)]
+pub struct FigureArgs {
+    /// The part's mesh (metres).
+    #[arg(long, value_parser = crate::cli::existing_file)]
+    pub mesh: PathBuf,
+    /// The initial guess `x,y,z` (m, object frame); default: the evaluation's first guess.
+    #[arg(long)]
+    pub guess: Option<String>,
+    /// Candidate quality: `shipped` or `analytic`.
+    #[arg(long, default_value = "shipped", value_parser = ["shipped", "analytic"])]
+    pub model: String,
+    /// Output PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The Fig. 1-like panel of one guess: the view its UGM choice came from (else the raw
+/// grasp's), with the Q map of that view.
+pub fn guess_panel(
+    scene: &Scene,
+    views: &[grasp::views::View],
+    candidates: &Candidates,
+    model: Option<&grasp::gqcnn::Gqcnn>,
+    outcome: &GuessOutcome,
+    epsilon_m: f64,
+) -> Result<grasp::figures::Canvas> {
+    let pick = outcome.ugm.candidate.or(outcome.raw.candidate).unwrap_or(0);
+    let view_index = candidates.view.get(pick).copied().unwrap_or(0) as usize;
+    let view = &views[view_index.min(views.len() - 1)];
+    let rendered = grasp::render::render(scene, view, 0.0, view_index as u64);
+    let k = view.intrinsics;
+    let map = match model {
+        Some(model) => model.run(&rendered.depth, 0.0)?,
+        None => {
+            // The analytic candidates of this view, on their 4 px grid.
+            let (rows, cols) = (k.height as usize / 4, k.width as usize / 4);
+            let mut q = vec![0.0f32; rows * cols];
+            for i in 0..candidates.len() {
+                if candidates.view[i] as usize == view_index {
+                    let [u, v] = candidates.pixel[i];
+                    let (h, w) = (
+                        (v as usize / 4).min(rows - 1),
+                        (u as usize / 4).min(cols - 1),
+                    );
+                    q[h * cols + w] = candidates.quality[i];
+                }
+            }
+            grasp::gqcnn::QualityMap {
+                rows,
+                cols,
+                bins: 1,
+                q,
+                stride_px: 4,
+                offset_px: 0,
+            }
+        }
+    };
+    let camera_from_object = view.object_from_view.inverse();
+    let project = |p: nalgebra::Point3<f64>| k.project(&(camera_from_object * p));
+    let at = |i: Option<usize>| {
+        i.and_then(|i| {
+            project(nalgebra::Point3::from(
+                candidates.position[i].map(f64::from),
+            ))
+        })
+    };
+    let guess_in_camera = camera_from_object * outcome.guess;
+    let marks = grasp::figures::Marks {
+        guess: project(outcome.guess),
+        radius_px: k.fx * epsilon_m / guess_in_camera.z.max(1e-3),
+        raw: at(outcome.raw.candidate),
+        chosen: at(outcome.ugm.candidate),
+    };
+    Ok(grasp::figures::view_panel(&rendered.depth, &map, &marks))
+}
+
+fn box_figure(outcomes: &[GuessOutcome], epsilon_m: f64) -> grasp::figures::Canvas {
+    let column = |f: &dyn Fn(&GuessOutcome) -> (f64, f64)| -> (Vec<f64>, Vec<f64>) {
+        outcomes.iter().map(f).unzip()
+    };
+    grasp::figures::box_plots(&[
+        column(&|o| (o.raw.ugm, o.ugm.ugm)),
+        column(&|o| (o.raw.distance_m / epsilon_m, o.ugm.distance_m / epsilon_m)),
+        column(&|o| (o.raw.success, o.ugm.success)),
+    ])
+}
+
+fn write_png(path: &std::path::Path, canvas: &grasp::figures::Canvas) -> Result<()> {
+    let bytes = canvas
+        .to_png()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    std::fs::write(path, bytes).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+}
+
+fn candidates_of(
+    scene: &Scene,
+    views: &[grasp::views::View],
+    model: Option<&grasp::gqcnn::Gqcnn>,
+    threads: usize,
+) -> Result<Candidates> {
+    let list = match model {
+        Some(model) => model_candidates(
+            scene,
+            views,
+            model,
+            &RenderOptions {
+                threads,
+                ..RenderOptions::default()
+            },
+            false,
+        )?,
+        None => scene.all_candidates(views, &CandidateConfig::default(), threads, &|_, _| {}),
+    };
+    let mut candidates = Candidates::default();
+    for c in &list {
+        candidates.push(c);
+    }
+    Ok(candidates)
+}
+
+/// Runs `pinpoint figure`.
+pub fn run_figure(args: FigureArgs) -> Result<()> {
+    let mesh = load_and_check(&args.mesh, 1.0)?;
+    let views = ViewSphere::dexnet_default().views();
+    let k = views[0].intrinsics;
+    let model = (args.model == "shipped")
+        .then(|| crate::cmd::precompute::shipped_model(k.width as usize, k.height as usize))
+        .transpose()?;
+    let scene = Scene::new(&mesh)?;
+    let candidates = candidates_of(&scene, &views, model.as_ref(), 2)?;
+    let config = EvaluationConfig {
+        guesses: 1,
+        ..EvaluationConfig::default()
+    };
+    let outcome = match &args.guess {
+        Some(text) => {
+            let v: Vec<f64> = text
+                .split(',')
+                .map(|x| x.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("--guess {text}: expected x,y,z in metres"))?;
+            anyhow::ensure!(
+                v.len() == 3 && v.iter().all(|x| x.is_finite()),
+                "--guess {text}: expected three finite numbers x,y,z (m)"
+            );
+            grasp::evaluation::Evaluator::new(&mesh, &candidates, &config)
+                .ok_or_else(|| anyhow::anyhow!("{}: no candidates", args.mesh.display()))?
+                .outcome(&nalgebra::Point3::new(v[0], v[1], v[2]), 1)
+        }
+        None => evaluate_part(&mesh, &views, &candidates, &config)
+            .and_then(|o| o.first().copied())
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: no candidates or no visible surface",
+                    args.mesh.display()
+                )
+            })?,
+    };
+    let panel = guess_panel(
+        &scene,
+        &views,
+        &candidates,
+        model.as_ref(),
+        &outcome,
+        config.epsilon_m,
+    )?;
+    write_png(&args.out, &panel)?;
+    println!(
+        "wrote {}: guess ({:.1}, {:.1}, {:.1}) mm; UGM choice {:.1} mm away, UGM {:.3}; raw best-Q {:.1} mm away, UGM {:.3}",
+        args.out.display(),
+        outcome.guess.x * 1e3,
+        outcome.guess.y * 1e3,
+        outcome.guess.z * 1e3,
+        outcome.ugm.distance_m * 1e3,
+        outcome.ugm.ugm,
+        outcome.raw.distance_m * 1e3,
+        outcome.raw.ugm
+    );
+    Ok(())
 }
 
 fn pair(values: &[(f64, f64); 2]) -> Value {
@@ -108,23 +294,41 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         );
         let _ = std::io::stderr().flush();
         let scene = Scene::new(mesh)?;
-        let list = match &model {
-            Some(model) => model_candidates(&scene, &views, model, &options, false)?,
-            None => scene.all_candidates(
-                &views,
-                &CandidateConfig::default(),
-                args.threads,
-                &|_, _| {},
-            ),
-        };
-        let mut candidates = Candidates::default();
-        for c in &list {
-            candidates.push(c);
-        }
+        let candidates = candidates_of(&scene, &views, model.as_ref(), options.threads)?;
         let Some(outcomes) = evaluate_part(mesh, &views, &candidates, &config) else {
             eprintln!("\nevaluate: {name}: no candidates or no visible surface; skipped");
             continue;
         };
+        if let (Some(dir), Some(first)) = (&args.figures, outcomes.first()) {
+            std::fs::create_dir_all(dir)?;
+            let stem: String = name
+                .rsplit('/')
+                .next()
+                .unwrap_or(name)
+                .trim_end_matches(".obj")
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
+            let panel = guess_panel(
+                &scene,
+                &views,
+                &candidates,
+                model.as_ref(),
+                first,
+                config.epsilon_m,
+            )?;
+            write_png(&dir.join(format!("{stem}_view.png")), &panel)?;
+            write_png(
+                &dir.join(format!("{stem}_boxes.png")),
+                &box_figure(&outcomes, config.epsilon_m),
+            )?;
+        }
         rows.push((name.clone(), summarise(&outcomes)));
         pooled.extend(outcomes);
     }
@@ -134,6 +338,12 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         start.elapsed().as_secs_f64()
     );
     let overall = summarise(&pooled);
+    if let Some(dir) = &args.figures {
+        write_png(
+            &dir.join("overall_boxes.png"),
+            &box_figure(&pooled, config.epsilon_m),
+        )?;
+    }
     if args.json {
         let parts: Vec<Value> = rows
             .iter()
