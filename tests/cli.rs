@@ -2,16 +2,8 @@
 
 mod common;
 
-use common::{exe, temp_dir};
+use common::{pinpoint, temp_dir};
 use std::process::Command;
-
-fn pinpoint(args: &[&str]) -> std::process::Output {
-    Command::new(exe())
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn part_then_precompute_writes_a_valid_store() {

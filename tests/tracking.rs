@@ -4,17 +4,8 @@
 
 mod common;
 
-use common::{exe, temp_dir};
+use common::{pinpoint, temp_dir};
 use std::path::Path;
-use std::process::Command;
-
-fn pinpoint(args: &[&str]) -> std::process::Output {
-    Command::new(exe())
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .output()
-        .unwrap()
-}
 
 fn ok(out: &std::process::Output) -> String {
     let stderr = String::from_utf8_lossy(&out.stderr);

@@ -144,17 +144,7 @@ where
         .into_owned();
     // Undo the normalisations: P = T_image⁻¹ · P̂ · T_object.
     let p_hat = SMatrix::<f64, 3, 4>::from_row_slice(p.as_slice());
-    let t_image_inv = Matrix3::new(
-        1.0 / image_scale,
-        0.0,
-        image_centre.x,
-        0.0,
-        1.0 / image_scale,
-        image_centre.y,
-        0.0,
-        0.0,
-        1.0,
-    );
+    let t_image_inv = image_denormaliser(&image_centre, image_scale);
     let mut t_object = SMatrix::<f64, 4, 4>::identity() * object_scale;
     t_object[(3, 3)] = 1.0;
     for i in 0..3 {
@@ -189,16 +179,7 @@ where
         return None;
     }
     // The sensors' plane: centroid and principal axes.
-    let (mut centroid, mut n) = (Vector3::zeros(), 0.0);
-    for (s, _) in views.clone() {
-        centroid += s;
-        n += 1.0;
-    }
-    centroid /= n;
-    let mut scatter = Matrix3::zeros();
-    for (s, _) in views.clone() {
-        scatter += (s - centroid) * (s - centroid).transpose();
-    }
+    let (centroid, scatter, n) = centroid_and_scatter(views.clone().map(|(s, _)| Point3::from(s)))?;
     let eigen = scatter.symmetric_eigen();
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| {
@@ -245,17 +226,7 @@ where
         .column(smallest(eigen.eigenvalues.as_slice()))
         .into_owned();
     let h_hat = Matrix3::from_row_slice(null.as_slice());
-    let t_image_inv = Matrix3::new(
-        1.0 / image_scale,
-        0.0,
-        image_centre.x,
-        0.0,
-        1.0 / image_scale,
-        image_centre.y,
-        0.0,
-        0.0,
-        1.0,
-    );
+    let t_image_inv = image_denormaliser(&image_centre, image_scale);
     let t_object = Matrix3::new(
         object_scale,
         0.0,
@@ -313,22 +284,48 @@ pub fn mirrored(
     about_centre * station_from_pen
 }
 
-/// Centre and unit normal of the best plane through points (m); `None` for fewer than three.
-pub fn plane_of(
+/// Centroid, scatter matrix `Σ (p − c)(p − c)ᵀ` and count of points; `None` for none.
+fn centroid_and_scatter(
     points: impl Iterator<Item = Point3<f64>> + Clone,
-) -> Option<(Point3<f64>, Vector3<f64>)> {
+) -> Option<(Vector3<f64>, Matrix3<f64>, f64)> {
     let (mut centroid, mut n) = (Vector3::zeros(), 0.0);
     for p in points.clone() {
         centroid += p.coords;
         n += 1.0;
     }
-    if n < 3.0 {
+    if n == 0.0 {
         return None;
     }
     centroid /= n;
     let mut scatter = Matrix3::zeros();
     for p in points {
         scatter += (p.coords - centroid) * (p.coords - centroid).transpose();
+    }
+    Some((centroid, scatter, n))
+}
+
+/// `T_image⁻¹`: undoes the image normalisation `(x − centre) · scale` in homogeneous form.
+fn image_denormaliser(centre: &nalgebra::Vector2<f64>, scale: f64) -> Matrix3<f64> {
+    Matrix3::new(
+        1.0 / scale,
+        0.0,
+        centre.x,
+        0.0,
+        1.0 / scale,
+        centre.y,
+        0.0,
+        0.0,
+        1.0,
+    )
+}
+
+/// Centre and unit normal of the best plane through points (m); `None` for fewer than three.
+pub fn plane_of(
+    points: impl Iterator<Item = Point3<f64>> + Clone,
+) -> Option<(Point3<f64>, Vector3<f64>)> {
+    let (centroid, scatter, n) = centroid_and_scatter(points)?;
+    if n < 3.0 {
+        return None;
     }
     let eigen = scatter.symmetric_eigen();
     let normal = eigen
@@ -340,19 +337,9 @@ pub fn plane_of(
 
 /// Whether points are coplanar to within `tolerance_m` (RMS distance from their best plane).
 pub fn coplanar(points: impl Iterator<Item = Point3<f64>> + Clone, tolerance_m: f64) -> bool {
-    let (mut centroid, mut n) = (Vector3::zeros(), 0.0);
-    for p in points.clone() {
-        centroid += p.coords;
-        n += 1.0;
-    }
-    if n < 4.0 {
+    let Some((_, scatter, n)) = centroid_and_scatter(points).filter(|(_, _, n)| *n >= 4.0) else {
         return true;
-    }
-    centroid /= n;
-    let mut scatter = Matrix3::zeros();
-    for p in points {
-        scatter += (p.coords - centroid) * (p.coords - centroid).transpose();
-    }
+    };
     let smallest = scatter.symmetric_eigenvalues().min();
     (smallest.max(0.0) / n).sqrt() <= tolerance_m
 }

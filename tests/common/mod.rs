@@ -11,6 +11,16 @@ pub fn exe() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_pinpoint"))
 }
 
+/// Runs the `pinpoint` binary to completion with `args` (logs at warn level) and returns
+/// its exit status and output.
+pub fn pinpoint(args: &[&str]) -> std::process::Output {
+    Command::new(exe())
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap()
+}
+
 /// A service prefix no other test or instance uses.
 pub fn unique_prefix(test: &str) -> String {
     format!("pinpoint-test-{test}-{}", std::process::id())
