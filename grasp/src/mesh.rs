@@ -71,6 +71,28 @@ pub struct MeshReport {
     pub implausible_size: bool,
 }
 
+/// Three finite coordinates from a text record's fields, scaled (OBJ `v`, STL `vertex`);
+/// the error says what is wrong.
+pub(crate) fn parse_vertex<'a>(
+    fields: &mut impl Iterator<Item = &'a str>,
+    scale: f64,
+) -> Result<[f64; 3], String> {
+    let mut p = [0.0; 3];
+    for (axis, slot) in p.iter_mut().enumerate() {
+        let field = fields
+            .next()
+            .ok_or_else(|| format!("vertex has {axis} coordinates, needs 3"))?;
+        let value: f64 = field
+            .parse()
+            .map_err(|_| format!("vertex coordinate `{field}` is not a number"))?;
+        if !value.is_finite() {
+            return Err(format!("vertex coordinate `{field}` is not finite"));
+        }
+        *slot = value * scale;
+    }
+    Ok(p)
+}
+
 impl Mesh {
     /// Reads an OBJ file (`v` and `f` records; polygons are fan-triangulated; negative and
     /// `v/vt/vn` indices are accepted), scaling positions by `scale` (0.001 for mm files).
@@ -96,22 +118,7 @@ impl Mesh {
             let mut fields = raw.split_whitespace();
             match fields.next() {
                 Some("v") => {
-                    let mut p = [0.0; 3];
-                    for (axis, slot) in p.iter_mut().enumerate() {
-                        let field = fields.next().ok_or_else(|| {
-                            err(line, format!("vertex has {axis} coordinates, needs 3"))
-                        })?;
-                        let value: f64 = field.parse().map_err(|_| {
-                            err(line, format!("vertex coordinate `{field}` is not a number"))
-                        })?;
-                        if !value.is_finite() {
-                            return Err(err(
-                                line,
-                                format!("vertex coordinate `{field}` is not finite"),
-                            ));
-                        }
-                        *slot = value * scale;
-                    }
+                    let p = parse_vertex(&mut fields, scale).map_err(|m| err(line, m))?;
                     mesh.vertices.push(p);
                 }
                 Some("f") => {

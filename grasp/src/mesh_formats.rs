@@ -32,10 +32,6 @@ impl Welder {
     }
 }
 
-fn finite(p: [f64; 3]) -> bool {
-    p.iter().all(|v| v.is_finite())
-}
-
 impl Mesh {
     /// Reads an OBJ, STL or PLY file, scaling positions by `scale` (0.001 for mm files).
     /// The format comes from the extension, else from the content.
@@ -123,18 +119,7 @@ fn parse_stl_ascii(text: &str, name: &str, scale: f64) -> Result<Mesh, MeshError
         let mut fields = raw.split_whitespace();
         match fields.next() {
             Some("vertex") => {
-                let mut p = [0.0; 3];
-                for (axis, slot) in p.iter_mut().enumerate() {
-                    let field = fields.next().ok_or_else(|| {
-                        err(line, format!("vertex has {axis} coordinates, needs 3"))
-                    })?;
-                    *slot = field.parse::<f64>().map_err(|_| {
-                        err(line, format!("vertex coordinate `{field}` is not a number"))
-                    })? * scale;
-                }
-                if !finite(p) {
-                    return Err(err(line, "vertex coordinate is not finite".into()));
-                }
+                let p = crate::mesh::parse_vertex(&mut fields, scale).map_err(|m| err(line, m))?;
                 corners.push(p);
             }
             Some("endloop") => {
