@@ -61,9 +61,7 @@ impl Mesh {
     /// Parses STL bytes, ASCII (`solid` … `facet` … `vertex`) or binary (80-byte header,
     /// u32 count, 50 bytes per facet); `name` is used in errors.
     pub fn parse_stl(bytes: &[u8], name: &str, scale: f64) -> Result<Self, MeshError> {
-        let binary_size = bytes
-            .get(80..84)
-            .map(|c| 84 + 50 * u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize);
+        let binary_size = binary_stl_size(bytes);
         // An ASCII file starts with "solid"; some binary exporters do too, so a size that
         // matches the binary layout exactly, or a NUL byte early on, means binary.
         let has_nul = bytes[..bytes.len().min(1024)].contains(&0);
@@ -98,12 +96,16 @@ fn text(bytes: &[u8], name: &str) -> Result<String, MeshError> {
     })
 }
 
+/// The size a binary STL with this header's facet count has (84 + 50 per facet), if the
+/// header is there.
+fn binary_stl_size(bytes: &[u8]) -> Option<usize> {
+    bytes
+        .get(80..84)
+        .map(|c| 84 + 50 * u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize)
+}
+
 fn looks_like_stl(bytes: &[u8]) -> bool {
-    bytes.starts_with(b"solid")
-        || bytes
-            .get(80..84)
-            .map(|c| 84 + 50 * u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as usize)
-            == Some(bytes.len())
+    bytes.starts_with(b"solid") || binary_stl_size(bytes) == Some(bytes.len())
 }
 
 fn parse_stl_ascii(text: &str, name: &str, scale: f64) -> Result<Mesh, MeshError> {

@@ -5,9 +5,9 @@
 //! grasp, with two-sided Mann–Whitney U tests. Without `--mesh` it runs the bundled parts.
 
 use crate::cmd::part::{generated_obj, test_block_obj, BUNDLED_SEED};
-use crate::cmd::precompute::{load_and_check, model_candidates, RenderOptions};
+use crate::cmd::precompute::{load_and_check, RenderOptions};
 use anyhow::Result;
-use grasp::candidates::{CandidateConfig, Scene};
+use grasp::candidates::Scene;
 use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
 use grasp::mesh::Mesh;
 use grasp::procedural::FAMILIES;
@@ -148,24 +148,11 @@ fn candidates_of(
     model: Option<&grasp::gqcnn::Gqcnn>,
     threads: usize,
 ) -> Result<Candidates> {
-    let list = match model {
-        Some(model) => model_candidates(
-            scene,
-            views,
-            model,
-            &RenderOptions {
-                threads,
-                ..RenderOptions::default()
-            },
-            false,
-        )?,
-        None => scene.all_candidates(views, &CandidateConfig::default(), threads, &|_, _| {}),
+    let options = RenderOptions {
+        threads,
+        ..RenderOptions::default()
     };
-    let mut candidates = Candidates::default();
-    for c in &list {
-        candidates.push(c);
-    }
-    Ok(candidates)
+    crate::cmd::precompute::candidates(scene, views, model, &options, false)
 }
 
 /// Runs `pinpoint figure`.

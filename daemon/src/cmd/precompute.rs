@@ -81,37 +81,61 @@ pub fn compute_store(
 ) -> Result<CandidateStore> {
     let views = view_sphere(36)?;
     let scene = Scene::new(mesh)?;
-    let report = |d: usize, t: usize| {
-        if progress {
-            show(d, t)
-        }
+    let options = RenderOptions {
+        threads,
+        ..RenderOptions::default()
     };
-    let list = scene.all_candidates(&views, &CandidateConfig::default(), threads, &report);
-    if progress {
-        eprintln!();
-    }
+    let found = candidates(&scene, &views, None, &options, progress)?;
     Ok(store_of(
         mesh,
         object_id,
         &views,
-        &list,
+        found,
         0,
         "analytic-suction-seal",
     ))
+}
+
+/// The candidates of every view: the analytic seal when `model` is `None`, else the
+/// network on each rendered view (see [`model_candidates`]).
+pub fn candidates(
+    scene: &Scene,
+    views: &[View],
+    model: Option<&Gqcnn>,
+    options: &RenderOptions,
+    progress: bool,
+) -> Result<Candidates> {
+    let list = match model {
+        Some(model) => model_candidates(scene, views, model, options, progress)?,
+        None => {
+            let report = |d: usize, t: usize| {
+                if progress {
+                    show(d, t)
+                }
+            };
+            let list =
+                scene.all_candidates(views, &CandidateConfig::default(), options.threads, &report);
+            if progress {
+                eprintln!();
+            }
+            list
+        }
+    };
+    let mut candidates = Candidates::default();
+    for c in &list {
+        candidates.push(c);
+    }
+    Ok(candidates)
 }
 
 fn store_of(
     mesh: &Mesh,
     object_id: u32,
     views: &[View],
-    list: &[Candidate],
+    candidates: Candidates,
     model_hash: u64,
     model_name: &str,
 ) -> CandidateStore {
-    let mut candidates = Candidates::default();
-    for c in list {
-        candidates.push(c);
-    }
     let meta = StoreMeta {
         object_id,
         mesh_hash: mesh.content_hash(),
@@ -231,12 +255,12 @@ pub fn compute_store_with_shipped_model(
         threads,
         ..RenderOptions::default()
     };
-    let list = model_candidates(&scene, &views, &model, &options, progress)?;
+    let found = candidates(&scene, &views, Some(&model), &options, progress)?;
     Ok(store_of(
         mesh,
         object_id,
         &views,
-        &list,
+        found,
         fnv1a(SHIPPED_MODEL),
         "pinpoint-fcgqcnn-suction",
     ))
@@ -328,25 +352,24 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
                 )?;
             }
         }
-        let list = scene.all_candidates(&views, &CandidateConfig::default(), args.threads, &show);
-        eprintln!();
+        let found = candidates(&scene, &views, None, &render_options(&args), true)?;
         store_of(
             &mesh,
             args.object_id,
             &views,
-            &list,
+            found,
             0,
             "analytic-suction-seal",
         )
     } else if args.model == "shipped" {
         let k = views[0].intrinsics;
         let model = shipped_model(k.width as usize, k.height as usize)?;
-        let list = model_candidates(&scene, &views, &model, &render_options(&args), true)?;
+        let found = candidates(&scene, &views, Some(&model), &render_options(&args), true)?;
         store_of(
             &mesh,
             args.object_id,
             &views,
-            &list,
+            found,
             fnv1a(SHIPPED_MODEL),
             "pinpoint-fcgqcnn-suction",
         )
@@ -361,7 +384,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
                 args.model
             );
         }
-        let list = model_candidates(&scene, &views, &model, &render_options(&args), true)?;
+        let found = candidates(&scene, &views, Some(&model), &render_options(&args), true)?;
         let name = path
             .file_stem()
             .map_or("fc-gqcnn".to_string(), |s| s.to_string_lossy().into_owned());
@@ -369,7 +392,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
             &mesh,
             args.object_id,
             &views,
-            &list,
+            found,
             file_hash(&path)?,
             &name,
         )
