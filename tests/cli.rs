@@ -395,6 +395,45 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("parallel-jaw"));
+    // With --gripper parallel-jaw it rates 16 angles at each gripper depth. The block is
+    // 30 mm deep and 75 mm long and the gripper opens 50 mm, so the only grasps that can
+    // work close across y: the network's ten best all do, and the jaws meet the faces.
+    let pj_ppc = dir.join("pj.ppc");
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--model",
+        pj.to_str().unwrap(),
+        "--gripper",
+        "parallel-jaw",
+        "--views",
+        "3",
+        "--depth-bins",
+        "4",
+        "--out",
+        pj_ppc.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let store = grasp::store::CandidateStore::read(&pj_ppc).unwrap();
+    let c = &store.candidates;
+    assert_eq!(store.meta.model_name, "pj");
+    assert!(c.gripper.iter().all(|g| *g == 2));
+    let mut order: Vec<usize> = (0..c.len()).collect();
+    order.sort_by(|&a, &b| c.quality[b].total_cmp(&c.quality[a]));
+    for &i in &order[..10] {
+        assert!(
+            c.axis[i][1].abs() > 0.9,
+            "axis {:?} q {}",
+            c.axis[i],
+            c.quality[i]
+        );
+        assert!((0.029..0.033).contains(&c.width[i]), "width {}", c.width[i]);
+    }
 }
 
 #[test]
@@ -442,4 +481,114 @@ fn evaluate_prints_the_table_as_json() {
     ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("l-bracket"));
+}
+
+#[test]
+fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
+    let dir = temp_dir("cli-parallel-jaw");
+    let obj = dir.join("block.obj");
+    assert!(
+        pinpoint(&["part", "test-block", "--out", obj.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let ppc = dir.join("block.ppc");
+    let npy = dir.join("npy");
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--gripper",
+        "both",
+        "--views",
+        "6",
+        "--out",
+        ppc.to_str().unwrap(),
+        "--npy",
+        npy.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    let c = &store.candidates;
+    let jaw: Vec<usize> = (0..c.len()).filter(|&i| c.gripper[i] == 2).collect();
+    let suction = c.len() - jaw.len();
+    assert!(
+        suction > 300 && jaw.len() > 100,
+        "{suction} suction, {} jaw",
+        jaw.len()
+    );
+    assert_eq!(store.meta.model_name, "analytic-seal+antipodal");
+    // Every jaw grasp closes within the 50 mm opening; the block is 30 mm deep, 75 mm long
+    // and its step section 25 mm long, so no closing is wider than the 30 mm depth by
+    // more than a jaw axis tilted a bin away from y allows.
+    for &i in &jaw {
+        assert!(
+            (0.002..=0.0325).contains(&c.width[i]),
+            "width {}",
+            c.width[i]
+        );
+        let [x, y, z] = c.axis[i];
+        let [a, b, d] = c.approach[i];
+        assert!(((x * x + y * y + z * z).sqrt() - 1.0).abs() < 1e-4);
+        assert!((x * a + y * b + z * d).abs() < 1e-4);
+    }
+    let axis = grasp::npy::read(&npy.join("axis.npy")).unwrap();
+    assert_eq!(axis.shape, vec![c.len(), 3]);
+    let out = pinpoint(&["inspect", ppc.to_str().unwrap(), "--json"]);
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["grippers"]["parallel_jaw"], jaw.len());
+    assert_eq!(summary["grippers"]["suction"], suction);
+    // The shipped model rates suction only: asked for parallel jaw alone it is refused.
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--model",
+        "shipped",
+        "--gripper",
+        "parallel-jaw",
+        "--views",
+        "3",
+        "--out",
+        dir.join("x.ppc").to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("a suction model"));
+    // Evaluate both grippers: one experiment each; the jaw's raw best-Q grasp is robust.
+    let out = pinpoint(&[
+        "evaluate",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--guesses",
+        "20",
+        "--model",
+        "analytic",
+        "--gripper",
+        "both",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let experiments = v["experiments"].as_array().unwrap();
+    assert_eq!(experiments.len(), 2);
+    assert_eq!(experiments[0]["gripper"], "suction");
+    assert_eq!(experiments[1]["gripper"], "parallel-jaw");
+    let jaw = &experiments[1]["overall"];
+    assert_eq!(jaw["guesses"], 20);
+    assert!(
+        jaw["success"]["raw"]["mean"].as_f64().unwrap() > 0.8,
+        "{jaw}"
+    );
+    assert!(
+        jaw["distance_m"]["ugm"]["mean"].as_f64().unwrap()
+            < jaw["distance_m"]["raw"]["mean"].as_f64().unwrap()
+    );
 }

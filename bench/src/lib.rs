@@ -23,6 +23,7 @@ pub fn synthetic_candidates(n: usize, seed: u64) -> Candidates {
         c.push(&Candidate {
             position,
             approach: [0.0, 0.0, -1.0],
+            axis: [0.0; 3],
             quality: next(),
             width: 0.0,
             view: 0,

@@ -185,7 +185,12 @@ impl Selector {
         let i = hit.index as usize;
         let p = c.position[i].map(f64::from);
         let approach = Vector3::from(c.approach[i].map(f64::from));
-        let object_from_grasp = rotation_with_z(&approach);
+        let axis = Vector3::from(c.axis[i].map(f64::from));
+        let object_from_grasp = if axis.norm_squared() > 0.5 {
+            rotation_with_z_and_x(&approach, &axis)
+        } else {
+            rotation_with_z(&approach)
+        };
         let p_in_robot = self.robot_from_object * Point3::from(p);
         let robot_from_grasp = self.robot_from_object.rotation * object_from_grasp;
         let (_, q_object) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
@@ -211,13 +216,19 @@ impl Selector {
 /// A rotation whose z axis is `z` (unit) and whose x axis is the object x axis projected
 /// onto the plane normal to it (object y when z is along x).
 pub fn rotation_with_z(z: &Vector3<f64>) -> UnitQuaternion<f64> {
-    let z = z.normalize();
-    let reference = if z.x.abs() < 0.9 {
+    let reference = if z.normalize().x.abs() < 0.9 {
         Vector3::x()
     } else {
         Vector3::y()
     };
-    let x = (reference - z * z.dot(&reference)).normalize();
+    rotation_with_z_and_x(z, &reference)
+}
+
+/// A rotation whose z axis is `z` and whose x axis is `x` made perpendicular to it: the
+/// grasp frame of a parallel jaw (approach along z, jaws closing along x).
+pub fn rotation_with_z_and_x(z: &Vector3<f64>, x: &Vector3<f64>) -> UnitQuaternion<f64> {
+    let z = z.normalize();
+    let x = (x - z * z.dot(x)).normalize();
     let y = z.cross(&x);
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]))
 }
@@ -236,6 +247,7 @@ mod tests {
             candidates.push(&Candidate {
                 position: [x, 0.0, 0.04],
                 approach: [0.0, 0.0, -1.0],
+                axis: [0.0; 3],
                 quality: q,
                 width: 0.0,
                 view: 0,
@@ -334,5 +346,55 @@ mod tests {
         assert!((preview.nearest_distance_m - 0.28).abs() < 1e-6);
         assert_eq!(preview.best.gripper, 0);
         assert!(selector.commit(2).is_none());
+    }
+
+    #[test]
+    fn a_parallel_jaw_grasp_carries_its_jaw_axis_in_both_frames() {
+        let mut store = store();
+        store.candidates.push(&Candidate {
+            position: [0.0, 0.0, 0.03],
+            approach: [0.0, 0.0, -1.0],
+            axis: [0.0, 1.0, 0.0],
+            quality: 1.0,
+            width: 0.03,
+            view: 0,
+            pixel: [100.0, 80.0],
+            gripper: 2,
+        });
+        let tip_at = |cell: &Cell| {
+            let tip = cell.tracker_from_object(&cell.default_camera_from_object)
+                * Point3::new(0.0, 0.0, 0.04);
+            sample_at([tip.x, tip.y, tip.z], PenStatus::Ok)
+        };
+        // A suction-only cell never offers the jaw grasp.
+        let suction_cell = Cell::demo();
+        let mut preview = GraspPreview::default();
+        Selector::new(store.clone(), suction_cell.clone()).on_pen_sample(
+            &tip_at(&suction_cell),
+            1,
+            &mut preview,
+        );
+        assert_eq!(preview.best.gripper, 1);
+        let cell = Cell {
+            gripper_mask: crate::cell::GRIPPER_MASK_SUCTION
+                | crate::cell::GRIPPER_MASK_PARALLEL_JAW,
+            ..Cell::demo()
+        };
+        let mut selector = Selector::new(store, cell.clone());
+        selector.on_pen_sample(&tip_at(&cell), 1, &mut preview);
+        let best = preview.best;
+        assert_eq!(best.gripper, 2);
+        assert!((best.width_m - 0.03).abs() < 1e-7);
+        let [x, y, z, w] = best.quaternion_object_from_grasp;
+        let object_from_grasp =
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        assert!((object_from_grasp * Vector3::x() - Vector3::y()).norm() < 1e-9);
+        assert!((object_from_grasp * Vector3::z() + Vector3::z()).norm() < 1e-9);
+        let [x, y, z, w] = best.quaternion_robot_from_grasp;
+        let robot_from_grasp =
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let robot_from_object = cell.robot_from_camera * cell.default_camera_from_object;
+        let jaw_in_robot = robot_from_object.rotation * Vector3::y();
+        assert!((robot_from_grasp * Vector3::x() - jaw_in_robot).norm() < 1e-9);
     }
 }

@@ -8,6 +8,7 @@
 //! FC-GQ-CNN quality replaces this score without changing the candidate layout.
 
 use crate::mesh::Mesh;
+use crate::parallel_jaw::JawConfig;
 use crate::views::View;
 use nalgebra::{Point3, Vector3};
 use parry3d::math::Vector as ParryVector;
@@ -17,6 +18,49 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Gripper code of a suction candidate (same value as `shm_types::GripperKind::Suction`).
 pub const GRIPPER_SUCTION: u8 = 1;
+
+/// Which grippers get candidates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Grippers {
+    /// Suction cup only.
+    #[default]
+    Suction,
+    /// Parallel jaw only.
+    ParallelJaw,
+    /// Both; each candidate says which it is for.
+    Both,
+}
+
+impl Grippers {
+    /// Parses `suction`, `parallel-jaw` or `both`.
+    pub fn parse(name: &str) -> Option<Self> {
+        Some(match name {
+            "suction" => Self::Suction,
+            "parallel-jaw" => Self::ParallelJaw,
+            "both" => Self::Both,
+            _ => return None,
+        })
+    }
+
+    /// The name [`Grippers::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Suction => "suction",
+            Self::ParallelJaw => "parallel-jaw",
+            Self::Both => "both",
+        }
+    }
+
+    /// Whether suction candidates are wanted.
+    pub fn suction(self) -> bool {
+        self != Self::ParallelJaw
+    }
+
+    /// Whether parallel-jaw candidates are wanted.
+    pub fn parallel_jaw(self) -> bool {
+        self != Self::Suction
+    }
+}
 
 /// Settings of candidate generation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,6 +75,10 @@ pub struct CandidateConfig {
     pub max_seal_deviation_m: f64,
     /// Lever arm (m) at which the weight-torque factor halves.
     pub lever_half_m: f64,
+    /// Grippers to generate candidates for.
+    pub grippers: Grippers,
+    /// The parallel-jaw gripper.
+    pub jaw: JawConfig,
 }
 
 impl Default for CandidateConfig {
@@ -41,6 +89,8 @@ impl Default for CandidateConfig {
             cup_radius_m: 0.010,
             max_seal_deviation_m: 0.0015,
             lever_half_m: 0.05,
+            grippers: Grippers::Suction,
+            jaw: JawConfig::default(),
         }
     }
 }
@@ -52,6 +102,8 @@ pub struct Candidate {
     pub position: [f32; 3],
     /// Unit approach direction (the gripper moves along it), object frame.
     pub approach: [f32; 3],
+    /// Unit jaw closing axis, perpendicular to `approach` (parallel jaw); zero for suction.
+    pub axis: [f32; 3],
     /// Quality Q, 0..1.
     pub quality: f32,
     /// Jaw opening (m), 0 for suction.
@@ -60,7 +112,7 @@ pub struct Candidate {
     pub view: u32,
     /// Pixel (u, v) in that view.
     pub pixel: [f32; 2],
-    /// Gripper code ([`GRIPPER_SUCTION`]).
+    /// Gripper code ([`GRIPPER_SUCTION`] or [`crate::parallel_jaw::GRIPPER_PARALLEL_JAW`]).
     pub gripper: u8,
 }
 
@@ -120,6 +172,16 @@ impl Scene {
             normal = -normal;
         }
         Some((f64::from(hit.time_of_impact), normal.normalize()))
+    }
+
+    /// Height of the table plane (m, object z): the part's lowest point.
+    pub fn table_z(&self) -> f64 {
+        self.table_z
+    }
+
+    /// Centre of mass of the part (m, object frame), for uniform density.
+    pub fn centre_of_mass(&self) -> Point3<f64> {
+        self.centre_of_mass
     }
 
     /// Distance (m) along a ray to the table plane, if it reaches it.
@@ -234,7 +296,8 @@ impl Scene {
         held as f64 / samples.max(1) as f64
     }
 
-    /// The candidates of one view.
+    /// The candidates of one view: suction at every output-grid pixel that sees the part,
+    /// then parallel jaw ([`Scene::jaw_view_candidates`]), as `config.grippers` asks.
     pub fn view_candidates(
         &self,
         view: &View,
@@ -245,7 +308,7 @@ impl Scene {
         let origin = Point3::from(view.object_from_view.translation.vector);
         let mut out = Vec::new();
         let mut v_px = config.first_px;
-        while v_px + config.first_px <= k.height {
+        while config.grippers.suction() && v_px + config.first_px <= k.height {
             let mut u_px = config.first_px;
             while u_px + config.first_px <= k.width {
                 let dir = view.object_from_view.rotation * k.ray(f64::from(u_px), f64::from(v_px));
@@ -259,6 +322,7 @@ impl Scene {
                         out.push(Candidate {
                             position: [p.x as f32, p.y as f32, p.z as f32],
                             approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                            axis: [0.0; 3],
                             quality: quality as f32,
                             width: 0.0,
                             view: view_index,
@@ -270,6 +334,15 @@ impl Scene {
                 u_px += config.stride_px;
             }
             v_px += config.stride_px;
+        }
+        if config.grippers.parallel_jaw() {
+            out.extend(self.jaw_view_candidates(
+                view,
+                view_index,
+                config.stride_px,
+                config.first_px,
+                &config.jaw,
+            ));
         }
         out
     }

@@ -1,12 +1,14 @@
 //! The paper's virtual experiment on one part: simulated initial guesses drawn uniformly by
 //! area over the part's visible surface, and for each the grasp "raw" FC-GQ-CNN would pick
 //! (the best Q anywhere, ignoring the guess) against the one the UGM picks (the selector's
-//! choice near the guess). Each chosen grasp is judged by the analytic robust seal on the
-//! true mesh under pose noise, times the weight-torque factor.
+//! choice near the guess). Each chosen grasp is judged on the true mesh under pose noise:
+//! suction by the analytic robust seal times the weight-torque factor, parallel jaw by the
+//! robust antipodal closing times the torque factor about its contact line.
 
 use crate::candidates::{CandidateConfig, Scene};
 use crate::index::{CandidateIndex, TopK};
 use crate::mesh::Mesh;
+use crate::parallel_jaw::{JawGrasp, GRIPPER_PARALLEL_JAW};
 use crate::stats::{mann_whitney_u, MannWhitney};
 use crate::store::Candidates;
 use crate::surface_sampler::SurfaceSampler;
@@ -94,7 +96,9 @@ fn visible(scene: &Scene, views: &[View], p: &Point3<f64>) -> bool {
     })
 }
 
-/// Analytic robust success of a candidate: robust seal times the weight-torque factor.
+/// Analytic robust success of a candidate on the true mesh: for suction the robust seal
+/// times the weight-torque factor; for a parallel jaw the robust antipodal closing times
+/// the torque factor about the contact line.
 fn success(
     scene: &Scene,
     candidates: &Candidates,
@@ -103,11 +107,28 @@ fn success(
     seed: u64,
 ) -> f64 {
     let p = Point3::from(candidates.position[i].map(f64::from));
-    let n = -Vector3::from(candidates.approach[i].map(f64::from));
+    let approach = Vector3::from(candidates.approach[i].map(f64::from));
     let c = CandidateConfig::default();
+    if candidates.gripper[i] == GRIPPER_PARALLEL_JAW {
+        let grasp = JawGrasp {
+            centre: p,
+            axis: Vector3::from(candidates.axis[i].map(f64::from)),
+            approach,
+        };
+        let Ok(contacts) = scene.jaw_contacts(&grasp, &c.jaw) else {
+            return 0.0;
+        };
+        return scene.robust_jaw(
+            &grasp,
+            &c.jaw,
+            config.perturbation,
+            config.success_samples,
+            seed,
+        ) * scene.jaw_wrench_factor(&contacts, &c.jaw);
+    }
     scene.robust_seal(
         &p,
-        &n,
+        &(-approach),
         &c,
         config.perturbation,
         config.success_samples,
@@ -314,5 +335,39 @@ mod tests {
         let p = s.tests[1].unwrap().p_value;
         assert!(p < 0.05, "distance p {p}");
         assert_eq!(mean_sd(&[1.0, 2.0, 3.0]), (2.0, 1.0));
+    }
+
+    #[test]
+    fn parallel_jaw_choices_are_judged_by_the_jaw_metric() {
+        let mesh = TestBlock::default().mesh();
+        let scene = Scene::new(&mesh).unwrap();
+        let views = ViewSphere::dexnet_default().views();
+        let config = CandidateConfig {
+            grippers: crate::candidates::Grippers::ParallelJaw,
+            ..CandidateConfig::default()
+        };
+        let list = scene.all_candidates(&views[..3], &config, 2, &|_, _| {});
+        let mut candidates = Candidates::default();
+        for c in &list {
+            candidates.push(c);
+        }
+        assert!(candidates
+            .gripper
+            .iter()
+            .all(|g| *g == GRIPPER_PARALLEL_JAW));
+        let eval = EvaluationConfig {
+            guesses: 20,
+            ..EvaluationConfig::default()
+        };
+        let outcomes = evaluate_part(&mesh, &views[..3], &candidates, &eval).unwrap();
+        assert_eq!(outcomes.len(), 20);
+        let s = summarise(&outcomes);
+        // The best analytic jaw grasp closes across the block's 30 mm depth, far from the
+        // ends: the robust check keeps nearly all of it.
+        assert!(s.success[0].0 > 0.8, "raw success {:?}", s.success[0]);
+        assert!(s.distance_m[1].0 < s.distance_m[0].0);
+        for o in &outcomes {
+            assert!(o.ugm.ugm >= o.raw.ugm - 1e-12);
+        }
     }
 }

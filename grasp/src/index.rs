@@ -425,6 +425,7 @@ mod tests {
             c.push(&Candidate {
                 position,
                 approach: [0.0, 0.0, -1.0],
+                axis: [0.0; 3],
                 quality,
                 width: 0.0,
                 view: 0,

@@ -20,6 +20,7 @@ pub mod index;
 pub mod mesh;
 pub mod mesh_formats;
 pub mod npy;
+pub mod parallel_jaw;
 pub mod part;
 mod ply;
 pub mod procedural;

@@ -5,8 +5,9 @@
 use crate::candidates::{Candidate, Scene, GRIPPER_SUCTION};
 use crate::depth_image::DepthImage;
 use crate::gqcnn::QualityMap;
+use crate::parallel_jaw::{jaw_angle_rad, jaw_candidate, JawConfig, JawGrasp};
 use crate::views::View;
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 
 /// A rendered view: depth (m, camera z) and which pixels see the part (not the table).
 #[derive(Debug, Clone, PartialEq)]
@@ -88,12 +89,99 @@ pub fn suction_candidates(
             out.push(Candidate {
                 position: [p.x as f32, p.y as f32, p.z as f32],
                 approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                axis: [0.0; 3],
                 quality: map.at(0, h, w).clamp(0.0, 1.0),
                 width: 0.0,
                 view: view_index,
                 pixel: [u as f32, v as f32],
                 gripper: GRIPPER_SUCTION,
             });
+        }
+    }
+    out
+}
+
+/// Gripper depths (m, camera z) at which a parallel-jaw FC-GQ-CNN is evaluated, as the
+/// Dex-Net 4.0 reference does (data/dexnet4/reference/README.md): `bins` bin centres
+/// between the part's nearest depth and the farthest depth of the whole image.
+pub fn gripper_depths(rendered: &RenderedView, bins: usize) -> Vec<f64> {
+    let depth = &rendered.depth.depth_m;
+    let near = depth
+        .iter()
+        .zip(&rendered.part_mask)
+        .filter(|(d, on)| **on && **d > 0.0)
+        .map(|(d, _)| *d)
+        .fold(f32::INFINITY, f32::min);
+    let far = depth.iter().copied().fold(0.0f32, f32::max);
+    if !near.is_finite() || far <= near {
+        return Vec::new();
+    }
+    let (near, far) = (f64::from(near), f64::from(far));
+    let step = (far - near) / bins.max(1) as f64;
+    (0..bins).map(|i| near + (i as f64 + 0.5) * step).collect()
+}
+
+/// Parallel-jaw candidates of a view from a parallel-jaw network's maps, one per gripper
+/// depth: every output cell whose pixel sees the part becomes the grasp of its best angle
+/// bin and depth, centred on the pixel's ray at that depth, approaching along the view's
+/// optical axis, its jaw axis at the bin's image angle ([`jaw_angle_rad`]). The width is
+/// where the jaws close on the mesh, or the full opening when they find no contact.
+pub fn jaw_candidates(
+    scene: &Scene,
+    view: &View,
+    view_index: u32,
+    rendered: &RenderedView,
+    maps: &[(f64, QualityMap)],
+    jaw: &JawConfig,
+) -> Vec<Candidate> {
+    let Some((_, first)) = maps.first() else {
+        return Vec::new();
+    };
+    let k = view.intrinsics;
+    let rotation = view.object_from_view.rotation;
+    let origin = Point3::from(view.object_from_view.translation.vector);
+    let approach = rotation * Vector3::z();
+    let width = rendered.depth.width;
+    let mut out = Vec::new();
+    for h in 0..first.rows {
+        for w in 0..first.cols {
+            let (u, v) = first.pixel(h, w);
+            if u >= width || v >= rendered.depth.height || !rendered.part_mask[v * width + u] {
+                continue;
+            }
+            let mut best: Option<(f32, usize, f64)> = None;
+            for (depth, map) in maps {
+                for bin in 0..map.bins {
+                    let q = map.at(bin, h, w);
+                    if best.is_none_or(|b| q > b.0) {
+                        best = Some((q, bin, *depth));
+                    }
+                }
+            }
+            let Some((q, bin, depth)) = best else {
+                continue;
+            };
+            let ray_in_view = k.ray(u as f64, v as f64);
+            let centre = origin + rotation * ray_in_view * (depth / ray_in_view.z);
+            let theta = jaw_angle_rad(bin, first.bins);
+            let axis = rotation * Vector3::new(theta.cos(), theta.sin(), 0.0);
+            let grasp = JawGrasp {
+                centre,
+                axis,
+                approach,
+            };
+            let width_m = scene
+                .jaw_contacts(&grasp, jaw)
+                .map_or(jaw.max_width_m, |c| c.width_m);
+            out.push(jaw_candidate(
+                &centre,
+                &axis,
+                &approach,
+                f64::from(q),
+                width_m,
+                view_index,
+                [u as f32, v as f32],
+            ));
         }
     }
     out

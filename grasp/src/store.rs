@@ -8,7 +8,8 @@
 //!  80  fx, fy, cx, cy f64         112  width u32, height u32
 //! 120  per view: object_from_view_k translation [f64; 3] (m), quaternion [x, y, z, w]
 //!      then structure-of-arrays over the n candidates, object frame:
-//!      position x, y, z f32 (m) · approach x, y, z f32 (unit) · quality f32 · width f32 (m)
+//!      position x, y, z f32 (m) · approach x, y, z f32 (unit) · jaw axis x, y, z f32
+//!      (unit and ⊥ approach for parallel jaw, 0 for suction) · quality f32 · width f32 (m)
 //!      · pixel u, v f32 (px) · view u32 · gripper u8
 //! end  CRC-32 (IEEE) u32 of every byte before it
 //! ```
@@ -21,13 +22,15 @@ use std::path::Path;
 /// File magic, which also names the format generation.
 pub const MAGIC: [u8; 8] = *b"PPCAND01";
 
-/// Current format version.
-pub const FORMAT_VERSION: u32 = 1;
+/// Current format version (2 added the jaw axis column).
+pub const FORMAT_VERSION: u32 = 2;
 
 const HEADER_LEN: usize = 120;
 const VIEW_LEN: usize = 7 * 8;
-/// Bytes per candidate: ten f32, one u32, one u8.
-const CANDIDATE_LEN: usize = 10 * 4 + 4 + 1;
+/// f32 columns per candidate.
+const F32_COLUMNS: usize = 13;
+/// Bytes per candidate: thirteen f32, one u32, one u8.
+const CANDIDATE_LEN: usize = F32_COLUMNS * 4 + 4 + 1;
 
 /// Metadata of a store.
 #[derive(Debug, Clone, PartialEq)]
@@ -53,6 +56,8 @@ pub struct Candidates {
     pub position: Vec<[f32; 3]>,
     /// Unit approach directions.
     pub approach: Vec<[f32; 3]>,
+    /// Unit jaw closing axes (parallel jaw), zero for suction.
+    pub axis: Vec<[f32; 3]>,
     /// Quality Q, 0..1.
     pub quality: Vec<f32>,
     /// Jaw opening (m), 0 for suction.
@@ -80,6 +85,7 @@ impl Candidates {
     pub fn push(&mut self, c: &Candidate) {
         self.position.push(c.position);
         self.approach.push(c.approach);
+        self.axis.push(c.axis);
         self.quality.push(c.quality);
         self.width.push(c.width);
         self.pixel.push(c.pixel);
@@ -203,13 +209,16 @@ impl CandidateStore {
             }
         }
         let c = &self.candidates;
-        let f32s: [Box<dyn Fn(usize) -> f32 + '_>; 10] = [
+        let f32s: [Box<dyn Fn(usize) -> f32 + '_>; F32_COLUMNS] = [
             Box::new(|i| c.position[i][0]),
             Box::new(|i| c.position[i][1]),
             Box::new(|i| c.position[i][2]),
             Box::new(|i| c.approach[i][0]),
             Box::new(|i| c.approach[i][1]),
             Box::new(|i| c.approach[i][2]),
+            Box::new(|i| c.axis[i][0]),
+            Box::new(|i| c.axis[i][1]),
+            Box::new(|i| c.axis[i][2]),
             Box::new(|i| c.quality[i]),
             Box::new(|i| c.width[i]),
             Box::new(|i| c.pixel[i][0]),
@@ -364,6 +373,7 @@ impl CandidateStore {
         let mut candidates = Candidates {
             position: Vec::with_capacity(n),
             approach: Vec::with_capacity(n),
+            axis: Vec::with_capacity(n),
             quality: Vec::with_capacity(n),
             width: Vec::with_capacity(n),
             pixel: Vec::with_capacity(n),
@@ -371,7 +381,7 @@ impl CandidateStore {
             gripper: Vec::with_capacity(n),
         };
         for i in 0..n {
-            let f: [f32; 10] = core::array::from_fn(|c| f32_at(column(c, i)));
+            let f: [f32; F32_COLUMNS] = core::array::from_fn(|c| f32_at(column(c, i)));
             if let Some(c) = f.iter().position(|x| !x.is_finite()) {
                 return Err(invalid(
                     column(c, i),
@@ -391,25 +401,25 @@ impl CandidateStore {
                     "must be a unit vector",
                 ));
             }
-            if !(0.0..=1.0).contains(&f[6]) {
+            if !(0.0..=1.0).contains(&f[9]) {
                 return Err(invalid(
-                    column(6, i),
+                    column(9, i),
                     "quality",
                     i,
-                    f[6].to_string(),
+                    f[9].to_string(),
                     "must lie in 0..1",
                 ));
             }
-            if f[7] < 0.0 {
+            if f[10] < 0.0 {
                 return Err(invalid(
-                    column(7, i),
+                    column(10, i),
                     "width",
                     i,
-                    f[7].to_string(),
+                    f[10].to_string(),
                     "must not be negative",
                 ));
             }
-            let view_offset = column(10, i);
+            let view_offset = column(F32_COLUMNS, i);
             let view = u32_at(view_offset);
             if view >= views {
                 return Err(invalid(
@@ -420,7 +430,7 @@ impl CandidateStore {
                     "must name one of the file's views",
                 ));
             }
-            let gripper_offset = arrays + n * 44 + i;
+            let gripper_offset = arrays + n * (F32_COLUMNS * 4 + 4) + i;
             let gripper = bytes[gripper_offset];
             if !(1..=2).contains(&gripper) {
                 return Err(invalid(
@@ -431,11 +441,25 @@ impl CandidateStore {
                     "must be 1 (suction) or 2 (parallel jaw)",
                 ));
             }
+            if gripper == 2 {
+                let axis_norm = (f[6] * f[6] + f[7] * f[7] + f[8] * f[8]).sqrt();
+                let across = (f[3] * f[6] + f[4] * f[7] + f[5] * f[8]).abs();
+                if (axis_norm - 1.0).abs() > 1e-3 || across > 1e-3 {
+                    return Err(invalid(
+                        column(6, i),
+                        "axis",
+                        i,
+                        format!("{:?}", [f[6], f[7], f[8]]),
+                        "a parallel-jaw axis must be a unit vector perpendicular to the approach",
+                    ));
+                }
+            }
             candidates.position.push([f[0], f[1], f[2]]);
             candidates.approach.push([f[3], f[4], f[5]]);
-            candidates.quality.push(f[6]);
-            candidates.width.push(f[7]);
-            candidates.pixel.push([f[8], f[9]]);
+            candidates.axis.push([f[6], f[7], f[8]]);
+            candidates.quality.push(f[9]);
+            candidates.width.push(f[10]);
+            candidates.pixel.push([f[11], f[12]]);
             candidates.view.push(view);
             candidates.gripper.push(gripper);
         }
@@ -461,6 +485,7 @@ mod tests {
             candidates.push(&Candidate {
                 position: [0.01 * i as f32, -0.002, 0.04],
                 approach: [0.0, 0.0, -1.0],
+                axis: [0.0; 3],
                 quality: 0.2 * i as f32,
                 width: 0.0,
                 view: i % 2,
@@ -468,6 +493,16 @@ mod tests {
                 gripper: 1,
             });
         }
+        candidates.push(&Candidate {
+            position: [0.0, 0.0, 0.03],
+            approach: [0.0, 0.0, -1.0],
+            axis: [0.0, 1.0, 0.0],
+            quality: 0.9,
+            width: 0.03,
+            view: 1,
+            pixel: [100.0, 80.0],
+            gripper: 2,
+        });
         let meta = StoreMeta {
             object_id: 7,
             mesh_hash: 0x1234_5678_9abc_def0,
@@ -485,7 +520,7 @@ mod tests {
         let bytes = store.to_bytes();
         assert_eq!(
             bytes.len(),
-            HEADER_LEN + 2 * VIEW_LEN + 5 * CANDIDATE_LEN + 4
+            HEADER_LEN + 2 * VIEW_LEN + 6 * CANDIDATE_LEN + 4
         );
         assert_eq!(CandidateStore::from_bytes(&bytes, "s.ppc").unwrap(), store);
     }
@@ -524,5 +559,28 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("must be finite"), "{e}");
+    }
+
+    #[test]
+    fn a_jaw_axis_that_is_not_unit_and_perpendicular_is_refused() {
+        let mut store = sample();
+        store.candidates.axis[5] = [0.0, 0.6, -0.8];
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "a.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("axis of candidate 5"), "{e}");
+    }
+
+    #[test]
+    fn a_version_1_file_is_refused_by_name() {
+        let mut bytes = sample().to_bytes();
+        bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
+        let e = CandidateStore::from_bytes(&bytes, "old.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("byte 8: format version 1") && e.contains("re-run `pinpoint precompute`"),
+            "{e}"
+        );
     }
 }

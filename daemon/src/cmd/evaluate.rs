@@ -5,9 +5,9 @@
 //! grasp, with two-sided Mann–Whitney U tests. Without `--mesh` it runs the bundled parts.
 
 use crate::cmd::part::{generated_obj, test_block_obj, BUNDLED_SEED};
-use crate::cmd::precompute::{load_and_check, RenderOptions};
+use crate::cmd::precompute::{load_and_check, QualityModel, RenderOptions};
 use anyhow::Result;
-use grasp::candidates::Scene;
+use grasp::candidates::{Grippers, Scene};
 use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
 use grasp::mesh::Mesh;
 use grasp::procedural::FAMILIES;
@@ -29,11 +29,13 @@ pub struct EvaluateArgs {
     /// Seed of the guesses.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Gripper (suction only for now).
-    #[arg(long, default_value = "suction", value_parser = ["suction"])]
+    /// Gripper: `suction`, `parallel-jaw`, or `both` (one experiment per gripper, as the
+    /// paper's Fig. 8).
+    #[arg(long, default_value = "suction", value_parser = ["suction", "parallel-jaw", "both"])]
     pub gripper: String,
-    /// Candidate quality: `shipped` (the project's FC-GQ-CNN) or `analytic`.
-    #[arg(long, default_value = "shipped", value_parser = ["shipped", "analytic"])]
+    /// Candidate quality: `shipped` (the project's suction FC-GQ-CNN), `analytic`, or an
+    /// FC-GQ-CNN ONNX file; a gripper the model does not rate gets the analytic score.
+    #[arg(long, default_value = "shipped")]
     pub model: String,
     /// Print the whole table as one JSON object.
     #[arg(long)]
@@ -56,9 +58,12 @@ pub struct FigureArgs {
     /// The initial guess `x,y,z` (m, object frame); default: the evaluation's first guess.
     #[arg(long)]
     pub guess: Option<String>,
-    /// Candidate quality: `shipped` or `analytic`.
-    #[arg(long, default_value = "shipped", value_parser = ["shipped", "analytic"])]
+    /// Candidate quality: `shipped`, `analytic` or an FC-GQ-CNN ONNX file.
+    #[arg(long, default_value = "shipped")]
     pub model: String,
+    /// Gripper: `suction` or `parallel-jaw`.
+    #[arg(long, default_value = "suction", value_parser = ["suction", "parallel-jaw"])]
+    pub gripper: String,
     /// Output PNG.
     #[arg(long)]
     pub out: PathBuf,
@@ -79,10 +84,14 @@ pub fn guess_panel(
     let view = &views[view_index.min(views.len() - 1)];
     let rendered = grasp::render::render(scene, view, 0.0, view_index as u64);
     let k = view.intrinsics;
-    let map = match model {
+    let suction_model =
+        model.filter(|m| m.contract().gripper == grasp::gqcnn::GqcnnGripper::Suction);
+    let suction_pick = candidates.gripper.get(pick) == Some(&grasp::candidates::GRIPPER_SUCTION);
+    let map = match suction_model.filter(|_| suction_pick) {
         Some(model) => model.run(&rendered.depth, 0.0)?,
         None => {
-            // The analytic candidates of this view, on their 4 px grid.
+            // The candidates of this view (analytic, or a parallel-jaw network's best angle
+            // and depth per cell), on their 4 px grid.
             let (rows, cols) = (k.height as usize / 4, k.width as usize / 4);
             let mut q = vec![0.0f32; rows * cols];
             for i in 0..candidates.len() {
@@ -146,25 +155,34 @@ fn candidates_of(
     scene: &Scene,
     views: &[grasp::views::View],
     model: Option<&grasp::gqcnn::Gqcnn>,
+    grippers: Grippers,
     threads: usize,
 ) -> Result<Candidates> {
     let options = RenderOptions {
         threads,
         ..RenderOptions::default()
     };
-    crate::cmd::precompute::candidates(scene, views, model, &options, false)
+    crate::cmd::precompute::candidates(scene, views, model, grippers, &options, false)
+}
+
+fn gripper_of(name: &str) -> Result<Grippers> {
+    Grippers::parse(name)
+        .ok_or_else(|| anyhow::anyhow!("--gripper {name}: give suction, parallel-jaw or both"))
 }
 
 /// Runs `pinpoint figure`.
 pub fn run_figure(args: FigureArgs) -> Result<()> {
     let mesh = load_and_check(&args.mesh, 1.0)?;
     let views = ViewSphere::dexnet_default().views();
-    let k = views[0].intrinsics;
-    let model = (args.model == "shipped")
-        .then(|| crate::cmd::precompute::shipped_model(k.width as usize, k.height as usize))
-        .transpose()?;
+    let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
     let scene = Scene::new(&mesh)?;
-    let candidates = candidates_of(&scene, &views, model.as_ref(), 2)?;
+    let candidates = candidates_of(
+        &scene,
+        &views,
+        model.as_ref(),
+        gripper_of(&args.gripper)?,
+        2,
+    )?;
     let config = EvaluationConfig {
         guesses: 1,
         ..EvaluationConfig::default()
@@ -246,42 +264,36 @@ fn bundled() -> Result<Vec<(String, Mesh)>> {
     Ok(parts)
 }
 
-/// Runs the subcommand.
-pub fn run(args: EvaluateArgs) -> Result<()> {
-    let parts = if args.mesh.is_empty() {
-        bundled()?
-    } else {
-        args.mesh
-            .iter()
-            .map(|p| Ok((p.display().to_string(), load_and_check(p, 1.0)?)))
-            .collect::<Result<_>>()?
-    };
+/// One experiment: every part with candidates for one gripper.
+struct Experiment {
+    gripper: Grippers,
+    rows: Vec<(String, Summary)>,
+    overall: Summary,
+}
+
+/// Runs the experiment for one gripper over `parts`, writing figures with `suffix`.
+fn experiment(
+    parts: &[(String, Mesh)],
+    gripper: Grippers,
+    model: Option<&grasp::gqcnn::Gqcnn>,
+    args: &EvaluateArgs,
+    suffix: &str,
+) -> Result<Experiment> {
     let views = ViewSphere::dexnet_default().views();
-    let config = EvaluationConfig {
-        guesses: args.guesses,
-        seed: args.seed,
-        ..EvaluationConfig::default()
-    };
-    let k = views[0].intrinsics;
-    let model = (args.model == "shipped")
-        .then(|| crate::cmd::precompute::shipped_model(k.width as usize, k.height as usize))
-        .transpose()?;
-    let options = RenderOptions {
-        threads: args.threads,
-        ..RenderOptions::default()
-    };
+    let config = evaluation_config(args);
     let mut rows = Vec::new();
     let mut pooled: Vec<GuessOutcome> = Vec::new();
     let start = std::time::Instant::now();
     for (i, (name, mesh)) in parts.iter().enumerate() {
         eprint!(
-            "\revaluate: part {}/{} ({name})        ",
+            "\revaluate ({}): part {}/{} ({name})        ",
+            gripper.name(),
             i + 1,
             parts.len()
         );
         let _ = std::io::stderr().flush();
         let scene = Scene::new(mesh)?;
-        let candidates = candidates_of(&scene, &views, model.as_ref(), options.threads)?;
+        let candidates = candidates_of(&scene, &views, model, gripper, args.threads)?;
         let Some(outcomes) = evaluate_part(mesh, &views, &candidates, &config) else {
             eprintln!("\nevaluate: {name}: no candidates or no visible surface; skipped");
             continue;
@@ -302,17 +314,10 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
                     }
                 })
                 .collect();
-            let panel = guess_panel(
-                &scene,
-                &views,
-                &candidates,
-                model.as_ref(),
-                first,
-                config.epsilon_m,
-            )?;
-            write_png(&dir.join(format!("{stem}_view.png")), &panel)?;
+            let panel = guess_panel(&scene, &views, &candidates, model, first, config.epsilon_m)?;
+            write_png(&dir.join(format!("{stem}{suffix}_view.png")), &panel)?;
             write_png(
-                &dir.join(format!("{stem}_boxes.png")),
+                &dir.join(format!("{stem}{suffix}_boxes.png")),
                 &box_figure(&outcomes, config.epsilon_m),
             )?;
         }
@@ -320,36 +325,51 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
         pooled.extend(outcomes);
     }
     eprintln!(
-        "\revaluate: {} parts in {:.1} s                ",
+        "\revaluate ({}): {} parts in {:.1} s                ",
+        gripper.name(),
         rows.len(),
         start.elapsed().as_secs_f64()
     );
-    let overall = summarise(&pooled);
     if let Some(dir) = &args.figures {
         write_png(
-            &dir.join("overall_boxes.png"),
+            &dir.join(format!("overall{suffix}_boxes.png")),
             &box_figure(&pooled, config.epsilon_m),
         )?;
     }
-    if args.json {
-        let parts: Vec<Value> = rows
-            .iter()
-            .map(|(name, s)| json!({"part": name, "summary": summary_json(s)}))
-            .collect();
-        println!(
-            "{}",
-            json!({"model": args.model, "gripper": args.gripper, "epsilon_m": config.epsilon_m, "guesses_per_part": args.guesses, "seed": args.seed, "parts": parts, "overall": summary_json(&overall)})
-        );
-        return Ok(());
+    Ok(Experiment {
+        gripper,
+        rows,
+        overall: summarise(&pooled),
+    })
+}
+
+fn evaluation_config(args: &EvaluateArgs) -> EvaluationConfig {
+    EvaluationConfig {
+        guesses: args.guesses,
+        seed: args.seed,
+        ..EvaluationConfig::default()
     }
-    println!("| part | UGM raw | UGM ours | p | distance raw (mm) | distance ours (mm) | p | success raw | success ours | p |");
+}
+
+fn experiment_json(e: &Experiment, args: &EvaluateArgs) -> Value {
+    let parts: Vec<Value> = e
+        .rows
+        .iter()
+        .map(|(name, s)| json!({"part": name, "summary": summary_json(s)}))
+        .collect();
+    json!({"model": args.model, "gripper": e.gripper.name(), "epsilon_m": evaluation_config(args).epsilon_m, "guesses_per_part": args.guesses, "seed": args.seed, "parts": parts, "overall": summary_json(&e.overall)})
+}
+
+fn print_table(e: &Experiment) {
+    println!("| part ({}) | UGM raw | UGM ours | p | distance raw (mm) | distance ours (mm) | p | success raw | success ours | p |", e.gripper.name());
     println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     let p = |t: &Option<grasp::stats::MannWhitney>| {
         t.map_or("-".to_string(), |t| format!("{:.2e}", t.p_value))
     };
-    for (name, s) in rows
+    for (name, s) in e
+        .rows
         .iter()
-        .chain(std::iter::once(&("overall".to_string(), overall)))
+        .chain(std::iter::once(&("overall".to_string(), e.overall.clone())))
     {
         println!(
             "| {name} | {:.1} % ± {:.1} | {:.1} % ± {:.1} | {} | {:.1} ± {:.1} | {:.1} ± {:.1} | {} | {:.1} % | {:.1} % | {} |",
@@ -367,6 +387,62 @@ pub fn run(args: EvaluateArgs) -> Result<()> {
             100.0 * s.success[1].0,
             p(&s.tests[2]),
         );
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(args: EvaluateArgs) -> Result<()> {
+    let parts = if args.mesh.is_empty() {
+        bundled()?
+    } else {
+        args.mesh
+            .iter()
+            .map(|p| Ok((p.display().to_string(), load_and_check(p, 1.0)?)))
+            .collect::<Result<_>>()?
+    };
+    let views = ViewSphere::dexnet_default().views();
+    let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
+    let experiments = match gripper_of(&args.gripper)? {
+        Grippers::Both => vec![
+            experiment(&parts, Grippers::Suction, model.as_ref(), &args, "_suction")?,
+            experiment(
+                &parts,
+                Grippers::ParallelJaw,
+                model.as_ref(),
+                &args,
+                "_parallel_jaw",
+            )?,
+        ],
+        Grippers::ParallelJaw => vec![experiment(
+            &parts,
+            Grippers::ParallelJaw,
+            model.as_ref(),
+            &args,
+            "_parallel_jaw",
+        )?],
+        Grippers::Suction => vec![experiment(
+            &parts,
+            Grippers::Suction,
+            model.as_ref(),
+            &args,
+            "",
+        )?],
+    };
+    if args.json {
+        match &experiments[..] {
+            [one] => println!("{}", experiment_json(one, &args)),
+            all => println!(
+                "{}",
+                json!({"experiments": all.iter().map(|e| experiment_json(e, &args)).collect::<Vec<_>>()})
+            ),
+        }
+        return Ok(());
+    }
+    for (i, e) in experiments.iter().enumerate() {
+        if i > 0 {
+            println!();
+        }
+        print_table(e);
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use drivers::geometry::pose_from_parts;
 use nalgebra::Vector3;
 use serde_json::json;
+use shm_types::GripperKind;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint grasps`.
@@ -44,12 +45,16 @@ pub fn export_json(library: &GraspLibrary) -> serde_json::Value {
         .map(|(i, g)| {
             let rotation = pose_from_parts([0.0; 3], g.quaternion_object_from_grasp).rotation;
             let approach = rotation * Vector3::z();
+            let jaw = rotation * Vector3::x();
+            let closing_axis =
+                (g.gripper == GripperKind::ParallelJaw.name()).then_some([jaw.x, jaw.y, jaw.z]);
             json!({
                 "id": i,
                 "gripper": g.gripper,
                 "position_m": g.position_in_object,
                 "quaternion_xyzw": g.quaternion_object_from_grasp,
                 "approach": [approach.x, approach.y, approach.z],
+                "closing_axis": closing_axis,
                 "width_m": g.width_m,
                 "quality": g.quality,
                 "taught_unix_time_s": g.unix_time_s,

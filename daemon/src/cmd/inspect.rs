@@ -40,6 +40,17 @@ pub fn run(args: InspectArgs) -> Result<()> {
     let per_view: Vec<usize> = (0..m.object_from_view.len())
         .map(|k| c.view.iter().filter(|v| **v as usize == k).count())
         .collect();
+    let suction = c.gripper.iter().filter(|g| **g == 1).count();
+    let jaw_widths: Vec<f32> = (0..n)
+        .filter(|&i| c.gripper[i] == 2)
+        .map(|i| c.width[i])
+        .collect();
+    let (width_low, width_high) = jaw_widths
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), w| {
+            (l.min(*w), h.max(*w))
+        });
+    let width_range = (!jaw_widths.is_empty()).then_some([width_low, width_high]);
     let summary = json!({
         "file": args.store.display().to_string(),
         "object_id": m.object_id,
@@ -50,6 +61,8 @@ pub fn run(args: InspectArgs) -> Result<()> {
         "intrinsics": [m.intrinsics.fx, m.intrinsics.fy, m.intrinsics.cx, m.intrinsics.cy, m.intrinsics.width, m.intrinsics.height],
         "candidates": n,
         "candidates_per_view": per_view,
+        "grippers": {"suction": suction, "parallel_jaw": jaw_widths.len()},
+        "jaw_width_m": width_range,
         "quality": {"min": at(0.0), "median": at(0.5), "max": at(1.0), "above_0_5": above_half},
         "bounds_m": {"min": low, "max": high},
     });
@@ -66,6 +79,15 @@ pub fn run(args: InspectArgs) -> Result<()> {
             m.object_from_view.len(),
             per_view.iter().min().unwrap_or(&0),
             per_view.iter().max().unwrap_or(&0)
+        );
+        println!(
+            "  {suction} suction, {} parallel jaw{}",
+            jaw_widths.len(),
+            width_range.map_or(String::new(), |[l, h]| format!(
+                " (closing width {:.1} to {:.1} mm)",
+                l * 1e3,
+                h * 1e3
+            ))
         );
         println!(
             "  quality min {:.3}, median {:.3}, max {:.3}; {above_half} above 0.5",

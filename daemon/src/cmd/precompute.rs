@@ -1,15 +1,16 @@
 //! `pinpoint precompute`: mesh → virtual views → candidates → `.ppc`.
 //!
-//! The quality of each candidate comes from the analytic suction seal score on the mesh
-//! (`--model analytic`, the default), or from an FC-GQ-CNN run by tract on each rendered
-//! view: the project's own (`--model shipped`) or any `FILE.onnx` with the contract in its
-//! metadata (suction models).
+//! The quality of each candidate comes from the analytic score on the mesh (`--model
+//! analytic`, the default: suction seal, antipodal parallel jaw), or from an FC-GQ-CNN run
+//! by tract on each rendered view: the project's own suction model (`--model shipped`) or
+//! any `FILE.onnx` with the contract in its metadata, suction or parallel jaw. A gripper
+//! that `--gripper` asks for and the model does not rate gets the analytic score.
 
 use anyhow::{Context, Result};
-use grasp::candidates::{Candidate, CandidateConfig, Scene};
+use grasp::candidates::{Candidate, CandidateConfig, Grippers, Scene};
 use grasp::gqcnn::{Gqcnn, GqcnnGripper};
 use grasp::mesh::Mesh;
-use grasp::render::{render, suction_candidates};
+use grasp::render::{gripper_depths, jaw_candidates, render, suction_candidates};
 use grasp::store::{CandidateStore, Candidates, StoreMeta};
 use grasp::views::{View, ViewSphere};
 use std::io::Write;
@@ -34,20 +35,24 @@ pub struct PrecomputeArgs {
     #[arg(long, default_value_t = 36)]
     pub views: usize,
     /// Quality: `shipped` (the project's suction FC-GQ-CNN, models/), `analytic` (suction
-    /// seal on the mesh) or an FC-GQ-CNN ONNX model file.
+    /// seal and antipodal parallel jaw on the mesh) or an FC-GQ-CNN ONNX model file.
     #[arg(long, default_value = "analytic")]
     pub model: String,
-    /// Gripper: `suction` (parallel jaw is not computed yet).
-    #[arg(long, default_value = "suction", value_parser = ["suction"])]
+    /// Gripper: `suction`, `parallel-jaw` or `both`; a gripper the model does not rate gets
+    /// the analytic score.
+    #[arg(long, default_value = "suction", value_parser = ["suction", "parallel-jaw", "both"])]
     pub gripper: String,
+    /// Gripper depths per view at which a parallel-jaw network is run (gqcnn samples 16).
+    #[arg(long, default_value_t = 16)]
+    pub depth_bins: usize,
     /// Standard deviation of Gaussian depth noise in rendered views (m).
     #[arg(long, default_value_t = 0.0)]
     pub depth_noise: f64,
     /// Write each view's depth as 16-bit PNG (0.1 mm per count) and `.npy` into this folder.
     #[arg(long)]
     pub export_views: Option<PathBuf>,
-    /// Write the candidates as NumPy arrays (`position.npy`, `approach.npy`, `quality.npy`,
-    /// `view.npy`, `pixel.npy`) into this folder.
+    /// Write the candidates as NumPy arrays (`position.npy`, `approach.npy`, `axis.npy`,
+    /// `quality.npy`, `width.npy`, `gripper.npy`, `view.npy`, `pixel.npy`) into this folder.
     #[arg(long)]
     pub npy: Option<PathBuf>,
     /// Worker threads.
@@ -85,42 +90,81 @@ pub fn compute_store(
         threads,
         ..RenderOptions::default()
     };
-    let found = candidates(&scene, &views, None, &options, progress)?;
+    let found = candidates(&scene, &views, None, Grippers::Suction, &options, progress)?;
     Ok(store_of(
         mesh,
         object_id,
         &views,
         found,
         0,
-        "analytic-suction-seal",
+        &quality_name(None, Grippers::Suction),
     ))
 }
 
-/// The candidates of every view: the analytic seal when `model` is `None`, else the
-/// network on each rendered view (see [`model_candidates`]).
+/// Which source rates which gripper.
+fn split(model: Option<&Gqcnn>, grippers: Grippers) -> (Option<Grippers>, bool) {
+    let rated = model.map(|m| m.contract().gripper);
+    let by_model_suction = grippers.suction() && rated == Some(GqcnnGripper::Suction);
+    let by_model_jaw = grippers.parallel_jaw() && rated == Some(GqcnnGripper::ParallelJaw);
+    let analytic = match (
+        grippers.suction() && !by_model_suction,
+        grippers.parallel_jaw() && !by_model_jaw,
+    ) {
+        (true, true) => Some(Grippers::Both),
+        (true, false) => Some(Grippers::Suction),
+        (false, true) => Some(Grippers::ParallelJaw),
+        (false, false) => None,
+    };
+    (analytic, by_model_suction || by_model_jaw)
+}
+
+/// The name written into the store for the quality sources of `grippers`.
+pub fn quality_name(model: Option<(&Gqcnn, &str)>, grippers: Grippers) -> String {
+    let (analytic, uses_model) = split(model.map(|(m, _)| m), grippers);
+    let analytic_name = analytic.map(|g| match g {
+        Grippers::Suction => "analytic-suction-seal",
+        Grippers::ParallelJaw => "analytic-antipodal-jaw",
+        Grippers::Both => "analytic-seal+antipodal",
+    });
+    match (model.filter(|_| uses_model), analytic_name) {
+        (Some((_, name)), None) => name.to_string(),
+        (Some((_, name)), Some(_)) => format!("{name}+analytic"),
+        (None, Some(a)) => a.to_string(),
+        (None, None) => String::new(),
+    }
+}
+
+/// The candidates of every view for `grippers`: from the network on each rendered view
+/// (see [`model_candidates`]) for the gripper `model` rates, from the analytic score on the
+/// mesh for the others.
 pub fn candidates(
     scene: &Scene,
     views: &[View],
     model: Option<&Gqcnn>,
+    grippers: Grippers,
     options: &RenderOptions,
     progress: bool,
 ) -> Result<Candidates> {
-    let list = match model {
-        Some(model) => model_candidates(scene, views, model, options, progress)?,
-        None => {
-            let report = |d: usize, t: usize| {
-                if progress {
-                    show(d, t)
-                }
-            };
-            let list =
-                scene.all_candidates(views, &CandidateConfig::default(), options.threads, &report);
+    let (analytic, uses_model) = split(model, grippers);
+    let mut list = Vec::new();
+    if let Some(model) = model.filter(|_| uses_model) {
+        list.extend(model_candidates(scene, views, model, options, progress)?);
+    }
+    if let Some(analytic) = analytic {
+        let report = |d: usize, t: usize| {
             if progress {
-                eprintln!();
+                show(d, t)
             }
-            list
+        };
+        let config = CandidateConfig {
+            grippers: analytic,
+            ..CandidateConfig::default()
+        };
+        list.extend(scene.all_candidates(views, &config, options.threads, &report));
+        if progress {
+            eprintln!();
         }
-    };
+    }
     let mut candidates = Candidates::default();
     for c in &list {
         candidates.push(c);
@@ -171,11 +215,16 @@ pub struct RenderOptions {
     pub depth_noise_m: f64,
     /// Folder for each view's depth PNG and `.npy`, if any.
     pub export_views: Option<PathBuf>,
+    /// Gripper depths per view for a parallel-jaw network (0: 16, as gqcnn).
+    pub depth_bins: usize,
 }
 
 /// The suction FC-GQ-CNN the project ships (`models/fcgqcnn_suction.onnx`, trained by
 /// `tools/train_gqcnn.py` on `pinpoint dataset` output; see `models/MODEL_CARD.md`).
 pub const SHIPPED_MODEL: &[u8] = include_bytes!("../../../models/fcgqcnn_suction.onnx");
+
+/// Name of the shipped model in candidate stores.
+pub const SHIPPED_MODEL_NAME: &str = "pinpoint-fcgqcnn-suction";
 
 /// The shipped model prepared for `width × height` views.
 pub fn shipped_model(width: usize, height: usize) -> Result<Gqcnn> {
@@ -189,7 +238,8 @@ pub fn shipped_model(width: usize, height: usize) -> Result<Gqcnn> {
 
 /// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on
 /// `options.threads` threads, the network runs on each in turn. A seal-only model's
-/// quality is multiplied by the analytic resistance to the part's weight torque.
+/// quality is multiplied by the analytic resistance to the part's weight torque. A
+/// parallel-jaw network runs once per gripper depth ([`gripper_depths`]).
 pub fn model_candidates(
     scene: &Scene,
     views: &[View],
@@ -219,6 +269,29 @@ pub fn model_candidates(
         for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
             let index = first + i;
             export_view(options.export_views.as_deref(), index, r)?;
+            if model.contract().gripper == GqcnnGripper::ParallelJaw {
+                let bins = if options.depth_bins == 0 {
+                    16
+                } else {
+                    options.depth_bins
+                };
+                let maps = gripper_depths(r, bins)
+                    .into_iter()
+                    .map(|depth| Ok((depth, model.run(&r.depth, depth)?)))
+                    .collect::<Result<Vec<_>>>()?;
+                all.extend(jaw_candidates(
+                    scene,
+                    view,
+                    index as u32,
+                    r,
+                    &maps,
+                    &config.jaw,
+                ));
+                if progress {
+                    show(index + 1, views.len());
+                }
+                continue;
+            }
             let map = model.run(&r.depth, 0.0)?;
             let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
             if model.contract().seal_only {
@@ -255,14 +328,21 @@ pub fn compute_store_with_shipped_model(
         threads,
         ..RenderOptions::default()
     };
-    let found = candidates(&scene, &views, Some(&model), &options, progress)?;
+    let found = candidates(
+        &scene,
+        &views,
+        Some(&model),
+        Grippers::Suction,
+        &options,
+        progress,
+    )?;
     Ok(store_of(
         mesh,
         object_id,
         &views,
         found,
         fnv1a(SHIPPED_MODEL),
-        "pinpoint-fcgqcnn-suction",
+        SHIPPED_MODEL_NAME,
     ))
 }
 
@@ -284,10 +364,17 @@ fn export_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = candidates.len();
     let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    let files: [(&str, Vec<usize>, Vec<f32>); 5] = [
+    let files: [(&str, Vec<usize>, Vec<f32>); 8] = [
         ("position.npy", vec![n, 3], flat3(&candidates.position)),
         ("approach.npy", vec![n, 3], flat3(&candidates.approach)),
+        ("axis.npy", vec![n, 3], flat3(&candidates.axis)),
         ("quality.npy", vec![n], candidates.quality.clone()),
+        ("width.npy", vec![n], candidates.width.clone()),
+        (
+            "gripper.npy",
+            vec![n],
+            candidates.gripper.iter().map(|&g| f32::from(g)).collect(),
+        ),
         (
             "view.npy",
             vec![n],
@@ -311,6 +398,7 @@ fn render_options(args: &PrecomputeArgs) -> RenderOptions {
         threads: args.threads,
         depth_noise_m: args.depth_noise,
         export_views: args.export_views.clone(),
+        depth_bins: args.depth_bins,
     }
 }
 
@@ -336,67 +424,115 @@ pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
     Ok(mesh)
 }
 
+/// The quality model `--model` names: none for `analytic`, the shipped model, or a file.
+pub struct QualityModel {
+    /// The network, `None` for the analytic score.
+    pub model: Option<Gqcnn>,
+    /// Hash written into the store (0 for analytic).
+    pub hash: u64,
+    /// Name written into the store.
+    pub name: String,
+}
+
+impl QualityModel {
+    /// Loads `analytic`, `shipped` or an ONNX file, prepared for views of intrinsics `k`.
+    pub fn load(spec: &str, k: &grasp::views::Intrinsics) -> Result<Self> {
+        Ok(match spec {
+            "analytic" => Self {
+                model: None,
+                hash: 0,
+                name: String::new(),
+            },
+            "shipped" => Self {
+                model: Some(shipped_model(k.width as usize, k.height as usize)?),
+                hash: fnv1a(SHIPPED_MODEL),
+                name: SHIPPED_MODEL_NAME.to_string(),
+            },
+            file => {
+                let path = PathBuf::from(file);
+                let model = Gqcnn::load(&path, k.width as usize, k.height as usize)
+                    .with_context(|| format!("--model {file}"))?;
+                let name = path
+                    .file_stem()
+                    .map_or("fc-gqcnn".to_string(), |s| s.to_string_lossy().into_owned());
+                Self {
+                    model: Some(model),
+                    hash: file_hash(&path)?,
+                    name,
+                }
+            }
+        })
+    }
+}
+
 /// Runs the subcommand.
 pub fn run(args: PrecomputeArgs) -> Result<()> {
     let mesh = load_and_check(&args.mesh, args.scale)?;
     let views = view_sphere(args.views)?;
     let start = std::time::Instant::now();
     let scene = Scene::new(&mesh)?;
-    let store = if args.model == "analytic" {
-        if args.export_views.is_some() {
-            for (i, view) in views.iter().enumerate() {
-                export_view(
-                    args.export_views.as_deref(),
-                    i,
-                    &render(&scene, view, args.depth_noise, i as u64),
-                )?;
-            }
-        }
-        let found = candidates(&scene, &views, None, &render_options(&args), true)?;
-        store_of(
-            &mesh,
-            args.object_id,
-            &views,
-            found,
-            0,
-            "analytic-suction-seal",
+    let grippers = Grippers::parse(&args.gripper).with_context(|| {
+        format!(
+            "--gripper {}: give suction, parallel-jaw or both",
+            args.gripper
         )
-    } else if args.model == "shipped" {
-        let k = views[0].intrinsics;
-        let model = shipped_model(k.width as usize, k.height as usize)?;
-        let found = candidates(&scene, &views, Some(&model), &render_options(&args), true)?;
-        store_of(
-            &mesh,
-            args.object_id,
-            &views,
-            found,
-            fnv1a(SHIPPED_MODEL),
-            "pinpoint-fcgqcnn-suction",
-        )
-    } else {
-        let path = PathBuf::from(&args.model);
-        let k = views[0].intrinsics;
-        let model = Gqcnn::load(&path, k.width as usize, k.height as usize)
-            .with_context(|| format!("--model {}", args.model))?;
-        if model.contract().gripper != GqcnnGripper::Suction {
+    })?;
+    let QualityModel {
+        model,
+        hash: model_hash,
+        name: model_name,
+    } = QualityModel::load(&args.model, &views[0].intrinsics)?;
+    if let Some(m) = &model {
+        let rated = m.contract().gripper;
+        let fits = match rated {
+            GqcnnGripper::Suction => grippers.suction(),
+            GqcnnGripper::ParallelJaw => grippers.parallel_jaw(),
+        };
+        if !fits {
             anyhow::bail!(
-                "--model {}: a parallel-jaw model; --gripper suction needs a suction model",
-                args.model
+                "--model {}: a {} model; --gripper {} does not use it (give --gripper {} or both)",
+                args.model,
+                if rated == GqcnnGripper::Suction {
+                    "suction"
+                } else {
+                    "parallel-jaw"
+                },
+                grippers.name(),
+                if rated == GqcnnGripper::Suction {
+                    "suction"
+                } else {
+                    "parallel-jaw"
+                },
             );
         }
-        let found = candidates(&scene, &views, Some(&model), &render_options(&args), true)?;
-        let name = path
-            .file_stem()
-            .map_or("fc-gqcnn".to_string(), |s| s.to_string_lossy().into_owned());
-        store_of(
-            &mesh,
-            args.object_id,
-            &views,
-            found,
-            file_hash(&path)?,
-            &name,
-        )
-    };
+        let (analytic, _) = split(Some(m), grippers);
+        if let Some(a) = analytic {
+            eprintln!(
+                "precompute: {} candidates get the analytic score (the model does not rate them)",
+                a.name()
+            );
+        }
+    }
+    let uses_model = model.is_some();
+    if args.export_views.is_some() && !uses_model {
+        for (i, view) in views.iter().enumerate() {
+            export_view(
+                args.export_views.as_deref(),
+                i,
+                &render(&scene, view, args.depth_noise, i as u64),
+            )?;
+        }
+    }
+    let found = candidates(
+        &scene,
+        &views,
+        model.as_ref(),
+        grippers,
+        &render_options(&args),
+        true,
+    )?;
+    let name = quality_name(model.as_ref().map(|m| (m, model_name.as_str())), grippers);
+    let store = store_of(&mesh, args.object_id, &views, found, model_hash, &name);
     if let Some(dir) = &args.npy {
         export_npy(dir, &store.candidates)?;
     }
