@@ -2,8 +2,9 @@
 //!
 //! - a view panel like the paper's Fig. 1: the depth image (near = light), with the guess
 //!   (red cross), the search region of radius ε around it (red circle), the raw best-Q grasp
-//!   (blue dot) and the UGM's choice (green dot); beside it the same view's Q map (black = 0,
-//!   yellow = 1) with the same marks;
+//!   (blue dot) and the UGM's choice (green dot), a parallel-jaw grasp with its two jaw
+//!   contacts joined by a line; beside it the same view's Q map (black = 0, yellow = 1) with
+//!   the same marks;
 //! - box plots like its Fig. 8: for each measure a pair of boxes, raw (blue) and UGM (green):
 //!   quartiles, median line, whiskers at the 5th and 95th percentiles, on a 0–1 scale with
 //!   grid lines every 0.1.
@@ -79,6 +80,18 @@ impl Canvas {
                     (cy + (r + dr) * a.sin()) as i64,
                     colour,
                 );
+            }
+        }
+    }
+
+    /// A straight segment from `(x0, y0)` to `(x1, y1)`, 3 px thick.
+    pub fn line(&mut self, from: (f64, f64), to: (f64, f64), colour: [u8; 3]) {
+        let steps = ((to.0 - from.0).hypot(to.1 - from.1).ceil() as usize).max(1);
+        for k in 0..=steps {
+            let t = k as f64 / steps as f64;
+            let (x, y) = (from.0 + t * (to.0 - from.0), from.1 + t * (to.1 - from.1));
+            for (dx, dy) in [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)] {
+                self.set(x as i64 + dx, y as i64 + dy, colour);
             }
         }
     }
@@ -178,12 +191,23 @@ pub struct Marks {
     pub raw: Option<(f64, f64)>,
     /// The UGM choice's pixel.
     pub chosen: Option<(f64, f64)>,
+    /// The raw grasp's jaw contacts (px), for a parallel jaw.
+    pub raw_jaws: Option<[(f64, f64); 2]>,
+    /// The UGM choice's jaw contacts (px), for a parallel jaw.
+    pub chosen_jaws: Option<[(f64, f64); 2]>,
 }
 
 fn mark(canvas: &mut Canvas, marks: &Marks) {
     if let Some((u, v)) = marks.guess {
         canvas.circle(u, v, marks.radius_px, RED);
         canvas.cross(u, v, 7, RED);
+    }
+    for (jaws, colour) in [(marks.raw_jaws, BLUE), (marks.chosen_jaws, GREEN)] {
+        if let Some([a, b]) = jaws {
+            canvas.line(a, b, colour);
+            canvas.disc(a.0, a.1, 3.0, colour);
+            canvas.disc(b.0, b.1, 3.0, colour);
+        }
     }
     if let Some((u, v)) = marks.raw {
         canvas.disc(u, v, 5.0, BLUE);
@@ -278,6 +302,8 @@ mod tests {
             radius_px: 20.0,
             raw: Some((20.0, 20.0)),
             chosen: Some((70.0, 55.0)),
+            raw_jaws: None,
+            chosen_jaws: Some([(70.0, 35.0), (70.0, 75.0)]),
         };
         let panel = view_panel(&depth, &map, &marks);
         assert_eq!((panel.width, panel.height), (248, 100));
@@ -291,6 +317,12 @@ mod tests {
         assert_eq!(at(&panel, 20, 20), BLUE);
         assert_eq!(at(&panel, 70, 55), GREEN);
         assert_eq!(at(&panel, 128 + 70, 55), GREEN, "marks on the Q map too");
+        assert_eq!(
+            at(&panel, 70, 40),
+            GREEN,
+            "the jaw line between its contacts"
+        );
+        assert_eq!(at(&panel, 70, 75), GREEN, "a jaw contact");
         assert_eq!(
             at(&panel, 80, 50),
             RED,

@@ -123,12 +123,23 @@ pub fn guess_panel(
             ))
         })
     };
+    // A parallel-jaw grasp is drawn as its jaws: centre ± half the width along the axis.
+    let jaws = |i: Option<usize>| {
+        let i =
+            i.filter(|&i| candidates.gripper[i] == grasp::parallel_jaw::GRIPPER_PARALLEL_JAW)?;
+        let centre = nalgebra::Point3::from(candidates.position[i].map(f64::from));
+        let half = nalgebra::Vector3::from(candidates.axis[i].map(f64::from))
+            * (f64::from(candidates.width[i]) / 2.0);
+        Some([project(centre + half)?, project(centre - half)?])
+    };
     let guess_in_camera = camera_from_object * outcome.guess;
     let marks = grasp::figures::Marks {
         guess: project(outcome.guess),
         radius_px: k.fx * epsilon_m / guess_in_camera.z.max(1e-3),
         raw: at(outcome.raw.candidate),
         chosen: at(outcome.ugm.candidate),
+        raw_jaws: jaws(outcome.raw.candidate),
+        chosen_jaws: jaws(outcome.ugm.candidate),
     };
     Ok(grasp::figures::view_panel(&rendered.depth, &map, &marks))
 }
