@@ -128,7 +128,12 @@ pub fn quality_name(model: Option<(&Gqcnn, &str)>, grippers: Grippers) -> String
     });
     match (model.filter(|_| uses_model), analytic_name) {
         (Some((_, name)), None) => name.to_string(),
-        (Some((_, name)), Some(_)) => format!("{name}+analytic"),
+        (Some((_, name)), Some(_)) => {
+            // The store keeps 32 bytes of name: shorten the model's, keep the suffix.
+            let suffix = "+analytic";
+            let stem: String = name.chars().take(32 - suffix.len()).collect();
+            format!("{stem}{suffix}")
+        }
         (None, Some(a)) => a.to_string(),
         (None, None) => String::new(),
     }
