@@ -116,6 +116,21 @@ pub struct Candidate {
     pub gripper: u8,
 }
 
+/// An output-grid pixel of a view whose ray meets the part (object frame unless named).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridHit {
+    /// Pixel (u, v) in the view (px).
+    pub pixel: [f32; 2],
+    /// Unit ray through the pixel in the view's camera frame.
+    pub ray_in_view: Vector3<f64>,
+    /// Depth of the hit along the camera's optical axis (m).
+    pub depth_m: f64,
+    /// The surface point hit (m).
+    pub point: Point3<f64>,
+    /// Unit surface normal there, facing the camera.
+    pub normal: Vector3<f64>,
+}
+
 /// The part and its table, ready for ray casting.
 pub struct Scene {
     trimesh: TriMesh,
@@ -268,13 +283,8 @@ impl Scene {
         };
         let u = n.cross(&helper).normalize();
         let v = n.cross(&u);
-        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut random = crate::xorshift::XorShift::new(seed);
+        let mut uniform = move || random.symmetric();
         let mut held = 0usize;
         for _ in 0..samples.max(1) {
             let moved = p + shift_m * (uniform() * u + uniform() * v);
@@ -304,45 +314,59 @@ impl Scene {
         view_index: u32,
         config: &CandidateConfig,
     ) -> Vec<Candidate> {
+        let hits = self.grid_hits(view, config.stride_px, config.first_px);
+        let mut out = Vec::new();
+        if config.grippers.suction() {
+            for hit in &hits {
+                let (p, normal) = (hit.point, hit.normal);
+                let quality = self.suction_quality(&p, &normal, config);
+                out.push(Candidate {
+                    position: [p.x as f32, p.y as f32, p.z as f32],
+                    approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                    axis: [0.0; 3],
+                    quality: quality as f32,
+                    width: 0.0,
+                    view: view_index,
+                    pixel: hit.pixel,
+                    gripper: GRIPPER_SUCTION,
+                });
+            }
+        }
+        if config.grippers.parallel_jaw() {
+            out.extend(self.jaw_view_candidates(view, view_index, &hits, &config.jaw));
+        }
+        out
+    }
+
+    /// Every pixel of the output grid of `view` (stride `stride_px`, first pixel `first_px`)
+    /// whose ray meets the part before the table, in row order.
+    pub fn grid_hits(&self, view: &View, stride_px: u32, first_px: u32) -> Vec<GridHit> {
         let k = view.intrinsics;
         let origin = Point3::from(view.object_from_view.translation.vector);
         let mut out = Vec::new();
-        let mut v_px = config.first_px;
-        while config.grippers.suction() && v_px + config.first_px <= k.height {
-            let mut u_px = config.first_px;
-            while u_px + config.first_px <= k.width {
-                let dir = view.object_from_view.rotation * k.ray(f64::from(u_px), f64::from(v_px));
+        let mut v_px = first_px;
+        while v_px + first_px <= k.height {
+            let mut u_px = first_px;
+            while u_px + first_px <= k.width {
+                let ray_in_view = k.ray(f64::from(u_px), f64::from(v_px));
+                let dir = view.object_from_view.rotation * ray_in_view;
                 if let Some((t, normal)) = self.cast_part(&origin, &dir, 10.0) {
-                    let in_front_of_table = self
+                    if self
                         .cast_table(&origin, &dir)
-                        .is_none_or(|t_table| t <= t_table);
-                    if in_front_of_table {
-                        let p = origin + t * dir;
-                        let quality = self.suction_quality(&p, &normal, config);
-                        out.push(Candidate {
-                            position: [p.x as f32, p.y as f32, p.z as f32],
-                            approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
-                            axis: [0.0; 3],
-                            quality: quality as f32,
-                            width: 0.0,
-                            view: view_index,
+                        .is_none_or(|t_table| t <= t_table)
+                    {
+                        out.push(GridHit {
                             pixel: [u_px as f32, v_px as f32],
-                            gripper: GRIPPER_SUCTION,
+                            depth_m: t * ray_in_view.z,
+                            ray_in_view,
+                            point: origin + t * dir,
+                            normal,
                         });
                     }
                 }
-                u_px += config.stride_px;
+                u_px += stride_px;
             }
-            v_px += config.stride_px;
-        }
-        if config.grippers.parallel_jaw() {
-            out.extend(self.jaw_view_candidates(
-                view,
-                view_index,
-                config.stride_px,
-                config.first_px,
-                &config.jaw,
-            ));
+            v_px += stride_px;
         }
         out
     }

@@ -223,13 +223,8 @@ pub fn evaluate_part(
 ) -> Option<Vec<GuessOutcome>> {
     let evaluator = Evaluator::new(mesh, candidates, config)?;
     let sampler = SurfaceSampler::new(mesh)?;
-    let mut state = config.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut uniform = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut random = crate::xorshift::XorShift::new(config.seed);
+    let mut uniform = move || random.unit();
     let mut out = Vec::with_capacity(config.guesses);
     let mut tries = 0;
     while out.len() < config.guesses && tries < 200 * config.guesses.max(1) {

@@ -30,3 +30,4 @@ pub mod store;
 pub mod surface_sampler;
 pub mod ugm;
 pub mod views;
+pub mod xorshift;

@@ -13,7 +13,7 @@
 //! contact line; the robust score is the fraction of small pose perturbations that still
 //! give an antipodal, collision-free grasp.
 
-use crate::candidates::{Candidate, Scene};
+use crate::candidates::{Candidate, GridHit, Scene};
 use crate::views::View;
 use nalgebra::{Point3, Vector3};
 
@@ -237,13 +237,8 @@ impl Scene {
     ) -> f64 {
         let (shift_m, tilt_rad) = perturbation;
         let b = grasp.binormal();
-        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut random = crate::xorshift::XorShift::new(seed);
+        let mut uniform = move || random.symmetric();
         let cone = config.friction.atan();
         let mut held = 0usize;
         for _ in 0..samples.max(1) {
@@ -267,20 +262,18 @@ impl Scene {
         held as f64 / samples.max(1) as f64
     }
 
-    /// Parallel-jaw candidates of one view: at every output-grid pixel that sees the part,
-    /// the gripper comes down the view's optical axis to each depth below the surface point
-    /// and closes along each of the [`ANGLE_BINS`] image-plane angles; the best of these
-    /// becomes the cell's candidate (centre, axis, closing width). Cells without an
-    /// antipodal, collision-free grasp give none.
+    /// Parallel-jaw candidates of one view at its output-grid `hits`
+    /// ([`Scene::grid_hits`]): the gripper comes down the view's optical axis to each depth
+    /// below the surface point and closes along each of the [`ANGLE_BINS`] image-plane
+    /// angles; the best of these becomes the cell's candidate (centre, axis, closing
+    /// width). Cells without an antipodal, collision-free grasp give none.
     pub fn jaw_view_candidates(
         &self,
         view: &View,
         view_index: u32,
-        stride_px: u32,
-        first_px: u32,
+        hits: &[GridHit],
         config: &JawConfig,
     ) -> Vec<Candidate> {
-        let k = view.intrinsics;
         let rotation = view.object_from_view.rotation;
         let origin = Point3::from(view.object_from_view.translation.vector);
         let approach = rotation * Vector3::z();
@@ -291,52 +284,29 @@ impl Scene {
             })
             .collect();
         let mut out = Vec::new();
-        let mut v_px = first_px;
-        while v_px + first_px <= k.height {
-            let mut u_px = first_px;
-            while u_px + first_px <= k.width {
-                let ray_in_view = k.ray(f64::from(u_px), f64::from(v_px));
-                let dir = rotation * ray_in_view;
-                if let Some((t, _)) = self.cast_part(&origin, &dir, 10.0) {
-                    let in_front_of_table = self
-                        .cast_table(&origin, &dir)
-                        .is_none_or(|t_table| t <= t_table);
-                    if in_front_of_table {
-                        let surface_depth = t * ray_in_view.z;
-                        let mut best: Option<(f64, Point3<f64>, Vector3<f64>, f64)> = None;
-                        for &below in &config.depths_below_surface_m {
-                            let depth = surface_depth + below;
-                            let centre = origin + dir * (depth / ray_in_view.z);
-                            for axis in &axes {
-                                let grasp = JawGrasp {
-                                    centre,
-                                    axis: *axis,
-                                    approach,
-                                };
-                                let (q, contacts) = self.jaw_quality(&grasp, config);
-                                if let Some(c) = contacts {
-                                    if q > 0.0 && best.is_none_or(|b| q > b.0) {
-                                        best = Some((q, centre, *axis, c.width_m));
-                                    }
-                                }
-                            }
-                        }
-                        if let Some((q, centre, axis, width)) = best {
-                            out.push(jaw_candidate(
-                                &centre,
-                                &axis,
-                                &approach,
-                                q,
-                                width,
-                                view_index,
-                                [u_px as f32, v_px as f32],
-                            ));
+        for hit in hits {
+            let mut best: Option<(f64, Point3<f64>, Vector3<f64>, f64)> = None;
+            for &below in &config.depths_below_surface_m {
+                let depth = hit.depth_m + below;
+                let centre = origin + rotation * hit.ray_in_view * (depth / hit.ray_in_view.z);
+                for axis in &axes {
+                    let grasp = JawGrasp {
+                        centre,
+                        axis: *axis,
+                        approach,
+                    };
+                    if let (q, Some(c)) = self.jaw_quality(&grasp, config) {
+                        if q > 0.0 && best.is_none_or(|b| q > b.0) {
+                            best = Some((q, centre, *axis, c.width_m));
                         }
                     }
                 }
-                u_px += stride_px;
             }
-            v_px += stride_px;
+            if let Some((q, centre, axis, width)) = best {
+                out.push(jaw_candidate(
+                    &centre, &axis, &approach, q, width, view_index, hit.pixel,
+                ));
+            }
         }
         out
     }
@@ -505,7 +475,8 @@ mod tests {
             ..ViewSphere::dexnet_default()
         };
         let view = sphere.views()[0];
-        let candidates = scene.jaw_view_candidates(&view, 0, 4, 48, &config);
+        let hits = scene.grid_hits(&view, 4, 48);
+        let candidates = scene.jaw_view_candidates(&view, 0, &hits, &config);
         assert!(candidates.len() > 30, "{} candidates", candidates.len());
         for c in &candidates {
             assert_eq!(c.gripper, GRIPPER_PARALLEL_JAW);
