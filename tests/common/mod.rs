@@ -39,7 +39,7 @@ pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
     let mesh =
         grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "test block", 1.0)
             .unwrap();
-    let store = pinpoint::cmd::precompute::compute_store(&mesh, 1, 2, false).unwrap();
+    let store = pinpoint::cmd::precompute::compute_store(&mesh, 1, "analytic", 2, false).unwrap();
     let path = dir.join("test_block.ppc");
     store.write(&path).unwrap();
     path

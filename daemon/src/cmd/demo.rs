@@ -5,7 +5,7 @@
 
 use crate::cell::Cell;
 use crate::cmd::part::BUNDLED_TEST_BLOCK_OBJ;
-use crate::cmd::precompute::compute_store_with_shipped_model;
+use crate::cmd::precompute::compute_store;
 use crate::ipc;
 use anyhow::{bail, Context, Result};
 use drivers::clock::monotonic_ns;
@@ -192,7 +192,7 @@ fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
         report.extent_m[2] * 1e3,
         report.watertight
     );
-    let store = compute_store_with_shipped_model(&mesh, Cell::demo().object_id, 2, true)?;
+    let store = compute_store(&mesh, Cell::demo().object_id, "shipped", 2, true)?;
     let path = dir.join("test_block.ppc");
     store.write(&path)?;
     eprintln!(

@@ -76,28 +76,43 @@ fn show(done: usize, total: usize) {
     let _ = std::io::stderr().flush();
 }
 
-/// Computes the candidate store of a mesh with the default 36 views and the analytic
-/// quality; prints progress to stderr when `progress` is set.
+/// Computes the suction candidate store of a mesh on the default 36 views, rated by the
+/// `model` [`QualityModel::load`] names (`analytic`, `shipped` — what `pinpoint demo`
+/// uses — or a file); prints progress to stderr when `progress` is set.
 pub fn compute_store(
     mesh: &Mesh,
     object_id: u32,
+    model: &str,
     threads: usize,
     progress: bool,
 ) -> Result<CandidateStore> {
     let views = view_sphere(36)?;
     let scene = Scene::new(mesh)?;
+    let quality = QualityModel::load(model, &views[0].intrinsics)?;
     let options = RenderOptions {
         threads,
         ..RenderOptions::default()
     };
-    let found = candidates(&scene, &views, None, Grippers::Suction, &options, progress)?;
+    let network = quality.model.as_ref();
+    let found = candidates(
+        &scene,
+        &views,
+        network,
+        Grippers::Suction,
+        &options,
+        progress,
+    )?;
+    let name = quality_name(
+        network.map(|m| (m, quality.name.as_str())),
+        Grippers::Suction,
+    );
     Ok(store_of(
         mesh,
         object_id,
         &views,
         found,
-        0,
-        &quality_name(None, Grippers::Suction),
+        quality.hash,
+        &name,
     ))
 }
 
@@ -315,40 +330,6 @@ pub fn model_candidates(
         eprintln!();
     }
     Ok(all)
-}
-
-/// The candidate store of a mesh rated by the shipped model on the default 36 views (what
-/// `pinpoint demo` uses).
-pub fn compute_store_with_shipped_model(
-    mesh: &Mesh,
-    object_id: u32,
-    threads: usize,
-    progress: bool,
-) -> Result<CandidateStore> {
-    let views = view_sphere(36)?;
-    let scene = Scene::new(mesh)?;
-    let k = views[0].intrinsics;
-    let model = shipped_model(k.width as usize, k.height as usize)?;
-    let options = RenderOptions {
-        threads,
-        ..RenderOptions::default()
-    };
-    let found = candidates(
-        &scene,
-        &views,
-        Some(&model),
-        Grippers::Suction,
-        &options,
-        progress,
-    )?;
-    Ok(store_of(
-        mesh,
-        object_id,
-        &views,
-        found,
-        fnv1a(SHIPPED_MODEL),
-        SHIPPED_MODEL_NAME,
-    ))
 }
 
 fn export_view(dir: Option<&Path>, index: usize, r: &grasp::render::RenderedView) -> Result<()> {

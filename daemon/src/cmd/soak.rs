@@ -86,7 +86,7 @@ pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
         1.0,
     )?;
     let store_path = dir.join("test_block.ppc");
-    compute_store(&mesh, 1, 2, false)?.write(&store_path)?;
+    compute_store(&mesh, 1, "analytic", 2, false)?.write(&store_path)?;
     let stations_path = dir.join("stations.yaml");
     std::fs::write(&stations_path, StationSet::demo().to_yaml())?;
     let link = dir.join("pen-serial");
