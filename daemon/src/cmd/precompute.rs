@@ -289,7 +289,7 @@ pub fn model_candidates(
         for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
             let index = first + i;
             export_view(options.export_views.as_deref(), index, r)?;
-            if model.contract().gripper == GqcnnGripper::ParallelJaw {
+            let candidates = if model.contract().gripper == GqcnnGripper::ParallelJaw {
                 let bins = if options.depth_bins == 0 {
                     16
                 } else {
@@ -299,27 +299,18 @@ pub fn model_candidates(
                     .into_iter()
                     .map(|depth| Ok((depth, model.run(&r.depth, depth)?)))
                     .collect::<Result<Vec<_>>>()?;
-                all.extend(jaw_candidates(
-                    scene,
-                    view,
-                    index as u32,
-                    r,
-                    &maps,
-                    &config.jaw,
-                ));
-                if progress {
-                    show(index + 1, views.len());
+                jaw_candidates(scene, view, index as u32, r, &maps, &config.jaw)
+            } else {
+                let map = model.run(&r.depth, 0.0)?;
+                let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
+                if model.contract().seal_only {
+                    for c in &mut candidates {
+                        let p = nalgebra::Point3::from(c.position.map(f64::from));
+                        c.quality *= scene.wrench_factor(&p, &config) as f32;
+                    }
                 }
-                continue;
-            }
-            let map = model.run(&r.depth, 0.0)?;
-            let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
-            if model.contract().seal_only {
-                for c in &mut candidates {
-                    let p = nalgebra::Point3::from(c.position.map(f64::from));
-                    c.quality *= scene.wrench_factor(&p, &config) as f32;
-                }
-            }
+                candidates
+            };
             all.extend(candidates);
             if progress {
                 show(index + 1, views.len());
@@ -469,29 +460,18 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
         name: model_name,
     } = QualityModel::load(&args.model, &views[0].intrinsics)?;
     if let Some(m) = &model {
-        let rated = m.contract().gripper;
-        let fits = match rated {
-            GqcnnGripper::Suction => grippers.suction(),
-            GqcnnGripper::ParallelJaw => grippers.parallel_jaw(),
-        };
-        if !fits {
+        let (analytic, uses_model) = split(Some(m), grippers);
+        if !uses_model {
+            let rated = match m.contract().gripper {
+                GqcnnGripper::Suction => "suction",
+                GqcnnGripper::ParallelJaw => "parallel-jaw",
+            };
             anyhow::bail!(
-                "--model {}: a {} model; --gripper {} does not use it (give --gripper {} or both)",
+                "--model {}: a {rated} model; --gripper {} does not use it (give --gripper {rated} or both)",
                 args.model,
-                if rated == GqcnnGripper::Suction {
-                    "suction"
-                } else {
-                    "parallel-jaw"
-                },
                 grippers.name(),
-                if rated == GqcnnGripper::Suction {
-                    "suction"
-                } else {
-                    "parallel-jaw"
-                },
             );
         }
-        let (analytic, _) = split(Some(m), grippers);
         if let Some(a) = analytic {
             eprintln!(
                 "precompute: {} candidates get the analytic score (the model does not rate them)",
