@@ -523,11 +523,12 @@ fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
     );
     assert_eq!(store.meta.model_name, "analytic-seal+antipodal");
     // Every jaw grasp closes within the 50 mm opening; the block is 30 mm deep, 75 mm long
-    // and its step section 25 mm long, so no closing is wider than the 30 mm depth by
-    // more than a jaw axis tilted a bin away from y allows.
+    // and its step section 25 mm long, so no closing is wider than the 30 mm depth seen
+    // along an axis at most two angle bins (16.9°) from y in a view tilted at most 15°:
+    // 30 mm / cos 31.9° = 35.3 mm.
     for &i in &jaw {
         assert!(
-            (0.002..=0.0325).contains(&c.width[i]),
+            (0.002..=0.0354).contains(&c.width[i]),
             "width {}",
             c.width[i]
         );

@@ -93,6 +93,16 @@ pub fn main() -> std::process::ExitCode {
     }
 }
 
+/// Parses a part density (kg/m³): finite and positive.
+pub fn density(value: &str) -> Result<f64, String> {
+    match value.parse::<f64>() {
+        Ok(d) if d.is_finite() && d > 0.0 => Ok(d),
+        _ => Err(format!(
+            "`{value}` is not a density in kg/m³ (aluminium 2700, steel 7850, ABS 1050)"
+        )),
+    }
+}
+
 /// Parses `PATH` arguments that must exist.
 pub fn existing_file(value: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(value);

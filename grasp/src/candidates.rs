@@ -3,13 +3,14 @@
 //!
 //! Quality at this stage is an analytic suction score on the mesh itself: a 16-point seal
 //! ring of the cup radius is cast along the approach axis and must touch the surface
-//! within a deformation limit (seal), and the contact's lever arm to the part's centre of
-//! mass scales it (a farther contact resists the part's weight torque less). The learned
-//! FC-GQ-CNN quality replaces this score without changing the candidate layout.
+//! within a deformation limit (seal), and the sealed cup must hold the part's weight and
+//! its moment about the contact ([`crate::weight`]). The learned FC-GQ-CNN quality
+//! replaces this score without changing the candidate layout.
 
 use crate::mesh::Mesh;
 use crate::parallel_jaw::JawConfig;
 use crate::views::View;
+use crate::weight::{cup_load_ratio, safety_score, CupLimits, WeightWrench, DEFAULT_DENSITY_KG_M3};
 use nalgebra::{Point3, Vector3};
 use parry3d::math::Vector as ParryVector;
 use parry3d::query::{Ray, RayCast};
@@ -73,8 +74,13 @@ pub struct CandidateConfig {
     pub cup_radius_m: f64,
     /// Largest deviation of the seal ring from the contact plane that still seals (m).
     pub max_seal_deviation_m: f64,
-    /// Lever arm (m) at which the weight-torque factor halves.
-    pub lever_half_m: f64,
+    /// Pressure difference across a sealed cup (Pa); 60 kPa, a usual vacuum ejector.
+    pub vacuum_pa: f64,
+    /// Friction coefficient between the cup's lip and the part.
+    pub cup_friction: f64,
+    /// Safety factor on the cup's holding force: a grasp scores full weight resistance
+    /// only when it holds this many times the part's weight ([`crate::weight::safety_score`]).
+    pub safety_factor: f64,
     /// Grippers to generate candidates for.
     pub grippers: Grippers,
     /// The parallel-jaw gripper.
@@ -88,7 +94,9 @@ impl Default for CandidateConfig {
             first_px: 48,
             cup_radius_m: 0.010,
             max_seal_deviation_m: 0.0015,
-            lever_half_m: 0.05,
+            vacuum_pa: 60_000.0,
+            cup_friction: 0.5,
+            safety_factor: 2.0,
             grippers: Grippers::Suction,
             jaw: JawConfig::default(),
         }
@@ -136,6 +144,7 @@ pub struct Scene {
     trimesh: TriMesh,
     table_z: f64,
     centre_of_mass: Point3<f64>,
+    mass_kg: f64,
 }
 
 /// Errors building a scene.
@@ -147,8 +156,14 @@ pub enum SceneError {
 }
 
 impl Scene {
-    /// The part resting on a table plane at its lowest z.
+    /// The part, of [`DEFAULT_DENSITY_KG_M3`], resting on a table plane at its lowest z.
     pub fn new(mesh: &Mesh) -> Result<Self, SceneError> {
+        Self::with_density(mesh, DEFAULT_DENSITY_KG_M3)
+    }
+
+    /// The part, of uniform density `density_kg_m3` (kg/m³), resting on a table plane at
+    /// its lowest z. A mesh that encloses no volume weighs nothing.
+    pub fn with_density(mesh: &Mesh, density_kg_m3: f64) -> Result<Self, SceneError> {
         let vertices = mesh
             .vertices
             .iter()
@@ -157,10 +172,12 @@ impl Scene {
         let trimesh = TriMesh::new(vertices, mesh.triangles.clone())
             .map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
         let (lo, _) = mesh.bounds();
+        let (volume_m3, centre_of_mass) = mesh.mass_properties();
         Ok(Self {
             trimesh,
             table_z: lo[2],
-            centre_of_mass: mesh.centre_of_mass(),
+            centre_of_mass,
+            mass_kg: volume_m3.abs() * density_kg_m3.max(0.0),
         })
     }
 
@@ -199,6 +216,16 @@ impl Scene {
         self.centre_of_mass
     }
 
+    /// Mass of the part (kg).
+    pub fn mass_kg(&self) -> f64 {
+        self.mass_kg
+    }
+
+    /// The part's weight seen at `point` (m, object frame).
+    pub fn weight_at(&self, point: &Point3<f64>) -> WeightWrench {
+        WeightWrench::at(point, &self.centre_of_mass, self.mass_kg)
+    }
+
     /// Distance (m) along a ray to the table plane, if it reaches it.
     pub fn cast_table(&self, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<f64> {
         let t = (self.table_z - origin.z) / dir.z;
@@ -220,7 +247,7 @@ impl Scene {
     }
 
     /// Suction quality of a contact at `p` with outward normal `n` (both object frame): the
-    /// seal ([`Scene::seal_quality`]) times the resistance to the part's weight torque
+    /// seal ([`Scene::seal_quality`]) times the resistance to the part's weight
     /// ([`Scene::wrench_factor`]).
     pub fn suction_quality(
         &self,
@@ -228,7 +255,7 @@ impl Scene {
         n: &Vector3<f64>,
         config: &CandidateConfig,
     ) -> f64 {
-        self.seal_quality(p, n, config) * self.wrench_factor(p, config)
+        self.seal_quality(p, n, config) * self.wrench_factor(p, n, config)
     }
 
     /// How well a cup at `p` with outward normal `n` seals, 0..1: a ring of 16 points at the
@@ -256,11 +283,24 @@ impl Scene {
         (1.0 - worst / config.max_seal_deviation_m).max(0.0)
     }
 
-    /// Resistance of a seal at `p` to the weight torque about the part's centre of mass,
-    /// 0..1 (halves at a lever of `lever_half_m`).
-    pub fn wrench_factor(&self, p: &Point3<f64>, config: &CandidateConfig) -> f64 {
-        let lever = (p - self.centre_of_mass).cross(&Vector3::z()).norm();
-        1.0 / (1.0 + (lever / config.lever_half_m).powi(2))
+    /// Resistance of a sealed cup at `p` with outward normal `n` to the part's weight and
+    /// its moment about `p`, 0..1: [`crate::weight::safety_score`] of the cup's load ratio
+    /// ([`crate::weight::cup_load_ratio`]).
+    pub fn wrench_factor(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        config: &CandidateConfig,
+    ) -> f64 {
+        let cup = CupLimits {
+            radius_m: config.cup_radius_m,
+            vacuum_pa: config.vacuum_pa,
+            friction: config.cup_friction,
+        };
+        safety_score(
+            cup_load_ratio(&self.weight_at(p), n, &cup),
+            config.safety_factor,
+        )
     }
 
     /// Probability that a seal at `p`, `n` holds under pose error: the fraction of
@@ -435,6 +475,42 @@ mod tests {
         assert!(centre > 0.8, "centre {centre}");
         let edge = scene.suction_quality(&Point3::new(-0.01, 0.012, 0.04), &up, &config);
         assert_eq!(edge, 0.0, "a ring hanging over the edge cannot seal");
+    }
+
+    #[test]
+    fn heavier_parts_need_the_cup_nearer_their_centre_of_mass() {
+        let mesh = TestBlock::default().mesh();
+        let aluminium = Scene::new(&mesh).unwrap();
+        let steel = Scene::with_density(&mesh, 7850.0).unwrap();
+        // Profile area × depth (see part.rs): 78.4 cm³, 0.212 kg of aluminium.
+        let volume = (0.075 * 0.040 - 0.025 * 0.015 - 0.5 * 0.005 * 0.005) * 0.030;
+        assert!((aluminium.mass_kg() - 2700.0 * volume).abs() < 1e-9);
+        let config = CandidateConfig::default();
+        let com = aluminium.centre_of_mass();
+        let up = Vector3::z();
+        let on_top = |dx: f64| Point3::new(com.x + dx, 0.0, 0.04);
+        // The cup holds F = 60 kPa · π (10 mm)² = 18.85 N; the score is full up to F/2.
+        let vacuum = 60_000.0 * core::f64::consts::PI * 0.01 * 0.01;
+        let score = |weight: f64, lever: f64| {
+            let ratio = (weight + 2.0 * weight * lever / 0.01) / vacuum;
+            (2.0 * (1.0 - ratio)).clamp(0.0, 1.0)
+        };
+        for (scene, density) in [(&aluminium, 2700.0), (&steel, 7850.0)] {
+            let weight = density * volume * 9.81;
+            for dx in [0.0, -0.006, -0.016] {
+                let got = scene.wrench_factor(&on_top(dx), &up, &config);
+                let want = score(weight, dx.abs());
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "{density} kg/m³, {dx} m: {got} vs {want}"
+                );
+            }
+        }
+        // Aluminium holds 16 mm off the centre of mass with margin; steel tears off there.
+        assert_eq!(aluminium.wrench_factor(&on_top(-0.016), &up, &config), 1.0);
+        assert_eq!(steel.wrench_factor(&on_top(-0.016), &up, &config), 0.0);
+        let partial = steel.wrench_factor(&on_top(-0.006), &up, &config);
+        assert!((0.3..0.9).contains(&partial), "{partial}");
     }
 
     #[test]

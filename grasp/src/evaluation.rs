@@ -2,8 +2,9 @@
 //! area over the part's visible surface, and for each the grasp "raw" FC-GQ-CNN would pick
 //! (the best Q anywhere, ignoring the guess) against the one the UGM picks (the selector's
 //! choice near the guess). Each chosen grasp is judged on the true mesh under pose noise:
-//! suction by the analytic robust seal times the weight-torque factor, parallel jaw by the
-//! robust antipodal closing times the torque factor about its contact line.
+//! suction by the analytic robust seal times the cup's resistance to the part's weight,
+//! parallel jaw by the robust antipodal closing times the grip's resistance to it
+//! ([`crate::weight`]).
 
 use crate::candidates::{CandidateConfig, Scene};
 use crate::index::{CandidateIndex, TopK};
@@ -29,6 +30,8 @@ pub struct EvaluationConfig {
     pub perturbation: (f64, f64),
     /// Perturbations per success check.
     pub success_samples: usize,
+    /// Density of the parts (kg/m³), for the weight a grasp must hold.
+    pub density_kg_m3: f64,
 }
 
 impl Default for EvaluationConfig {
@@ -39,6 +42,7 @@ impl Default for EvaluationConfig {
             epsilon_m: crate::ugm::DEFAULT_EPSILON_M,
             perturbation: (0.002, 2f64.to_radians()),
             success_samples: 16,
+            density_kg_m3: crate::weight::DEFAULT_DENSITY_KG_M3,
         }
     }
 }
@@ -97,8 +101,8 @@ fn visible(scene: &Scene, views: &[View], p: &Point3<f64>) -> bool {
 }
 
 /// Analytic robust success of a candidate on the true mesh: for suction the robust seal
-/// times the weight-torque factor; for a parallel jaw the robust antipodal closing times
-/// the torque factor about the contact line.
+/// times the cup's resistance to the part's weight; for a parallel jaw the robust
+/// antipodal closing times the grip's resistance to the weight.
 fn success(
     scene: &Scene,
     candidates: &Candidates,
@@ -133,7 +137,7 @@ fn success(
         config.perturbation,
         config.success_samples,
         seed,
-    ) * scene.wrench_factor(&p, &c)
+    ) * scene.wrench_factor(&p, &(-approach), &c)
 }
 
 /// The choices for guesses on one part.
@@ -152,7 +156,7 @@ impl<'a> Evaluator<'a> {
         if candidates.is_empty() {
             return None;
         }
-        let scene = Scene::new(mesh).ok()?;
+        let scene = Scene::with_density(mesh, config.density_kg_m3).ok()?;
         let index = CandidateIndex::build(candidates, config.epsilon_m / 5.0);
         let raw_index = (0..candidates.len()).max_by(|&a, &b| {
             candidates.quality[a]

@@ -2,7 +2,8 @@
 //!
 //! Offline: [`mesh`] loads and checks a part, [`part`] generates the bundled parts,
 //! [`views`] places Dex-Net-like virtual cameras, [`candidates`] ray-casts each view with
-//! parry3d and rates every surface point, [`store`] writes and validates the `.ppc` file.
+//! parry3d and rates every surface point ([`weight`]: how well a grasp holds the part's
+//! weight), [`store`] writes and validates the `.ppc` file.
 //! Live: [`ugm`] is the metric and [`index`] the spatial index that re-scores the candidates
 //! near the pen tip (with [`index::brute_force_top_k`] as the reference). [`gqcnn`] runs a
 //! fully convolutional GQ-CNN with tract on [`depth_image`]s; [`npy`] reads and writes
@@ -30,4 +31,5 @@ pub mod store;
 pub mod surface_sampler;
 pub mod ugm;
 pub mod views;
+pub mod weight;
 pub mod xorshift;

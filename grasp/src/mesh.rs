@@ -208,9 +208,10 @@ impl Mesh {
         hash
     }
 
-    /// Centre of mass of the enclosed volume (m), assuming uniform density; the vertex
-    /// mean for meshes that enclose no volume.
-    pub fn centre_of_mass(&self) -> nalgebra::Point3<f64> {
+    /// Enclosed volume (m³, positive when the triangles face outward, negative when they
+    /// face inward) and its centroid (m): the centre of mass for uniform density. A mesh
+    /// that encloses no volume (open, or flat) gives 0 and its vertex mean.
+    pub fn mass_properties(&self) -> (f64, nalgebra::Point3<f64>) {
         let (mut volume, mut moment) = (0.0, [0.0; 3]);
         for t in &self.triangles {
             let [a, b, c] = t.map(|i| self.vertices[i as usize]);
@@ -230,9 +231,17 @@ impl Mesh {
                     mean[k] += p[k] / n;
                 }
             }
-            return nalgebra::Point3::from(mean);
+            return (0.0, nalgebra::Point3::from(mean));
         }
-        nalgebra::Point3::new(moment[0] / volume, moment[1] / volume, moment[2] / volume)
+        let centroid =
+            nalgebra::Point3::new(moment[0] / volume, moment[1] / volume, moment[2] / volume);
+        (volume, centroid)
+    }
+
+    /// Centre of mass of the enclosed volume (m), assuming uniform density
+    /// ([`Mesh::mass_properties`]).
+    pub fn centre_of_mass(&self) -> nalgebra::Point3<f64> {
+        self.mass_properties().1
     }
 
     /// Runs the checks: watertightness, degenerate triangles, size plausibility.

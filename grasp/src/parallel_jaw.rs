@@ -9,12 +9,14 @@
 //! - find a contact on each side within the gripper's opening, and
 //! - push along its closing axis inside the friction cone of both contacts (antipodal).
 //!
-//! The score is the antipodal margin times the resistance to the weight torque about the
-//! contact line; the robust score is the fraction of small pose perturbations that still
+//! The score is the antipodal margin times the resistance to the part's weight
+//! ([`crate::weight::jaw_load_ratio`]: the grip's friction against the weight and its
+//! moment about the contacts, the twist about the contact line above all); the robust score is the fraction of small pose perturbations that still
 //! give an antipodal, collision-free grasp.
 
 use crate::candidates::{Candidate, GridHit, Scene};
 use crate::views::View;
+use crate::weight::{jaw_load_ratio, safety_score, JawLimits};
 use nalgebra::{Point3, Vector3};
 
 /// Gripper code of a parallel-jaw candidate (same value as
@@ -42,9 +44,14 @@ pub struct JawConfig {
     pub tip_below_centre_m: f64,
     /// Coulomb friction coefficient between pad and part (0.5, as Dex-Net).
     pub friction: f64,
-    /// Lever arm (m) of the weight about the contact line at which the torque factor
-    /// halves.
-    pub lever_half_m: f64,
+    /// Squeezing force of the jaws (N); 20 N, the ABB YuMi gripper of Dex-Net 4.0.
+    pub grip_force_n: f64,
+    /// Torsion radius of a pad's contact patch (m): the mean distance from its centre of
+    /// a uniform disc patch of the pad's half width, ⅔ · 5 mm.
+    pub pad_torsion_radius_m: f64,
+    /// Safety factor on the grip: a grasp scores full weight resistance only when it holds
+    /// this many times the part's weight ([`crate::weight::safety_score`]).
+    pub safety_factor: f64,
     /// Gripper depths tried below the surface point of a pixel (m).
     pub depths_below_surface_m: [f64; 3],
 }
@@ -59,7 +66,9 @@ impl Default for JawConfig {
             finger_thickness_m: 0.005,
             tip_below_centre_m: 0.005,
             friction: 0.5,
-            lever_half_m: 0.05,
+            grip_force_n: 20.0,
+            pad_torsion_radius_m: 2.0 / 3.0 * 0.005,
+            safety_factor: 2.0,
             depths_below_surface_m: [0.005, 0.01, 0.02],
         }
     }
@@ -194,16 +203,23 @@ impl Scene {
         })
     }
 
-    /// Resistance of a jaw grasp to the weight torque about its contact line, 0..1 (halves
-    /// at a lever of `lever_half_m`): the fingers hold a torque about that line only by
-    /// pad friction, so a centre of mass far beside the line makes the part swing out.
+    /// Resistance of a jaw grasp to the part's weight and its moment about the midpoint of
+    /// the contacts, 0..1: [`crate::weight::safety_score`] of the grip's load ratio
+    /// ([`crate::weight::jaw_load_ratio`] about the contact line). The pads hold a twist
+    /// about that line only by torsional friction, so a centre of mass far beside the line
+    /// makes the part swing out.
     pub fn jaw_wrench_factor(&self, contacts: &JawContacts, config: &JawConfig) -> f64 {
         let mid = Point3::from((contacts.points[0].coords + contacts.points[1].coords) / 2.0);
         let line = (contacts.points[0] - contacts.points[1]).normalize();
-        let torque_arm = (self.centre_of_mass() - mid)
-            .cross(&Vector3::z())
-            .dot(&line);
-        1.0 / (1.0 + (torque_arm / config.lever_half_m).powi(2))
+        let limits = JawLimits {
+            grip_force_n: config.grip_force_n,
+            friction: config.friction,
+            torsion_radius_m: config.pad_torsion_radius_m,
+        };
+        safety_score(
+            jaw_load_ratio(&self.weight_at(&mid), &line, contacts.width_m, &limits),
+            config.safety_factor,
+        )
     }
 
     /// Parallel-jaw quality, 0..1: the antipodal margin 1 − (larger cone angle)/atan(μ)

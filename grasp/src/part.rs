@@ -131,18 +131,6 @@ fn ear_clip(polygon: &[[f64; 2]]) -> Vec<[u32; 3]> {
 mod tests {
     use super::*;
 
-    fn volume(mesh: &Mesh) -> f64 {
-        mesh.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
-                    / 6.0
-            })
-            .sum()
-    }
-
     #[test]
     fn block_is_watertight_with_the_right_volume() {
         let block = TestBlock::default();
@@ -155,7 +143,7 @@ mod tests {
         }
         // Profile area: full rectangle minus the step notch minus the chamfer triangle.
         let area = 0.075 * 0.040 - 0.025 * 0.015 - 0.5 * 0.005 * 0.005;
-        let v = volume(&mesh);
+        let v = mesh.mass_properties().0;
         assert!(
             (v - area * 0.030).abs() < 1e-12,
             "volume {v}, outward normals give a positive volume"

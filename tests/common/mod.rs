@@ -26,12 +26,40 @@ pub fn unique_prefix(test: &str) -> String {
     format!("pinpoint-test-{test}-{}", std::process::id())
 }
 
+/// A temporary folder of one test, removed with everything in it when dropped (kept when
+/// `PINPOINT_KEEP_TEST_DIRS` is set, to look at after a failure).
+pub struct TestDir {
+    path: PathBuf,
+}
+
+impl std::ops::Deref for TestDir {
+    type Target = std::path::Path;
+
+    fn deref(&self) -> &std::path::Path {
+        &self.path
+    }
+}
+
+impl AsRef<std::path::Path> for TestDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.path
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if std::env::var_os("PINPOINT_KEEP_TEST_DIRS").is_none() {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
 /// A fresh temporary folder for one test.
-pub fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(unique_prefix(test));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+pub fn temp_dir(test: &str) -> TestDir {
+    let path = std::env::temp_dir().join(unique_prefix(test));
+    let _ = std::fs::remove_dir_all(&path);
+    std::fs::create_dir_all(&path).unwrap();
+    TestDir { path }
 }
 
 /// Writes the bundled test block's candidate store into `dir`.

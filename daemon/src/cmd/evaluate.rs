@@ -29,6 +29,10 @@ pub struct EvaluateArgs {
     /// Seed of the guesses.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Density of the parts (kg/m³), for the weight a grasp must hold: aluminium 2700,
+    /// steel 7850, ABS 1050.
+    #[arg(long, default_value_t = grasp::weight::DEFAULT_DENSITY_KG_M3, value_parser = crate::cli::density)]
+    pub density: f64,
     /// Gripper: `suction`, `parallel-jaw`, or `both` (one experiment per gripper, as the
     /// paper's Fig. 8).
     #[arg(long, default_value = "suction", value_parser = ["suction", "parallel-jaw", "both"])]
@@ -64,6 +68,10 @@ pub struct FigureArgs {
     /// Gripper: `suction` or `parallel-jaw`.
     #[arg(long, default_value = "suction", value_parser = ["suction", "parallel-jaw"])]
     pub gripper: String,
+    /// Density of the part (kg/m³), for the weight a grasp must hold: aluminium 2700,
+    /// steel 7850, ABS 1050.
+    #[arg(long, default_value_t = grasp::weight::DEFAULT_DENSITY_KG_M3, value_parser = crate::cli::density)]
+    pub density: f64,
     /// Output PNG.
     #[arg(long)]
     pub out: PathBuf,
@@ -186,7 +194,7 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
     let mesh = load_and_check(&args.mesh, 1.0)?;
     let views = ViewSphere::dexnet_default().views();
     let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
-    let scene = Scene::new(&mesh)?;
+    let scene = Scene::with_density(&mesh, args.density)?;
     let candidates = candidates_of(
         &scene,
         &views,
@@ -196,6 +204,7 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
     )?;
     let config = EvaluationConfig {
         guesses: 1,
+        density_kg_m3: args.density,
         ..EvaluationConfig::default()
     };
     let outcome = match &args.guess {
@@ -303,7 +312,7 @@ fn experiment(
             parts.len()
         );
         let _ = std::io::stderr().flush();
-        let scene = Scene::new(mesh)?;
+        let scene = Scene::with_density(mesh, config.density_kg_m3)?;
         let candidates = candidates_of(&scene, &views, model, gripper, args.threads)?;
         let Some(outcomes) = evaluate_part(mesh, &views, &candidates, &config) else {
             eprintln!("\nevaluate: {name}: no candidates or no visible surface; skipped");
@@ -358,6 +367,7 @@ fn evaluation_config(args: &EvaluateArgs) -> EvaluationConfig {
     EvaluationConfig {
         guesses: args.guesses,
         seed: args.seed,
+        density_kg_m3: args.density,
         ..EvaluationConfig::default()
     }
 }
@@ -368,7 +378,7 @@ fn experiment_json(e: &Experiment, args: &EvaluateArgs) -> Value {
         .iter()
         .map(|(name, s)| json!({"part": name, "summary": summary_json(s)}))
         .collect();
-    json!({"model": args.model, "gripper": e.gripper.name(), "epsilon_m": evaluation_config(args).epsilon_m, "guesses_per_part": args.guesses, "seed": args.seed, "parts": parts, "overall": summary_json(&e.overall)})
+    json!({"model": args.model, "gripper": e.gripper.name(), "epsilon_m": evaluation_config(args).epsilon_m, "guesses_per_part": args.guesses, "seed": args.seed, "density_kg_m3": args.density, "parts": parts, "overall": summary_json(&e.overall)})
 }
 
 fn print_table(e: &Experiment) {

@@ -25,6 +25,10 @@ pub struct PrecomputeArgs {
     /// Factor applied to the mesh coordinates (0.001 for millimetre files).
     #[arg(long, default_value_t = 1.0)]
     pub scale: f64,
+    /// Density of the part (kg/m³), for the weight a grasp must hold: aluminium 2700,
+    /// steel 7850, ABS 1050.
+    #[arg(long, default_value_t = grasp::weight::DEFAULT_DENSITY_KG_M3, value_parser = crate::cli::density)]
+    pub density: f64,
     /// Output candidate store.
     #[arg(long)]
     pub out: PathBuf,
@@ -258,7 +262,7 @@ pub fn shipped_model(width: usize, height: usize) -> Result<Gqcnn> {
 
 /// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on
 /// `options.threads` threads, the network runs on each in turn. A seal-only model's
-/// quality is multiplied by the analytic resistance to the part's weight torque. A
+/// quality is multiplied by the analytic resistance to the part's weight. A
 /// parallel-jaw network runs once per gripper depth ([`gripper_depths`]).
 pub fn model_candidates(
     scene: &Scene,
@@ -306,7 +310,8 @@ pub fn model_candidates(
                 if model.contract().seal_only {
                     for c in &mut candidates {
                         let p = nalgebra::Point3::from(c.position.map(f64::from));
-                        c.quality *= scene.wrench_factor(&p, &config) as f32;
+                        let outward = -nalgebra::Vector3::from(c.approach.map(f64::from));
+                        c.quality *= scene.wrench_factor(&p, &outward, &config) as f32;
                     }
                 }
                 candidates
@@ -447,7 +452,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
     let mesh = load_and_check(&args.mesh, args.scale)?;
     let views = view_sphere(args.views)?;
     let start = std::time::Instant::now();
-    let scene = Scene::new(&mesh)?;
+    let scene = Scene::with_density(&mesh, args.density)?;
     let grippers = Grippers::parse(&args.gripper).with_context(|| {
         format!(
             "--gripper {}: give suction, parallel-jaw or both",
@@ -506,11 +511,13 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
         .write(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     eprintln!(
-        "wrote {}: {} candidates from {} views in {:.2} s",
+        "wrote {}: {} candidates from {} views in {:.2} s (part {:.3} kg at {} kg/m³)",
         args.out.display(),
         store.candidates.len(),
         store.meta.object_from_view.len(),
-        start.elapsed().as_secs_f64()
+        start.elapsed().as_secs_f64(),
+        scene.mass_kg(),
+        args.density
     );
     Ok(())
 }
