@@ -35,6 +35,48 @@ fn part_then_precompute_writes_a_valid_store() {
     for p in &store.candidates.position {
         assert!(p[0].abs() <= 0.0376 && p[1].abs() <= 0.0151 && p[2] <= 0.0401 && p[2] >= -1e-4);
     }
+    // Aluminium by default: 78.4 cm³ of it weigh 0.212 kg.
+    assert_eq!(store.meta.density_kg_m3, 2700.0);
+    assert!(stderr.contains("part 0.212 kg at 2700 kg/m³"), "{stderr}");
+
+    // The same block in steel: the same candidates, none rated higher, more than a tenth
+    // lower (617 of 4 296 when written; the cups far from the centre of mass).
+    let steel_ppc = dir.join("steel.ppc");
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--density",
+        "7850",
+        "--out",
+        steel_ppc.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let steel = grasp::store::CandidateStore::read(&steel_ppc).unwrap();
+    assert_eq!(steel.meta.density_kg_m3, 7850.0);
+    assert_eq!(steel.candidates.position, store.candidates.position);
+    let (light, heavy) = (&store.candidates.quality, &steel.candidates.quality);
+    assert!(light.iter().zip(heavy).all(|(l, h)| h <= l));
+    let lower = light.iter().zip(heavy).filter(|(l, h)| h < l).count();
+    assert!(lower * 10 > light.len(), "{lower} of {} lower", light.len());
+    let inspect = pinpoint(&["inspect", steel_ppc.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(text.contains("part of 7850 kg/m³"), "{text}");
+
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--density=-3",
+        "--out",
+        steel_ppc.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("--density") && stderr.contains("not a density in kg/m³"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -260,6 +260,7 @@ mod tests {
             mesh_hash: 1,
             model_hash: 0,
             model_name: "test".into(),
+            density_kg_m3: 2700.0,
             intrinsics: Intrinsics::PHOXI,
             object_from_view: vec![Pose::identity()],
         };

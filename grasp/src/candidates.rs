@@ -144,6 +144,7 @@ pub struct Scene {
     trimesh: TriMesh,
     table_z: f64,
     centre_of_mass: Point3<f64>,
+    density_kg_m3: f64,
     mass_kg: f64,
 }
 
@@ -177,6 +178,7 @@ impl Scene {
             trimesh,
             table_z: lo[2],
             centre_of_mass,
+            density_kg_m3: density_kg_m3.max(0.0),
             mass_kg: volume_m3.abs() * density_kg_m3.max(0.0),
         })
     }
@@ -214,6 +216,11 @@ impl Scene {
     /// Centre of mass of the part (m, object frame), for uniform density.
     pub fn centre_of_mass(&self) -> Point3<f64> {
         self.centre_of_mass
+    }
+
+    /// Density of the part (kg/m³).
+    pub fn density_kg_m3(&self) -> f64 {
+        self.density_kg_m3
     }
 
     /// Mass of the part (kg).

@@ -3,7 +3,8 @@
 //! Layout (byte offsets):
 //! ```text
 //!   0  magic "PPCAND01"             8  format version u32     12  object id u32
-//!  16  candidate count u64         24  view count u32         28  reserved u32 (0)
+//!  16  candidate count u64         24  view count u32         28  part density f32
+//!                                                             (kg/m³; 0: not recorded)
 //!  32  mesh hash u64               40  model hash u64         48  model name [u8; 32]
 //!  80  fx, fy, cx, cy f64         112  width u32, height u32
 //! 120  per view: object_from_view_k translation [f64; 3] (m), quaternion [x, y, z, w]
@@ -43,6 +44,9 @@ pub struct StoreMeta {
     pub model_hash: u64,
     /// Name of the quality model (at most 32 bytes of UTF-8).
     pub model_name: String,
+    /// Density of the part the weight resistance was computed for (kg/m³); 0 when not
+    /// recorded (stores written before it was, in the then reserved field).
+    pub density_kg_m3: f32,
     /// Intrinsics of the views.
     pub intrinsics: Intrinsics,
     /// `object_from_view_k` of every view.
@@ -187,7 +191,7 @@ impl CandidateStore {
         out.extend_from_slice(&self.meta.object_id.to_le_bytes());
         out.extend_from_slice(&(n as u64).to_le_bytes());
         out.extend_from_slice(&(views as u32).to_le_bytes());
-        out.extend_from_slice(&0u32.to_le_bytes());
+        out.extend_from_slice(&self.meta.density_kg_m3.to_le_bytes());
         out.extend_from_slice(&self.meta.mesh_hash.to_le_bytes());
         out.extend_from_slice(&self.meta.model_hash.to_le_bytes());
         let mut name = [0u8; 32];
@@ -322,6 +326,16 @@ impl CandidateStore {
             value,
             reason,
         };
+        let density_kg_m3 = f32_at(28);
+        if !density_kg_m3.is_finite() || density_kg_m3 < 0.0 {
+            return Err(invalid(
+                28,
+                "density",
+                0,
+                density_kg_m3.to_string(),
+                "must be finite and ≥ 0",
+            ));
+        }
         let name_bytes = &bytes[48..80];
         let end = name_bytes.iter().position(|&b| b == 0).unwrap_or(32);
         let model_name = String::from_utf8_lossy(&name_bytes[..end]).into_owned();
@@ -468,6 +482,7 @@ impl CandidateStore {
             mesh_hash: u64_at(32),
             model_hash: u64_at(40),
             model_name,
+            density_kg_m3,
             intrinsics,
             object_from_view,
         };
@@ -508,6 +523,7 @@ mod tests {
             mesh_hash: 0x1234_5678_9abc_def0,
             model_hash: 0,
             model_name: "analytic-suction".to_string(),
+            density_kg_m3: 2700.0,
             intrinsics: Intrinsics::PHOXI,
             object_from_view: vec![Isometry3::identity(), Isometry3::translation(0.0, 0.0, 0.6)],
         };
@@ -559,6 +575,27 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("must be finite"), "{e}");
+    }
+
+    #[test]
+    fn the_part_density_is_kept_and_checked() {
+        let bytes = sample().to_bytes();
+        assert_eq!(
+            f32::from_le_bytes(bytes[28..32].try_into().unwrap()),
+            2700.0
+        );
+        // A store written before the density was recorded has 0 in that field.
+        let mut store = sample();
+        store.meta.density_kg_m3 = 0.0;
+        let back = CandidateStore::from_bytes(&store.to_bytes(), "old.ppc").unwrap();
+        assert_eq!(back.meta.density_kg_m3, 0.0);
+        for bad in [-1.0, f32::NAN, f32::INFINITY] {
+            store.meta.density_kg_m3 = bad;
+            let e = CandidateStore::from_bytes(&store.to_bytes(), "d.ppc")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("byte 28: density"), "{e}");
+        }
     }
 
     #[test]

@@ -57,6 +57,7 @@ pub fn run(args: InspectArgs) -> Result<()> {
         "mesh_hash": format!("{:016x}", m.mesh_hash),
         "model": m.model_name,
         "model_hash": format!("{:016x}", m.model_hash),
+        "density_kg_m3": (m.density_kg_m3 > 0.0).then_some(m.density_kg_m3),
         "views": m.object_from_view.len(),
         "intrinsics": [m.intrinsics.fx, m.intrinsics.fy, m.intrinsics.cx, m.intrinsics.cy, m.intrinsics.width, m.intrinsics.height],
         "candidates": n,
@@ -74,6 +75,14 @@ pub fn run(args: InspectArgs) -> Result<()> {
             "  part {} (mesh {:016x}), model {} ({:016x})",
             m.object_id, m.mesh_hash, m.model_name, m.model_hash
         );
+        if m.density_kg_m3 > 0.0 {
+            println!(
+                "  weight resistance for a part of {} kg/m³",
+                m.density_kg_m3
+            );
+        } else {
+            println!("  part density not recorded (a store written before it was)");
+        }
         println!(
             "  {} views, {n} candidates ({} to {} per view)",
             m.object_from_view.len(),

@@ -117,6 +117,7 @@ pub fn compute_store(
         found,
         quality.hash,
         &name,
+        scene.density_kg_m3(),
     ))
 }
 
@@ -203,12 +204,14 @@ fn store_of(
     candidates: Candidates,
     model_hash: u64,
     model_name: &str,
+    density_kg_m3: f64,
 ) -> CandidateStore {
     let meta = StoreMeta {
         object_id,
         mesh_hash: mesh.content_hash(),
         model_hash,
         model_name: model_name.chars().take(32).collect(),
+        density_kg_m3: density_kg_m3 as f32,
         intrinsics: views
             .first()
             .map(|v| v.intrinsics)
@@ -503,7 +506,15 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
         true,
     )?;
     let name = quality_name(model.as_ref().map(|m| (m, model_name.as_str())), grippers);
-    let store = store_of(&mesh, args.object_id, &views, found, model_hash, &name);
+    let store = store_of(
+        &mesh,
+        args.object_id,
+        &views,
+        found,
+        model_hash,
+        &name,
+        args.density,
+    );
     if let Some(dir) = &args.npy {
         export_npy(dir, &store.candidates)?;
     }
