@@ -77,6 +77,28 @@ fn part_then_precompute_writes_a_valid_store() {
         stderr.contains("--density") && stderr.contains("not a density in kg/m³"),
         "{stderr}"
     );
+
+    // An open mesh (one triangle removed) still precomputes, with a warning that its mass
+    // is approximate.
+    let text = std::fs::read_to_string(&obj).unwrap();
+    let last_face = text.rfind("\nf ").unwrap();
+    let open = dir.join("open.obj");
+    std::fs::write(&open, &text[..last_face + 1]).unwrap();
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        open.to_str().unwrap(),
+        "--views",
+        "3",
+        "--out",
+        dir.join("open.ppc").to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("NOT watertight") && stderr.contains("the mesh is open, so its volume"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -406,6 +406,20 @@ pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
     if report.implausible_size {
         eprintln!("warning: {}: a part {x:.1} mm long is implausible; is the unit right (try --scale 0.001 for millimetres)?", path.display());
     }
+    let (volume_m3, _) = mesh.mass_properties();
+    if !report.watertight {
+        eprintln!(
+            "warning: {}: the mesh is open, so its volume ({:.1} cm³), and with it the part's mass and centre of mass that grasps must hold, are approximate",
+            path.display(),
+            volume_m3.abs() * 1e6
+        );
+    } else if volume_m3 < 0.0 {
+        eprintln!(
+            "warning: {}: the triangles face inward (volume {:.1} cm³); the part's mass uses its magnitude",
+            path.display(),
+            volume_m3 * 1e6
+        );
+    }
     Ok(mesh)
 }
 
