@@ -145,7 +145,7 @@ pub struct Scene {
     table_z: f64,
     centre_of_mass: Point3<f64>,
     density_kg_m3: f64,
-    mass_kg: f64,
+    volume_m3: f64,
 }
 
 /// Errors building a scene.
@@ -179,7 +179,7 @@ impl Scene {
             table_z: lo[2],
             centre_of_mass,
             density_kg_m3: density_kg_m3.max(0.0),
-            mass_kg: volume_m3.abs() * density_kg_m3.max(0.0),
+            volume_m3: volume_m3.abs(),
         })
     }
 
@@ -223,14 +223,14 @@ impl Scene {
         self.density_kg_m3
     }
 
-    /// Mass of the part (kg).
+    /// Mass of the part (kg): density × enclosed volume.
     pub fn mass_kg(&self) -> f64 {
-        self.mass_kg
+        self.density_kg_m3 * self.volume_m3
     }
 
     /// The part's weight seen at `point` (m, object frame).
     pub fn weight_at(&self, point: &Point3<f64>) -> WeightWrench {
-        WeightWrench::at(point, &self.centre_of_mass, self.mass_kg)
+        WeightWrench::at(point, &self.centre_of_mass, self.mass_kg())
     }
 
     /// Distance (m) along a ray to the table plane, if it reaches it.
