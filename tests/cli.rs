@@ -526,6 +526,7 @@ fn evaluate_prints_the_table_as_json() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["parts"].as_array().unwrap().len(), 1);
+    assert_eq!(v["density_kg_m3"], 2700.0, "the default part is aluminium");
     let overall = &v["overall"];
     assert_eq!(overall["guesses"], 30);
     let d_raw = overall["distance_m"]["raw"]["mean"].as_f64().unwrap();
