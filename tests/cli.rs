@@ -2,19 +2,14 @@
 
 mod common;
 
-use common::{pinpoint, temp_dir};
+use common::{part_obj, pinpoint, temp_dir};
 use std::process::Command;
 
 #[test]
 fn part_then_precompute_writes_a_valid_store() {
     let dir = temp_dir("cli-precompute");
-    let obj = dir.join("block.obj");
+    let obj = part_obj(&dir, "test-block");
     let ppc = dir.join("block.ppc");
-    assert!(
-        pinpoint(&["part", "test-block", "--out", obj.to_str().unwrap()])
-            .status
-            .success()
-    );
     let out = pinpoint(&[
         "precompute",
         "--mesh",
@@ -398,12 +393,7 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
         .status()
         .unwrap()
         .success());
-    let obj = dir.join("block.obj");
-    assert!(
-        pinpoint(&["part", "test-block", "--out", obj.to_str().unwrap()])
-            .status
-            .success()
-    );
+    let obj = part_obj(&dir, "test-block");
     let ppc = dir.join("block.ppc");
     let out = pinpoint(&[
         "precompute",
@@ -503,12 +493,7 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
 #[test]
 fn evaluate_prints_the_table_as_json() {
     let dir = temp_dir("cli-evaluate");
-    let obj = dir.join("block.obj");
-    assert!(
-        pinpoint(&["part", "l-bracket", "--out", obj.to_str().unwrap()])
-            .status
-            .success()
-    );
+    let obj = part_obj(&dir, "l-bracket");
     let out = pinpoint(&[
         "evaluate",
         "--mesh",
@@ -551,12 +536,7 @@ fn evaluate_prints_the_table_as_json() {
 #[test]
 fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
     let dir = temp_dir("cli-parallel-jaw");
-    let obj = dir.join("block.obj");
-    assert!(
-        pinpoint(&["part", "test-block", "--out", obj.to_str().unwrap()])
-            .status
-            .success()
-    );
+    let obj = part_obj(&dir, "test-block");
     let ppc = dir.join("block.ppc");
     let npy = dir.join("npy");
     let out = pinpoint(&[

@@ -62,6 +62,19 @@ pub fn temp_dir(test: &str) -> TestDir {
     TestDir { path }
 }
 
+/// Writes the bundled part `name` (`pinpoint part NAME`) as `dir/NAME.obj` and returns
+/// its path.
+pub fn part_obj(dir: &std::path::Path, name: &str) -> PathBuf {
+    let obj = dir.join(format!("{name}.obj"));
+    let out = pinpoint(&["part", name, "--out", obj.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    obj
+}
+
 /// Writes the bundled test block's candidate store into `dir`.
 pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
     let mesh =
