@@ -271,13 +271,7 @@ impl Scene {
     pub fn seal_quality(&self, p: &Point3<f64>, n: &Vector3<f64>, config: &CandidateConfig) -> f64 {
         const RING_POINTS: usize = 16;
         let standoff = 0.02;
-        let helper = if n.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let u = n.cross(&helper).normalize();
-        let v = n.cross(&u);
+        let (u, v) = tangent_basis(n);
         let mut worst = 0.0f64;
         for k in 0..RING_POINTS {
             let phi = core::f64::consts::TAU * k as f64 / RING_POINTS as f64;
@@ -323,13 +317,7 @@ impl Scene {
         seed: u64,
     ) -> f64 {
         let (shift_m, tilt_rad) = perturbation;
-        let helper = if n.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let u = n.cross(&helper).normalize();
-        let v = n.cross(&u);
+        let (u, v) = tangent_basis(n);
         let mut random = crate::xorshift::XorShift::new(seed);
         let mut uniform = move || random.symmetric();
         let mut held = 0usize;
@@ -448,6 +436,18 @@ impl Scene {
         drop(slots);
         per_view.into_iter().flatten().collect()
     }
+}
+
+/// Two unit vectors that with the unit normal `n` form a right-handed orthonormal frame
+/// (u × v = n).
+fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = n.cross(&helper).normalize();
+    (u, n.cross(&u))
 }
 
 #[cfg(test)]
