@@ -196,34 +196,7 @@ mod tests {
     /// A 60 × 40 × 30 mm box resting on the table, its bottom at z = 0.
     fn box_mesh() -> Mesh {
         let (a, b, c) = (0.03, 0.02, 0.03);
-        let vertices = vec![
-            [-a, -b, 0.0],
-            [a, -b, 0.0],
-            [a, b, 0.0],
-            [-a, b, 0.0],
-            [-a, -b, c],
-            [a, -b, c],
-            [a, b, c],
-            [-a, b, c],
-        ];
-        let triangles = vec![
-            [0, 2, 1],
-            [0, 3, 2],
-            [4, 5, 6],
-            [4, 6, 7],
-            [0, 1, 5],
-            [0, 5, 4],
-            [1, 2, 6],
-            [1, 6, 5],
-            [2, 3, 7],
-            [2, 7, 6],
-            [3, 0, 4],
-            [3, 4, 7],
-        ];
-        Mesh {
-            vertices,
-            triangles,
-        }
+        crate::part::extrude(&[[-a, 0.0], [a, 0.0], [a, c], [-a, c]], 2.0 * b)
     }
 
     #[test]
