@@ -145,7 +145,10 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
         sent,
         "iceoryx2 0.10: exactly one Rc per loaned sample"
     );
-    assert_eq!(previews, 1200, "every sample went through");
+    // A real deck's frames lose the few blocks in which no frame has a channel (~2 % of
+    // turns); every pen sample that came out is answered.
+    assert_eq!(previews, seq, "every sample went through");
+    assert!(seq >= 1200 * 97 / 100, "{seq} samples of 1200 turns");
     assert!(good > 1100, "and produced real grasps: {good}");
 }
 

@@ -172,8 +172,10 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     let (summary, sweeps) = lines.split_last().unwrap();
-    // 360 turns of 4 sensors × 2 planes.
-    assert_eq!(sweeps.len(), 360 * 8);
+    // 360 turns of 4 sensors × 2 planes; a real deck's frames lose the few blocks in which
+    // no frame carries a channel (0.19³ of them).
+    assert!(sweeps.len() >= 360 * 8 * 97 / 100, "{}", sweeps.len());
+    assert_eq!(sweeps.len() % 8, 0);
     let stations = drivers::stations::StationSet::load(&yaml).unwrap();
     for pair in sweeps.chunks(2) {
         let (a, b) = (&pair[0], &pair[1]);

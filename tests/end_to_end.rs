@@ -42,8 +42,8 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
 
     let path = demo_path(&Cell::demo(), false);
     let player = std::thread::spawn(move || {
-        let emitted = play_pen(&pty, &path, 120.0, 3.0, 1e-4).unwrap();
-        (pty, emitted)
+        let played = play_pen(&pty, &path, 120.0, 3.0, 1e-4).unwrap();
+        (pty, played)
     });
     let mut pen_samples = BTreeMap::new();
     let mut received = Vec::new();
@@ -63,10 +63,14 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
             }
         }
     }
-    let (pty, emitted) = player.join().unwrap();
+    let (pty, played) = player.join().unwrap();
     assert!(driver.is_running());
 
-    // Nothing dropped: one sample per simulated sweep, numbered without gaps, one preview each.
+    // Nothing dropped: one sample per sweep a decoder can assemble from the bytes written
+    // (a real deck's frames lose ~1.4 % of the turns), numbered without gaps, one preview
+    // each.
+    let emitted = played.decodable;
+    assert!(emitted >= played.sweeps * 97 / 100, "{played:?}");
     assert_eq!(
         pen_samples.len() as u64,
         emitted,
@@ -81,9 +85,11 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
         .values()
         .filter(|s| s.status == PenStatus::Ok as u32)
         .count();
+    // A lost turn leaves the other station's next sweep without a partner within a turn
+    // (a single coplanar view: degenerate), so each lost turn costs one more sample.
     assert!(
-        ok as u64 >= emitted - 2,
-        "only {ok} of {emitted} samples solved"
+        ok as u64 >= emitted - 2 - 2 * (played.sweeps - emitted),
+        "only {ok} of {emitted} samples solved ({played:?})"
     );
 
     for (i, (preview, t_test_ns)) in received.iter().enumerate() {

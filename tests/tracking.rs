@@ -25,11 +25,19 @@ fn simulate(out: &Path, extra: &[&str]) {
     ok(&pinpoint(&args));
 }
 
-fn tips(json_lines: &str) -> Vec<(f64, [f64; 3])> {
+/// The solved samples of `track --json` (the closing summary lines have no `tip`).
+fn samples(json_lines: &str) -> Vec<serde_json::Value> {
     json_lines
         .lines()
-        .map(|l| {
-            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v.get("status").is_some())
+        .collect()
+}
+
+fn tips(json_lines: &str) -> Vec<(f64, [f64; 3])> {
+    samples(json_lines)
+        .into_iter()
+        .map(|v| {
             let tip: Vec<f64> = v["tip"]
                 .as_array()
                 .unwrap()
@@ -52,11 +60,44 @@ fn track_prints_one_json_line_per_solved_sample_and_exits_at_the_end_of_the_file
         stream.to_str().unwrap(),
         "--json",
     ]));
-    let lines: Vec<serde_json::Value> = stdout
+    let lines = samples(&stdout);
+    // A real deck's frames lose ~1.4 % of the turns, and each costs the other station's
+    // next sample its partner.
+    assert!(lines.len() >= 340, "{} lines for 360 sweeps", lines.len());
+    // The closing summary: one line per station, then the counters.
+    let summary: Vec<serde_json::Value> = stdout
         .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v.get("status").is_none())
         .collect();
-    assert!(lines.len() >= 350, "{} lines for 360 sweeps", lines.len());
+    assert_eq!(summary.len(), 3, "{summary:?}");
+    for (station, line) in summary[..2].iter().enumerate() {
+        let s = &line["station_summary"];
+        assert_eq!(s["station"], station);
+        assert_eq!(s["sensors_seen"], serde_json::json!([0, 1, 2, 3]));
+        // 120 turns a second, round robin over two stations, less the ~1.4 % a real deck's
+        // frames lose.
+        assert!(
+            (s["sweeps_per_s"].as_f64().unwrap() - 59.2).abs() < 1.5,
+            "{s}"
+        );
+        assert!(s["solved_fraction"].as_f64().unwrap() > 0.97, "{s}");
+        assert!(s["median_rms_rad"].as_f64().unwrap() < 2e-4, "{s}");
+    }
+    let totals = &summary[2]["summary"];
+    assert_eq!(
+        totals["status"]["ok"].as_u64().unwrap() as usize,
+        lines.len()
+    );
+    // The simulated deck sends channel-less first frames and frames without offset.
+    let counters = &totals["counters"];
+    assert!(
+        counters["lh2_frames_channel_from_workspace"]
+            .as_u64()
+            .unwrap()
+            > 700
+    );
+    assert!(counters["lh2_offsets_derived"].as_u64().unwrap() > 700);
     let mut last_t = 0.0;
     for line in &lines {
         assert_eq!(line["status"], "ok");
@@ -89,8 +130,7 @@ fn track_prints_one_json_line_per_solved_sample_and_exits_at_the_end_of_the_file
         "--json",
         "--smooth",
     ]));
-    let first: serde_json::Value = serde_json::from_str(smoothed.lines().nth(10).unwrap()).unwrap();
-    assert!(first["raw"]["tip"].is_array());
+    assert!(samples(&smoothed)[10]["raw"]["tip"].is_array());
     // Crossing beams for comparison: the same tips within a few millimetres.
     let crossing = ok(&pinpoint(&[
         "track",

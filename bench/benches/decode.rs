@@ -57,7 +57,7 @@ fn decode(c: &mut Criterion) {
         .collect();
     let mut group = c.benchmark_group("angles");
     group.throughput(Throughput::Elements(frames));
-    let template = LighthouseDecoder::new(0b1111, &[1, 2]);
+    let template = LighthouseDecoder::new(0b1111, Some(Generation::Lh2), &[1, 2]);
     group.bench_function("frames_to_corrected_angles", |b| {
         b.iter_batched(
             || template.clone(),

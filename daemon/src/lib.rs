@@ -17,3 +17,4 @@ pub mod library;
 pub mod pen_input;
 pub mod point_pairs;
 pub mod selector;
+pub mod tracking_report;

@@ -37,7 +37,8 @@ pub struct PenInputArgs {
     /// Baud rate (8N1).
     #[arg(long, default_value_t = DECK_BAUD)]
     pub baud: u32,
-    /// Pen profile: `lighthouse-deck` or a TOML profile file.
+    /// Pen profile: `lighthouse-deck` (the deck as a pen, tip 100 mm below it),
+    /// `crazyflie` (the deck on a Crazyflie: the deck's centre is tracked) or a TOML file.
     #[arg(long, default_value = "lighthouse-deck")]
     pub pen: String,
     /// Base stations: a cfclient system configuration YAML, or `demo` (the demo cell's two
@@ -51,7 +52,7 @@ impl PenInputArgs {
     pub fn profile(&self) -> Result<PenProfile> {
         PenProfile::builtin_or_file(&self.pen).with_context(|| {
             format!(
-                "--pen {}: not a built-in profile (lighthouse-deck) nor a readable profile file",
+                "--pen {}: not a built-in profile (lighthouse-deck, crazyflie) nor a readable profile file",
                 self.pen
             )
         })
@@ -146,7 +147,15 @@ impl PenStream {
                 }
                 Ok(SourceEvent::Connected) => flow = on_event(PenEvent::Connected),
                 Ok(SourceEvent::Disconnected) => flow = on_event(PenEvent::Disconnected),
-                Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => break,
+                Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => {
+                    // The file's last workspace has no successor to end it.
+                    tracker.finish(drivers::clock::monotonic_ns(), |sample| {
+                        if flow.is_continue() {
+                            flow = on_event(PenEvent::Sample(sample));
+                        }
+                    });
+                    break;
+                }
                 Err(RecvTimeoutError::Timeout) => {}
             }
             if should_stop() {

@@ -5,7 +5,8 @@
 use crate::calibration::Generation;
 use crate::clock::TimestampUnwrapper;
 use crate::lh1::{Lh1Counters, Lh1Decoder, Lh1Sweep};
-use crate::lh2::{StationSweep, SweepAssembler, SweepCounters, CHANNELS};
+use crate::lh2::{StationSweep, CHANNELS};
+use crate::lh2_assembler::{AssemblerOutput, SweepAssembler, SweepCounters};
 use crate::ootx::{BaseStationInfo, OotxDecoder, OotxError};
 use crate::uart::{PulseFrame, UartCounters, UartDecoder};
 
@@ -49,17 +50,24 @@ pub struct LighthouseDecoder {
     unwrapper: TimestampUnwrapper,
     lh2: SweepAssembler,
     lh1: Lh1Decoder,
-    ootx: [OotxDecoder; CHANNELS],
-    ootx_frames: u64,
-    ootx_errors: u64,
+    ootx: OotxBank,
+    /// The stations' generation: given, or (`None`) told by the first frame with an LH2
+    /// channel.
+    generation: Option<Generation>,
+    /// Whether `generation` was given (the stream never changes it then).
+    generation_fixed: bool,
 }
 
 impl LighthouseDecoder {
-    /// A decoder for a pen whose sensors are the bits of `expected_sensors`; builds the
-    /// LFSR tables of `lh2_channels` now, and never allocates afterwards (frames of other
-    /// channels are used without beam-word checks). With no channels it builds tables on
-    /// first use, as a bring-up tool may.
-    pub fn new(expected_sensors: u32, lh2_channels: &[u8]) -> Self {
+    /// A decoder for a pen whose sensors are the bits of `expected_sensors`, for stations
+    /// of `generation` (`None`: LH2 from the first frame with a channel on, LH1 until
+    /// then); builds the LFSR tables of `lh2_channels` now, and never allocates afterwards
+    /// (frames of other channels are used without beam-word checks). With no channels it
+    /// builds tables on first use, as a bring-up tool may.
+    ///
+    /// A frame without a channel is, in an LH2 system, an LH2 frame whose polynomial the
+    /// FPGA did not identify (see [`crate::lh2_assembler`]), and an LH1 pulse otherwise.
+    pub fn new(expected_sensors: u32, generation: Option<Generation>, lh2_channels: &[u8]) -> Self {
         let mut lh2 = SweepAssembler::new(expected_sensors);
         for &channel in lh2_channels {
             lh2.prepare_channel(channel);
@@ -69,16 +77,27 @@ impl LighthouseDecoder {
             unwrapper: TimestampUnwrapper::new(),
             lh2,
             lh1: Lh1Decoder::new(),
-            ootx: core::array::from_fn(|_| OotxDecoder::new()),
-            ootx_frames: 0,
-            ootx_errors: 0,
+            ootx: OotxBank::default(),
+            generation,
+            generation_fixed: generation.is_some(),
         }
     }
 
     /// Forgets the timestamp history after a gap in the stream longer than half a
-    /// timestamp wrap (0.35 s), where the 24-bit deck clock can no longer be unwrapped.
-    pub fn reset_time(&mut self) {
+    /// timestamp wrap (0.35 s), where the 24-bit deck clock can no longer be unwrapped;
+    /// first ends the open LH2 workspace, calling `on_event` for what it completes.
+    pub fn reset_time(&mut self, mut on_event: impl FnMut(DecodedEvent)) {
+        let mut turns = TurnSink::default();
+        self.lh2.restart(&mut |turn| turns.push(turn));
+        self.ootx.report_turns(&turns, &mut on_event);
         self.unwrapper = TimestampUnwrapper::new();
+    }
+
+    /// Ends the stream: calls `on_event` for what the open LH2 workspace completes.
+    pub fn finish(&mut self, mut on_event: impl FnMut(DecodedEvent)) {
+        let mut turns = TurnSink::default();
+        self.lh2.flush(&mut |turn| turns.push(turn));
+        self.ootx.report_turns(&turns, &mut on_event);
     }
 
     /// Counters so far.
@@ -87,8 +106,8 @@ impl LighthouseDecoder {
             uart: self.uart.counters(),
             lh2: self.lh2.counters(),
             lh1: self.lh1.counters(),
-            ootx_frames: self.ootx_frames,
-            ootx_errors: self.ootx_errors,
+            ootx_frames: self.ootx.frames,
+            ootx_errors: self.ootx.errors,
         }
     }
 
@@ -100,55 +119,90 @@ impl LighthouseDecoder {
             lh2,
             lh1,
             ootx,
-            ootx_frames,
-            ootx_errors,
+            generation,
+            generation_fixed,
         } = self;
-        let mut ootx_bit = |station: u8, bit: bool, on_event: &mut dyn FnMut(DecodedEvent)| {
-            let Some(decoder) = ootx.get_mut(station as usize) else {
-                return;
-            };
-            let Some(result) = decoder.push_bit(bit) else {
-                return;
-            };
-            let result = result.and_then(|payload| {
-                BaseStationInfo::parse(payload.as_slice())
-                    .ok_or(OotxError::Length(payload.as_slice().len() as u16))
-            });
-            match result {
-                Ok(_) => *ootx_frames += 1,
-                Err(_) => *ootx_errors += 1,
-            }
-            on_event(DecodedEvent::Ootx { station, result });
-        };
         for frame in uart.feed(bytes) {
             let t_ticks = unwrapper.unwrap(frame.timestamp);
             on_event(DecodedEvent::Frame(frame, t_ticks));
-            match frame.channel() {
-                Some(_) => {
-                    if let Some(turn) = lh2.push(&frame, t_ticks) {
-                        on_event(DecodedEvent::Lh2(turn));
-                        ootx_bit(turn.channel - 1, turn.slow_bit == 1, &mut on_event);
-                    }
+            let has_channel = frame.channel().is_some();
+            if has_channel && !*generation_fixed {
+                *generation = Some(Generation::Lh2);
+            }
+            if has_channel || *generation == Some(Generation::Lh2) {
+                let mut turns = TurnSink::default();
+                lh2.push(&frame, t_ticks, &mut |turn| turns.push(turn));
+                ootx.report_turns(&turns, &mut on_event);
+            } else {
+                let out = lh1.push(&frame, t_ticks);
+                if let Some(sweep) = out.sweep {
+                    on_event(DecodedEvent::Lh1(sweep));
                 }
-                None => {
-                    let out = lh1.push(&frame, t_ticks);
-                    if let Some(sweep) = out.sweep {
-                        on_event(DecodedEvent::Lh1(sweep));
-                    }
-                    if let Some((station, bit)) = out.ootx_bit {
-                        ootx_bit(station, bit, &mut on_event);
-                    }
+                if let Some((station, bit)) = out.ootx_bit {
+                    ootx.push_bit(station, bit, &mut on_event);
                 }
             }
         }
     }
 }
 
-/// The generation a frame belongs to.
-pub fn frame_generation(frame: &PulseFrame) -> Generation {
-    if frame.has_valid_poly() {
-        Generation::Lh2
-    } else {
-        Generation::Lh1
+/// The OOTX decoders of every station and their counters.
+#[derive(Debug, Clone, Default)]
+struct OotxBank {
+    decoders: [OotxDecoder; CHANNELS],
+    frames: u64,
+    errors: u64,
+}
+
+impl OotxBank {
+    /// Pushes one slow bit of `station`; reports the frame when one ends.
+    fn push_bit(&mut self, station: u8, bit: bool, on_event: &mut impl FnMut(DecodedEvent)) {
+        let Some(decoder) = self.decoders.get_mut(station as usize) else {
+            return;
+        };
+        let Some(result) = decoder.push_bit(bit) else {
+            return;
+        };
+        let result = result.and_then(|payload| {
+            BaseStationInfo::parse(payload.as_slice())
+                .ok_or(OotxError::Length(payload.as_slice().len() as u16))
+        });
+        match result {
+            Ok(_) => self.frames += 1,
+            Err(_) => self.errors += 1,
+        }
+        on_event(DecodedEvent::Ootx { station, result });
+    }
+
+    /// Reports LH2 turns and pushes the revolutions' slow bits (reporting the OOTX frames
+    /// they end), in the assembler's order.
+    fn report_turns(&mut self, turns: &TurnSink, on_event: &mut impl FnMut(DecodedEvent)) {
+        for output in turns.iter() {
+            match *output {
+                AssemblerOutput::Turn(turn) => on_event(DecodedEvent::Lh2(turn)),
+                AssemblerOutput::SlowBit { station, bit } => self.push_bit(station, bit, on_event),
+            }
+        }
+    }
+}
+
+/// What one frame completes (a workspace holds at most a few blocks: a turn and a slow
+/// bit each), kept on the stack so that it is reported after the assembler's borrow ends.
+#[derive(Debug, Default)]
+struct TurnSink {
+    outputs: [Option<AssemblerOutput>; 32],
+    len: usize,
+}
+
+impl TurnSink {
+    fn push(&mut self, output: AssemblerOutput) {
+        if let Some(slot) = self.outputs.get_mut(self.len) {
+            *slot = Some(output);
+            self.len += 1;
+        }
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &AssemblerOutput> {
+        self.outputs[..self.len].iter().flatten()
     }
 }

@@ -1,7 +1,8 @@
 //! Lighthouse pen hardware, from bytes on a serial port to a solved pen pose.
 //!
 //! A pen sample flows through one module per stage:
-//! [`uart`] (12-byte deck frames) → [`lh2`] (frames → per-station sweeps of plane angles) →
+//! [`uart`] (12-byte deck frames) → [`lh2_assembler`] (frames → blocks → per-station rotor
+//! turns) → [`lh2`] (offsets → plane angles) →
 //! [`clock`] (24 MHz light time → host time) → [`solver`] (angles → `tracker_from_pen`, tip).
 //! [`sim`] produces the same byte stream from a known trajectory; [`serial`] holds the thin
 //! I/O edges (serial port reader, pseudo-terminals). Nothing here knows about grasps or IPC.
@@ -13,9 +14,11 @@ pub mod calibration;
 pub mod clock;
 pub mod decoder;
 pub mod geometry;
+pub mod health;
 pub mod lfsr;
 pub mod lh1;
 pub mod lh2;
+pub mod lh2_assembler;
 pub mod ootx;
 pub mod pen;
 pub mod pivot;

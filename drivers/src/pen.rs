@@ -91,9 +91,27 @@ impl PenProfile {
         }
     }
 
+    /// The built-in `crazyflie` profile: the deck's sensors with the tracked point at the
+    /// deck's centre, as on a Crazyflie (whose position its firmware reports; the real
+    /// recordings of the positioning dataset are of one).
+    pub fn crazyflie() -> Self {
+        Self {
+            name: "crazyflie".to_string(),
+            tip_in_pen: Point3::origin(),
+            ..Self::lighthouse_deck()
+        }
+    }
+
+    /// Names of the built-in profiles.
+    pub const BUILTIN_NAMES: [&'static str; 2] = ["lighthouse-deck", "crazyflie"];
+
     /// Looks up a built-in profile by name.
     pub fn builtin(name: &str) -> Option<Self> {
-        (name == "lighthouse-deck").then(Self::lighthouse_deck)
+        match name {
+            "lighthouse-deck" => Some(Self::lighthouse_deck()),
+            "crazyflie" => Some(Self::crazyflie()),
+            _ => None,
+        }
     }
 
     /// Reads a profile from a TOML file.

@@ -73,6 +73,23 @@ impl Refined {
             .sqrt()
     }
 
+    /// Standard deviation of a point rigidly attached to the pen, `lever_in_tracker` from
+    /// its origin (m, tracker axes): `sqrt(trace(J·Σ·Jᵀ))` with `J = [I, −[lever]×]`,
+    /// since a rotation δθ moves the point by `δθ × lever` (m).
+    pub fn point_sigma_m(&self, lever_in_tracker: &Vector3<f64>) -> f64 {
+        let mut jacobian = nalgebra::Matrix3x6::<f64>::zeros();
+        jacobian
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&nalgebra::Matrix3::identity());
+        jacobian
+            .fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(-lever_in_tracker.cross_matrix()));
+        (jacobian * self.covariance * jacobian.transpose())
+            .trace()
+            .max(0.0)
+            .sqrt()
+    }
+
     /// Standard deviation of the orientation: `sqrt(trace)` of the rotation block (rad).
     pub fn orientation_sigma_rad(&self) -> f64 {
         self.covariance
@@ -266,6 +283,34 @@ pub fn refine(
 mod tests {
     use super::*;
     use crate::geometry::look_at_x_forward;
+
+    #[test]
+    fn a_point_on_a_lever_inherits_the_rotation_uncertainty() {
+        // 1 mm of position per axis, 0.1 rad of rotation about z only.
+        let mut covariance = Matrix6::zeros();
+        for i in 0..3 {
+            covariance[(i, i)] = 1e-6;
+        }
+        covariance[(5, 5)] = 0.01;
+        let refined = Refined {
+            tracker_from_pen: Pose::identity(),
+            rms_rad: 0.0,
+            iterations: 0,
+            converged: true,
+            outliers: 0,
+            covariance,
+        };
+        let origin = refined.point_sigma_m(&Vector3::zeros());
+        assert!((origin - refined.position_sigma_m()).abs() < 1e-15);
+        // A lever along z does not move under rotation about z.
+        assert!((refined.point_sigma_m(&Vector3::new(0.0, 0.0, 0.1)) - origin).abs() < 1e-15);
+        // Along x, 0.1 m × 0.1 rad = 10 mm more along y.
+        let along_x = refined.point_sigma_m(&Vector3::new(0.1, 0.0, 0.0));
+        assert!(
+            (along_x - (3e-6f64 + 1e-4).sqrt()).abs() < 1e-12,
+            "{along_x}"
+        );
+    }
 
     fn measurements(truth: &Pose, sensors: &[Vector3<f64>]) -> Vec<AngleMeasurement> {
         let stations = [

@@ -5,9 +5,13 @@
 //! drops occluded sensors, and encodes the frames as the deck FPGA does, with an all-0xFF
 //! frame every 0.5 s and the stations' calibration broadcast bit by bit on OOTX.
 //!
-//! - LH2: one call emits one rotor turn of the next station (round robin) as a burst, so
-//!   the pen sample rate is the call rate; the decoder does not rely on the spacing of a
-//!   turn's hits. Offsets become LFSR beam words; the slow bit selects the polynomial.
+//! - LH2: one call emits one rotor turn of the next station (round robin), so the pen
+//!   sample rate is the call rate. The turn's two blocks (one per light plane) are timed as
+//!   the light hits them: each frame's timestamp is the turn's rotor start plus four times
+//!   its offset, the turn ending at the call's time. By default the frames look like a real
+//!   deck's ([`DeckEffects`]): channel-less first frames, frames without offset, rare
+//!   timestamp disorder. Offsets become LFSR beam words; the slow bit selects the
+//!   polynomial.
 //! - LH1: one call emits one 8.33 ms cycle (flashes of both stations, then the sweeping
 //!   rotor's hits), timed on the device clock from a cycle counter.
 //!
@@ -27,8 +31,17 @@ use nalgebra::{Point3, UnitQuaternion, Vector3};
 /// Interval between all-0xFF frames (ns); the deck sends two per second.
 const SYNC_INTERVAL_NS: u64 = 500_000_000;
 
-/// Spacing of the frames of one burst (24 MHz ticks, 0.5 µs).
-const FRAME_SPACING_TICKS: u64 = 12;
+/// 24 MHz timestamp ticks per 6 MHz offset tick.
+const TICKS_PER_OFFSET_TICK: u64 = 4;
+
+/// Neighbouring frames of a block are swapped by [`DeckEffects::disorder`] only when their
+/// timestamps are at most this far apart (24 MHz ticks; the real recordings step back by at
+/// most 188).
+const MAX_DISORDER_TICKS: u64 = 200;
+
+/// nPoly of an LH2 frame whose polynomial the FPGA did not identify (bit 5 only, as real
+/// decks send it).
+const NO_CHANNEL_NPOLY: u8 = 0x20;
 
 /// Pulse width written into simulated LH2 frames and LH1 sweep hits (24 MHz ticks).
 const PULSE_WIDTH: u16 = 0x120;
@@ -45,6 +58,62 @@ pub struct Faults {
     pub flip_byte: f64,
 }
 
+/// What a real deck's FPGA does to the frames of one LH2 block (one light plane's pass over
+/// the pen), beyond the ideal. [`DeckEffects::real`] holds the rates measured on the five
+/// recordings of the positioning dataset (`../shared/data/lighthouse`, 58 320 frames),
+/// per recording `00…04`:
+///
+/// | effect | measured | default |
+/// | --- | --- | --- |
+/// | first frame of a block without channel | 1.00 on all five | 1.00 |
+/// | later frame without channel | 0.06 / 0.26 / 0.07 / 0.26 / 0.30 | 0.19 |
+/// | later frame with channel that carries its offset (the first frame with a channel always does) | 0.03 / 0.03 / 0.18 / 0.03 / 0.03 | 0.06 |
+/// | frames whose timestamp steps back (3–188 ticks) | 0.034 / 0.025 / 0.036 / 0.123 / 0.025 % | ≈ 0.05 % |
+///
+/// Overall 29–46 % of the real frames have no channel (38.8 % of all 58 320) and 31–46 % a
+/// channel but no offset (36.2 %); the default deck gives 39.3 % and 33.8 %. A frame with a
+/// channel but without offset still carries its beam word.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeckEffects {
+    /// Probability that the first frame of a block has no channel.
+    pub first_without_channel: f64,
+    /// Probability that a later frame of a block has no channel.
+    pub later_without_channel: f64,
+    /// Probability that a later frame with a channel carries its offset.
+    pub later_with_offset: f64,
+    /// Probability that a frame is sent after its successor in the block (when their
+    /// timestamps are at most 200 ticks apart).
+    pub disorder: f64,
+}
+
+impl DeckEffects {
+    /// The rates of real decks (the table above).
+    pub fn real() -> Self {
+        Self {
+            first_without_channel: 1.0,
+            later_without_channel: 0.19,
+            later_with_offset: 0.06,
+            disorder: 0.001,
+        }
+    }
+
+    /// An ideal deck: every frame with channel and offset, in timestamp order.
+    pub fn ideal() -> Self {
+        Self {
+            first_without_channel: 0.0,
+            later_without_channel: 0.0,
+            later_with_offset: 1.0,
+            disorder: 0.0,
+        }
+    }
+}
+
+impl Default for DeckEffects {
+    fn default() -> Self {
+        Self::real()
+    }
+}
+
 /// Settings of the simulated pen.
 #[derive(Debug, Clone)]
 pub struct SimConfig {
@@ -58,12 +127,14 @@ pub struct SimConfig {
     pub occlusion: f64,
     /// Byte faults.
     pub faults: Faults,
+    /// What the deck's FPGA does to LH2 frames (real rates by default).
+    pub deck: DeckEffects,
     /// Seed of the noise generator.
     pub seed: u64,
 }
 
 impl SimConfig {
-    /// A clean configuration: no noise, occlusion or faults.
+    /// A clean configuration: no noise, occlusion or faults, a real deck's frames.
     pub fn clean(stations: StationSet, profile: PenProfile) -> Self {
         Self {
             stations,
@@ -71,6 +142,7 @@ impl SimConfig {
             angle_noise_rad: 0.0,
             occlusion: 0.0,
             faults: Faults::default(),
+            deck: DeckEffects::real(),
             seed: 1,
         }
     }
@@ -269,26 +341,94 @@ impl PenSimulator {
                 }
             }
         }
-        let mut ticks = t_ns * 3 / 125;
+        // The turn ends at the call's time: its rotor started four ticks per offset tick
+        // before its latest hit (plus the one tick of timestamp jitter added below).
+        let latest_offset = offsets
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .max()
+            .unwrap_or(0);
+        let end_ticks = t_ns * 3 / 125;
+        let start_ticks =
+            end_ticks.saturating_sub(TICKS_PER_OFFSET_TICK * u64::from(latest_offset) + 1);
         let mut frames = 0;
-        let table = self.stations[index].tables[slow_bit as usize].as_ref();
         for plane in 0..2 {
-            for (sensor, slot) in offsets.iter().enumerate() {
-                let Some(offset) = slot[plane] else { continue };
-                let frame = PulseFrame {
+            let mut block = [None; MAX_SENSORS];
+            for (slot, sensor_offsets) in block.iter_mut().zip(&offsets) {
+                let Some(offset) = sensor_offsets[plane] else {
+                    continue;
+                };
+                // The FPGA's timestamp and offset clocks are not the same edge: ±1 tick.
+                let jitter = self.rng.next_u64() % 3;
+                let t = start_ticks + TICKS_PER_OFFSET_TICK * u64::from(offset) + jitter;
+                *slot = Some((t, offset));
+            }
+            frames += self.emit_block(channel, slow_bit, index, &mut block);
+        }
+        self.flush(out, frames)
+    }
+
+    /// Encodes one block, `(timestamp, offset)` per sensor, into the scratch bytes in
+    /// timestamp order, with the deck effects; returns the frames encoded.
+    fn emit_block(
+        &mut self,
+        channel: u8,
+        slow_bit: u8,
+        index: usize,
+        block: &mut [Option<(u64, u32)>; MAX_SENSORS],
+    ) -> usize {
+        let mut order: [usize; MAX_SENSORS] = core::array::from_fn(|i| i);
+        order.sort_unstable_by_key(|&i| block[i].map_or(u64::MAX, |(t, _)| t));
+        let count = block.iter().flatten().count();
+        let deck = self.config.deck;
+        for i in 0..count.saturating_sub(1) {
+            let (Some((t0, _)), Some((t1, _))) = (block[order[i]], block[order[i + 1]]) else {
+                continue;
+            };
+            if t1 - t0 <= MAX_DISORDER_TICKS && self.rng.uniform() < deck.disorder {
+                order.swap(i, i + 1);
+            }
+        }
+        let mut offset_sent = false;
+        for (position, &sensor) in order.iter().take(count).enumerate() {
+            let Some((t, offset)) = block[sensor] else {
+                continue;
+            };
+            let without_channel = if position == 0 {
+                deck.first_without_channel
+            } else {
+                deck.later_without_channel
+            };
+            let has_channel = self.rng.uniform() >= without_channel;
+            let sends_offset =
+                has_channel && (!offset_sent || self.rng.uniform() < deck.later_with_offset);
+            let frame = if has_channel {
+                let table = self.stations[index].tables[slow_bit as usize].as_ref();
+                PulseFrame {
                     sensor: sensor as u8,
                     n_poly: 2 * (channel - 1) + slow_bit,
                     width: PULSE_WIDTH,
-                    offset,
+                    offset: if sends_offset { offset } else { 0 },
                     beam_word: table.and_then(|t| t.state_after(offset)).unwrap_or(0),
-                    timestamp: (ticks & 0xFF_FFFF) as u32,
-                };
-                self.scratch.extend_from_slice(&frame.encode());
-                ticks += FRAME_SPACING_TICKS;
-                frames += 1;
-            }
+                    timestamp: (t & 0xFF_FFFF) as u32,
+                }
+            } else {
+                PulseFrame {
+                    sensor: sensor as u8,
+                    n_poly: NO_CHANNEL_NPOLY,
+                    width: PULSE_WIDTH,
+                    offset: 0,
+                    beam_word: 0,
+                    timestamp: (t & 0xFF_FFFF) as u32,
+                }
+            };
+            offset_sent |= sends_offset;
+            self.scratch.extend_from_slice(&frame.encode());
         }
-        self.flush(out, frames)
+        *block = [None; MAX_SENSORS];
+        count
     }
 
     /// Appends one LH1 cycle (8.33 ms of device time; the call rate should be 120 Hz).

@@ -117,6 +117,9 @@ pub struct PenSolution {
     pub position_sigma_m: f64,
     /// Standard deviation of the orientation from the fit's covariance (rad).
     pub orientation_sigma_rad: f64,
+    /// Standard deviation of the tip's position from the fit's covariance (m): the
+    /// position's and the orientation's through the tip's lever arm.
+    pub tip_sigma_m: f64,
     /// Levenberg–Marquardt iterations (0 for crossing beams).
     pub iterations: u32,
     /// Whether the solve started from the previous pose.
@@ -139,6 +142,7 @@ impl PenSolution {
             sweeps_used: 0,
             position_sigma_m: 0.0,
             orientation_sigma_rad: 0.0,
+            tip_sigma_m: 0.0,
             iterations: 0,
             warm_start: false,
             outliers: 0,
@@ -161,8 +165,11 @@ pub struct SolverConfig {
     pub max_warm_age_ticks: u64,
     /// Largest position standard deviation of a valid pose (m).
     pub max_position_sigma_m: f64,
-    /// Largest orientation standard deviation of a valid pose (rad).
+    /// Largest orientation standard deviation of a valid pose (rad); by default no limit:
+    /// the orientation counts through the tip (`max_tip_sigma_m`).
     pub max_orientation_sigma_rad: f64,
+    /// Largest standard deviation of the tip of a valid pose (m).
+    pub max_tip_sigma_m: f64,
     /// A cold solve whose runner-up (a different pose, over 1 cm or 5° away) has a residual
     /// less than this many times the best one's is ambiguous and flagged degenerate.
     pub min_ambiguity_ratio: f64,
@@ -171,7 +178,11 @@ pub struct SolverConfig {
 impl Default for SolverConfig {
     fn default() -> Self {
         // One LH2 rotor turn (~20 ms); 10 mrad (~2 cm at 2 m); warm start within 0.1 s;
-        // a pose known worse than 5 cm or 30° is not a pose.
+        // a pen whose origin or tip is known worse than 5 cm is not a pen. The tip limit
+        // holds the orientation to the former 30° (0.5 rad × 0.1 m) for the deck pen, and
+        // leaves a profile tracked at its sensors' centre (a Crazyflie) free of it: far
+        // from the stations (3–4.6 m in the positioning dataset) a 30 × 15 mm deck's
+        // orientation is uncertain by more than 30° while its position is known to 6 mm.
         Self {
             max_partner_age_ticks: 480_000,
             max_rms_rad: 0.01,
@@ -179,7 +190,8 @@ impl Default for SolverConfig {
             refine: RefineConfig::default(),
             max_warm_age_ticks: 2_400_000,
             max_position_sigma_m: 0.05,
-            max_orientation_sigma_rad: 0.5,
+            max_orientation_sigma_rad: f64::INFINITY,
+            max_tip_sigma_m: 0.05,
             min_ambiguity_ratio: 2.0,
         }
     }
@@ -395,12 +407,15 @@ impl PenSolver {
         if let Some(r) = refined {
             solution.position_sigma_m = r.position_sigma_m();
             solution.orientation_sigma_rad = r.orientation_sigma_rad();
+            solution.tip_sigma_m =
+                r.point_sigma_m(&(pose.rotation * self.profile.tip_in_pen.coords));
             solution.iterations = r.iterations;
             solution.outliers = r.outliers;
         }
         // Written so that NaN fails each test.
         let fits = solution.rms_residual_rad <= self.config.max_rms_rad;
         let determined = solution.position_sigma_m <= self.config.max_position_sigma_m
+            && solution.tip_sigma_m <= self.config.max_tip_sigma_m
             && solution.orientation_sigma_rad <= self.config.max_orientation_sigma_rad;
         solution.status = if !fits {
             SolveStatus::Diverged

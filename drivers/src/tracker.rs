@@ -53,6 +53,12 @@ pub struct StationReport {
 #[derive(Debug, Clone)]
 pub struct PenTracker {
     decoder: LighthouseDecoder,
+    state: TrackerState,
+}
+
+/// Everything of a tracker but its decoder: what turns decoded events into samples.
+#[derive(Debug, Clone)]
+struct TrackerState {
     clock: HostClockMap,
     solver: PenSolver,
     file_calibration: [Option<StationCalibration>; CHANNELS],
@@ -83,8 +89,9 @@ impl PenTracker {
                 *slot = s.calibration;
             }
         }
-        Self {
-            decoder: LighthouseDecoder::new(profile.sensor_mask(), &channels),
+        let decoder =
+            LighthouseDecoder::new(profile.sensor_mask(), Some(stations.generation), &channels);
+        let state = TrackerState {
             clock: HostClockMap::new(CLOCK_DRIFT),
             solver: PenSolver::new(profile, stations, config),
             file_calibration,
@@ -92,25 +99,22 @@ impl PenTracker {
             reported: 0,
             lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
             last_receive_ns: None,
-        }
+        };
+        Self { decoder, state }
     }
 
     /// The calibration used to correct station `id`: the file's, else the broadcast one.
     pub fn calibration(&self, id: u8) -> Option<StationCalibration> {
-        let i = id as usize;
-        self.file_calibration
-            .get(i)
-            .copied()
-            .flatten()
-            .or(self.broadcast.get(i).copied().flatten())
+        self.state.calibration(id)
     }
 
     /// Stations whose OOTX calibration has been received.
     pub fn station_reports(&self) -> impl Iterator<Item = StationReport> + '_ {
-        self.broadcast.iter().enumerate().filter_map(|(i, b)| {
+        let state = &self.state;
+        state.broadcast.iter().enumerate().filter_map(|(i, b)| {
             let broadcast = (*b)?;
             let differs_from_file =
-                self.file_calibration[i].is_some_and(|f| calibrations_differ(&f, &broadcast));
+                state.file_calibration[i].is_some_and(|f| calibrations_differ(&f, &broadcast));
             Some(StationReport {
                 station: i as u8,
                 broadcast,
@@ -122,6 +126,45 @@ impl PenTracker {
     /// Counters of every decoding stage.
     pub fn counters(&self) -> DecoderCounters {
         self.decoder.counters()
+    }
+
+    /// Feeds bytes received at host time `t_receive_ns`; calls `on_sample` for every station
+    /// observation that completes, in order.
+    pub fn feed(
+        &mut self,
+        bytes: &[u8],
+        t_receive_ns: u64,
+        mut on_sample: impl FnMut(&TrackedSample),
+    ) {
+        let Self { decoder, state, .. } = self;
+        if state
+            .last_receive_ns
+            .is_some_and(|last| t_receive_ns.saturating_sub(last) > STREAM_GAP_NS)
+        {
+            decoder.reset_time(|event| state.handle(event, t_receive_ns, &mut on_sample));
+            state.clock = HostClockMap::new(CLOCK_DRIFT);
+        }
+        state.last_receive_ns = Some(t_receive_ns);
+        decoder.feed(bytes, |event| {
+            state.handle(event, t_receive_ns, &mut on_sample)
+        });
+    }
+
+    /// Ends the stream (a file's end): solves what the decoder still holds.
+    pub fn finish(&mut self, t_receive_ns: u64, mut on_sample: impl FnMut(&TrackedSample)) {
+        let Self { decoder, state, .. } = self;
+        decoder.finish(|event| state.handle(event, t_receive_ns, &mut on_sample));
+    }
+}
+
+impl TrackerState {
+    fn calibration(&self, id: u8) -> Option<StationCalibration> {
+        let i = id as usize;
+        self.file_calibration
+            .get(i)
+            .copied()
+            .flatten()
+            .or(self.broadcast.get(i).copied().flatten())
     }
 
     fn lh2_observation(&self, turn: &StationSweep) -> Observation {
@@ -175,56 +218,43 @@ impl PenTracker {
         })
     }
 
-    /// Feeds bytes received at host time `t_receive_ns`; calls `on_sample` for every station
-    /// observation that completes, in order.
-    pub fn feed(
+    /// Turns one decoded event into a solved sample, if it completes an observation.
+    fn handle(
         &mut self,
-        bytes: &[u8],
+        event: DecodedEvent,
         t_receive_ns: u64,
-        mut on_sample: impl FnMut(&TrackedSample),
+        on_sample: &mut impl FnMut(&TrackedSample),
     ) {
-        if self
-            .last_receive_ns
-            .is_some_and(|last| t_receive_ns.saturating_sub(last) > STREAM_GAP_NS)
-        {
-            self.decoder.reset_time();
-            self.clock = HostClockMap::new(CLOCK_DRIFT);
-        }
-        self.last_receive_ns = Some(t_receive_ns);
-        let mut decoder = core::mem::replace(&mut self.decoder, LighthouseDecoder::new(0, &[]));
-        decoder.feed(bytes, |event| {
-            let observation = match event {
-                DecodedEvent::Frame(_, t_ticks) => {
-                    self.clock.observe(ticks_to_ns(t_ticks), t_receive_ns);
-                    None
-                }
-                DecodedEvent::Lh2(turn) => Some(self.lh2_observation(&turn)),
-                DecodedEvent::Lh1(sweep) => self.lh1_observation(&sweep),
-                DecodedEvent::Ootx {
-                    station,
-                    result: Ok(info),
-                } => {
-                    self.on_broadcast(station, info.calibration);
-                    None
-                }
-                DecodedEvent::Ootx { .. } => None,
-            };
-            if let Some(observation) = observation {
-                let solution = self.solver.solve(&observation);
-                let t_sample_ns = self
-                    .clock
-                    .to_host(ticks_to_ns(solution.t_ticks))
-                    .unwrap_or(t_receive_ns);
-                on_sample(&TrackedSample {
-                    solution,
-                    corrected: self.calibration(observation.station).is_some(),
-                    observation,
-                    t_sample_ns,
-                    t_receive_ns,
-                });
+        let observation = match event {
+            DecodedEvent::Frame(_, t_ticks) => {
+                self.clock.observe(ticks_to_ns(t_ticks), t_receive_ns);
+                None
             }
-        });
-        self.decoder = decoder;
+            DecodedEvent::Lh2(turn) => Some(self.lh2_observation(&turn)),
+            DecodedEvent::Lh1(sweep) => self.lh1_observation(&sweep),
+            DecodedEvent::Ootx {
+                station,
+                result: Ok(info),
+            } => {
+                self.on_broadcast(station, info.calibration);
+                None
+            }
+            DecodedEvent::Ootx { .. } => None,
+        };
+        if let Some(observation) = observation {
+            let solution = self.solver.solve(&observation);
+            let t_sample_ns = self
+                .clock
+                .to_host(ticks_to_ns(solution.t_ticks))
+                .unwrap_or(t_receive_ns);
+            on_sample(&TrackedSample {
+                solution,
+                corrected: self.calibration(observation.station).is_some(),
+                observation,
+                t_sample_ns,
+                t_receive_ns,
+            });
+        }
     }
 
     fn on_broadcast(&mut self, station: u8, calibration: StationCalibration) {

@@ -364,5 +364,48 @@ mod tests {
             let c = decoder.counters();
             prop_assert!(c.bytes_dropped <= bytes.len() as u64);
         }
+
+        /// Synchronised streams whose blocks sometimes carry bad padding: exactly the blocks
+        /// before the first bad one after each sync frame come out. (First bytes stop below
+        /// 0xFF: while searching, a 0xFF right after a sync frame counts as part of its run.)
+        #[test]
+        fn bad_padding_is_never_passed_once_synced(
+            blocks in proptest::collection::vec(
+                (0u8..0xFF, any::<u16>(), 0u32..=FIELD17_MASK, 0u32..=FIELD17_MASK, 0u32..0x100_0000, 0u8..8, 0u8..20),
+                1..80,
+            )
+        ) {
+            let mut bytes = SYNC_FRAME.to_vec();
+            let mut expected = Vec::new();
+            let mut synced = true;
+            for &(b0, width, offset, beam_word, timestamp, padding_bit, kind) in &blocks {
+                let frame = PulseFrame { sensor: b0 & 3, n_poly: b0 >> 2, width, offset, beam_word, timestamp };
+                let mut encoded = frame.encode();
+                match kind {
+                    // A bad padding bit in the offset's or the beam word's top byte.
+                    0 | 1 => encoded[if kind == 0 { 5 } else { 8 }] |= 2 << (padding_bit % 7),
+                    2 => {
+                        bytes.extend_from_slice(&SYNC_FRAME);
+                        synced = true;
+                    }
+                    _ => {}
+                }
+                let bad = kind < 2;
+                if bad {
+                    synced = false;
+                } else if synced {
+                    expected.push(frame);
+                }
+                bytes.extend_from_slice(&encoded);
+            }
+            let mut decoder = UartDecoder::new();
+            let got: Vec<_> = decoder.feed(&bytes).collect();
+            for frame in &got {
+                prop_assert!(frame.offset <= FIELD17_MASK && frame.beam_word <= FIELD17_MASK);
+            }
+            prop_assert_eq!(got, expected);
+            let bad_blocks = blocks.iter().filter(|b| b.6 < 2).count();
+            prop_assert!(decoder.counters().resyncs as usize <= bad_blocks);
+        }
     }
 }

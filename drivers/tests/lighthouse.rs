@@ -4,12 +4,14 @@
 use drivers::calibration::{Generation, StationCalibration};
 use drivers::decoder::{DecodedEvent, LighthouseDecoder};
 use drivers::lh2::period_6mhz;
+use drivers::lh2::StationSweep;
 use drivers::ootx::BaseStationInfo;
 use drivers::pen::PenProfile;
-use drivers::sim::{Faults, HoverPath, PenSimulator, SimConfig};
+use drivers::sim::{DeckEffects, Faults, HoverPath, PenSimulator, SimConfig};
 use drivers::solver::{SolveStatus, SolverConfig};
 use drivers::stations::StationSet;
 use drivers::tracker::PenTracker;
+use drivers::uart::PulseFrame;
 use drivers::uart::{UartDecoder, FRAME_LEN};
 use nalgebra::Point3;
 use proptest::prelude::*;
@@ -53,8 +55,9 @@ fn measured_angles_match_model(generation: Generation) {
         lh1_stations()
     };
     let profile = PenProfile::lighthouse_deck();
-    let (bytes, poses) = simulate(SimConfig::clean(stations.clone(), profile.clone()), 1200);
-    let mut decoder = LighthouseDecoder::new(profile.sensor_mask(), &[1, 2]);
+    // Two OOTX frames per station (one LH2 slow bit per station per revolution).
+    let (bytes, poses) = simulate(SimConfig::clean(stations.clone(), profile.clone()), 2400);
+    let mut decoder = LighthouseDecoder::new(profile.sensor_mask(), Some(generation), &[1, 2]);
     let mut checked = 0;
     let mut blocks = Vec::new();
     let pose_at = |t_ticks: u64| {
@@ -66,9 +69,12 @@ fn measured_angles_match_model(generation: Generation) {
             .find(|(t, _)| *t <= t_ns + 1_000)
             .map(|(_, p)| *p)
     };
-    let quantum = match generation {
-        Generation::Lh2 => core::f64::consts::TAU / period_6mhz(1).unwrap(),
-        Generation::Lh1 => core::f64::consts::TAU / 400_000.0,
+    // LH2: a real deck's frame without offset gets one derived from its block's reference
+    // frame (itself rounded to the 6 MHz tick) and the timestamps (±1 tick of 24 MHz):
+    // within one offset tick. LH1: half a tick.
+    let (quantum, tolerance) = match generation {
+        Generation::Lh2 => (core::f64::consts::TAU / period_6mhz(1).unwrap(), 1.01),
+        Generation::Lh1 => (core::f64::consts::TAU / 400_000.0, 0.51),
     };
     decoder.feed(&bytes, |event| match event {
         DecodedEvent::Lh2(turn) => {
@@ -90,7 +96,7 @@ fn measured_angles_match_model(generation: Generation) {
                     .unwrap();
                 for (k, (got, want)) in angles.theta.iter().zip(model).enumerate() {
                     assert!(
-                        (got - want).abs() <= 0.51 * quantum,
+                        (got - want).abs() <= tolerance * quantum,
                         "θ{k}: {got} vs {want}"
                     );
                 }
@@ -111,13 +117,19 @@ fn measured_angles_match_model(generation: Generation) {
                     .measured(Generation::Lh1, [p.x, p.y, p.z])
                     .unwrap();
                 assert!(
-                    (angle - model[sweep.axis as usize]).abs() <= 0.51 * quantum,
+                    (angle - model[sweep.axis as usize]).abs() <= tolerance * quantum,
                     "{angle} vs {model:?}"
                 );
                 checked += 1;
             }
         }
-        DecodedEvent::Ootx { station, result } => blocks.push((station, result.unwrap())),
+        // A revolution whose two blocks both lost their channel loses its slow bit, and the
+        // OOTX frame it fell in fails its checks: the next one is whole.
+        DecodedEvent::Ootx {
+            station,
+            result: Ok(block),
+        } => blocks.push((station, block)),
+        DecodedEvent::Ootx { .. } => {}
         DecodedEvent::Frame(..) => {}
     });
     assert!(checked > 1000, "{checked} angle pairs checked");
@@ -135,7 +147,11 @@ fn measured_angles_match_model(generation: Generation) {
         assert_eq!(got.to_bytes(), sent.to_bytes());
         assert_eq!(got.calibration, sent.calibration);
     }
-    assert_eq!(decoder.counters().ootx_errors, 0);
+    assert!(
+        decoder.counters().ootx_errors <= 2,
+        "{:?}",
+        decoder.counters()
+    );
 }
 
 #[test]
@@ -212,10 +228,11 @@ fn uncorrected_angles_would_be_far_off() {
             max_rms_rad: 1.0,
             max_position_sigma_m: f64::INFINITY,
             max_orientation_sigma_rad: f64::INFINITY,
+            max_tip_sigma_m: f64::INFINITY,
             ..SolverConfig::default()
         },
     );
-    let mut worst = 0.0f64;
+    let mut errors = Vec::new();
     tracker.feed(&bytes, 0, |s| {
         if s.solution.status == SolveStatus::Ok {
             let t_ns = s.solution.t_ticks * 125 / 3;
@@ -224,10 +241,15 @@ fn uncorrected_angles_would_be_far_off() {
                 .rev()
                 .find(|(t, _)| *t <= t_ns + 1_000)
                 .unwrap();
-            worst = worst.max((s.solution.tip_in_tracker - pose * profile.tip_in_pen).norm());
+            errors.push((s.solution.tip_in_tracker - pose * profile.tip_in_pen).norm());
         }
     });
-    assert!(worst > 5e-3, "worst {worst}");
+    errors.sort_by(f64::total_cmp);
+    assert!(errors.len() > 1000, "{} solved", errors.len());
+    // Most samples are off, not one: the median tip error, against < 1 mm corrected.
+    let median = errors[errors.len() / 2];
+    eprintln!("uncorrected: median tip error {:.1} mm", median * 1e3);
+    assert!(median > 5e-3, "median {median}");
     // And the tracker reports that the broadcast calibration differs from the file's.
     assert!(tracker.station_reports().any(|r| r.differs_from_file));
 }
@@ -346,4 +368,116 @@ fn a_long_pause_in_the_stream_does_not_corrupt_the_time_mapping() {
         worst_after_gap < 1_000_000,
         "light time off by {worst_after_gap} ns after the gap"
     );
+}
+
+/// Frames of a byte stream.
+fn frames_of(bytes: &[u8]) -> Vec<PulseFrame> {
+    UartDecoder::new().feed(bytes).collect()
+}
+
+/// Fractions of frames without channel, and with a channel but no offset.
+fn deck_rates(frames: &[PulseFrame]) -> (f64, f64) {
+    let n = frames.len() as f64;
+    let without_channel = frames.iter().filter(|f| f.channel().is_none()).count() as f64;
+    let without_offset = frames
+        .iter()
+        .filter(|f| f.channel().is_some() && f.offset == 0)
+        .count() as f64;
+    (without_channel / n, without_offset / n)
+}
+
+/// The LH2 turns of a stream, with the end of the stream flushed.
+fn turns_of(bytes: &[u8]) -> Vec<StationSweep> {
+    let mut decoder = LighthouseDecoder::new(0b1111, Some(Generation::Lh2), &[1, 2]);
+    let mut turns = Vec::new();
+    let mut on_event = |event| {
+        if let DecodedEvent::Lh2(turn) = event {
+            turns.push(turn);
+        }
+    };
+    decoder.feed(bytes, &mut on_event);
+    decoder.finish(&mut on_event);
+    turns
+}
+
+#[test]
+fn the_simulated_deck_sends_what_real_decks_send() {
+    let profile = PenProfile::lighthouse_deck();
+    let clean = SimConfig::clean(StationSet::demo(), profile.clone());
+    assert_eq!(clean.deck, DeckEffects::real());
+    let (real_like, _) = simulate(clean.clone(), 1200);
+    let frames = frames_of(&real_like);
+    let (without_channel, without_offset) = deck_rates(&frames);
+    // The rates of the real recordings when they are here, else the measured means the
+    // simulator documents (38.8 % and 36.2 % of the 58 320 frames).
+    let data =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
+    let (real_channel, real_offset) = if data.is_dir() {
+        let mut all = Vec::new();
+        for k in 0..5 {
+            let path = data.join(format!("lh2_kalman_jitter_0{k}/stream.bin"));
+            all.extend(frames_of(&std::fs::read(path).unwrap()));
+        }
+        deck_rates(&all)
+    } else {
+        eprintln!(
+            "{} is absent: comparing with the documented rates",
+            data.display()
+        );
+        (0.388, 0.362)
+    };
+    eprintln!(
+        "without channel: simulated {without_channel:.3}, real {real_channel:.3}; channel but no offset: simulated {without_offset:.3}, real {real_offset:.3}"
+    );
+    assert!((without_channel - real_channel).abs() < 0.05);
+    assert!((without_offset - real_offset).abs() < 0.05);
+    let steps_back = frames
+        .windows(2)
+        .filter(|w| {
+            let back = w[0].timestamp.wrapping_sub(w[1].timestamp) & 0xFF_FFFF;
+            back > 0 && back <= 200
+        })
+        .count();
+    let rate = steps_back as f64 / frames.len() as f64;
+    assert!(
+        steps_back > 0 && rate < 0.005,
+        "{steps_back} steps back, {rate}"
+    );
+
+    // Decoded, the same angles as an ideal deck's within half an offset tick.
+    let (ideal, _) = simulate(
+        SimConfig {
+            deck: DeckEffects::ideal(),
+            ..clean
+        },
+        1200,
+    );
+    assert!(deck_rates(&frames_of(&ideal)) == (0.0, 0.0));
+    let (got, want) = (turns_of(&real_like), turns_of(&ideal));
+    assert_eq!(want.len(), 1200);
+    let mut matched = 0;
+    for turn in &got {
+        let Some(reference) = want
+            .iter()
+            .find(|w| w.channel == turn.channel && w.t_last_ticks.abs_diff(turn.t_last_ticks) <= 8)
+        else {
+            continue;
+        };
+        matched += 1;
+        let quantum = core::f64::consts::TAU / period_6mhz(turn.channel).unwrap();
+        for (a, b) in turn.sensors.iter().zip(&reference.sensors) {
+            for plane in 0..2 {
+                if a.has[plane] {
+                    assert!(b.has[plane]);
+                    assert!(
+                        (a.theta[plane] - b.theta[plane]).abs() <= 0.5 * quantum + 1e-9,
+                        "{} vs {}",
+                        a.theta[plane],
+                        b.theta[plane]
+                    );
+                }
+            }
+        }
+    }
+    assert!(matched >= 1200 * 97 / 100, "{matched} of 1200 turns");
 }

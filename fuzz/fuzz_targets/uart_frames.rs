@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
     assert_eq!(c.bytes_in, FRAME_LEN as u64 * (c.frames + c.sync_frames) + c.bytes_dropped + uart.pending_bytes() as u64);
     // Building the LFSR tables once and cloning them keeps the run rate up.
     static TEMPLATE: std::sync::OnceLock<LighthouseDecoder> = std::sync::OnceLock::new();
-    let mut decoder = TEMPLATE.get_or_init(|| LighthouseDecoder::new(0b1111, &[1])).clone();
+    let mut decoder = TEMPLATE.get_or_init(|| LighthouseDecoder::new(0b1111, None, &[1])).clone();
     decoder.feed(data, |event| {
         if let DecodedEvent::Lh2(turn) = event {
             assert!((1..=16).contains(&turn.channel));

@@ -2,10 +2,12 @@
 //! station, sensor and sweep, the measured and calibration-corrected angles; ends with the
 //! counters.
 
+use crate::tracking_report::{counters_json, station_json};
 use anyhow::{Context, Result};
 use crossbeam_channel::RecvTimeoutError;
 use drivers::calibration::{Generation, StationCalibration};
 use drivers::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
+use drivers::health::TrackingHealth;
 use drivers::lh2::{CHANNELS, MAX_SENSORS};
 use drivers::ootx::calibrations_differ;
 use drivers::serial::{
@@ -47,6 +49,8 @@ struct Printer {
     broadcast: [Option<StationCalibration>; CHANNELS],
     /// LH1: latest measured angle per station, axis, sensor.
     lh1_latest: [[[Option<f64>; MAX_SENSORS]; 2]; 2],
+    /// Sweeps, rate and sensors per station, for the closing `stations` list.
+    health: TrackingHealth,
     out: std::io::BufWriter<std::io::Stdout>,
 }
 
@@ -103,6 +107,13 @@ impl Printer {
             }
             DecodedEvent::Lh2(turn) => {
                 let station = turn.channel - 1;
+                let seen = turn
+                    .sensors
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, a)| a.has[0] || a.has[1])
+                    .fold(0, |mask, (i, _)| mask | (1 << i));
+                self.health.add_sweep(station, turn.t_last_ticks, seen);
                 let calibration = self.calibration(station);
                 for (sensor, a) in turn.sensors.iter().enumerate() {
                     let corrected = (a.is_complete()).then(|| {
@@ -124,6 +135,13 @@ impl Printer {
                 }
             }
             DecodedEvent::Lh1(s) => {
+                let seen = s
+                    .angles
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, a)| a.is_some())
+                    .fold(0, |mask, (i, _)| mask | (1 << i));
+                self.health.add_sweep(s.station, s.t_last_ticks, seen);
                 let calibration = self.calibration(s.station);
                 for (sensor, angle) in s.angles.iter().enumerate() {
                     let Some(angle) = *angle else { continue };
@@ -181,29 +199,29 @@ impl Printer {
         counters: &DecoderCounters,
         source: &SourceCounters,
     ) -> std::io::Result<()> {
-        let stations: Vec<_> = (0..CHANNELS)
-            .filter_map(|i| {
-                let b = self.broadcast[i]?;
-                Some(json!({"station": i, "uid": b.uid, "differs_from_file": self.file[i].is_some_and(|f| calibrations_differ(&f, &b))}))
+        let stations: Vec<_> = self
+            .health
+            .summaries()
+            .map(|summary| {
+                let i = summary.station as usize;
+                let mut v = station_json(&summary);
+                let (source, broadcast) = match (self.file[i], self.broadcast[i]) {
+                    (Some(_), b) => ("file", b),
+                    (None, Some(b)) => ("broadcast", Some(b)),
+                    (None, None) => ("none", None),
+                };
+                v["calibration"] = json!(source);
+                if let Some(b) = broadcast {
+                    v["uid"] = json!(b.uid);
+                    v["differs_from_file"] =
+                        json!(self.file[i].is_some_and(|f| calibrations_differ(&f, &b)));
+                }
+                v
             })
             .collect();
-        let c = counters;
-        let summary = json!({"counters": {
-            "bytes": c.uart.bytes_in,
-            "frames": c.uart.frames,
-            "sync_frames": c.uart.sync_frames,
-            "bytes_dropped": c.uart.bytes_dropped,
-            "resyncs": c.uart.resyncs,
-            "lh2_turns": c.lh2.sweeps,
-            "lh2_frames_bad_beam": c.lh2.frames_bad_beam,
-            "lh2_offsets_from_beam": c.lh2.offsets_from_beam,
-            "lh2_frames_without_offset": c.lh2.frames_without_offset,
-            "lh1_syncs": c.lh1.syncs,
-            "lh1_sweeps": c.lh1.sweeps,
-            "ootx_frames": c.ootx_frames,
-            "ootx_errors": c.ootx_errors,
-            "chunks_dropped": source.chunks_dropped.load(Ordering::Relaxed),
-        }, "stations": stations});
+        let mut counters = counters_json(counters);
+        counters["chunks_dropped"] = json!(source.chunks_dropped.load(Ordering::Relaxed));
+        let summary = json!({"counters": counters, "stations": stations});
         if self.json {
             writeln!(self.out, "{summary}")?;
         } else {
@@ -217,8 +235,10 @@ impl Printer {
 pub fn run(args: DecodeArgs) -> Result<()> {
     let mut file = [None; CHANNELS];
     let mut channels = Vec::new();
+    let mut generation = None;
     if let Some(path) = &args.stations {
         let set = StationSet::load(path)?;
+        generation = Some(set.generation);
         for s in &set.stations {
             if let Some(slot) = file.get_mut(s.id as usize) {
                 *slot = s.calibration;
@@ -245,12 +265,13 @@ pub fn run(args: DecodeArgs) -> Result<()> {
         };
         spawn_reader(byte_source, tx, stop, counters)?
     };
-    let mut decoder = LighthouseDecoder::new(0b1111, &channels);
+    let mut decoder = LighthouseDecoder::new(0b1111, generation, &channels);
     let mut printer = Printer {
         json: args.json,
         file,
         broadcast: [None; CHANNELS],
         lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
+        health: TrackingHealth::new(),
         out: std::io::BufWriter::new(std::io::stdout()),
     };
     let mut failure = None;
@@ -269,6 +290,13 @@ pub fn run(args: DecodeArgs) -> Result<()> {
         if failure.is_some() || crate::interrupt::requested() {
             break;
         }
+    }
+    if failure.is_none() && !crate::interrupt::requested() {
+        decoder.finish(|event| {
+            if failure.is_none() {
+                failure = printer.event(event).err();
+            }
+        });
     }
     stop.store(true, Ordering::Relaxed);
     let _ = reader.join();

@@ -9,6 +9,7 @@ use crate::cmd::precompute::compute_store;
 use crate::ipc;
 use anyhow::{bail, Context, Result};
 use drivers::clock::monotonic_ns;
+use drivers::decoder::{DecodedEvent, LighthouseDecoder};
 use drivers::pen::PenProfile;
 use drivers::serial::Pty;
 use drivers::sim::{HoverPath, PenSimulator, SimConfig};
@@ -53,18 +54,41 @@ pub fn demo_path(cell: &Cell, still: bool) -> HoverPath {
     }
 }
 
-/// Plays the simulated pen into `pty` at `rate` Hz for `seconds`; returns samples emitted.
-pub fn play_pen(pty: &Pty, path: &HoverPath, rate: f64, seconds: f64, noise: f64) -> Result<u64> {
+/// What [`play_pen`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlayedPen {
+    /// Rotor turns simulated (one per call at the rate).
+    pub sweeps: u64,
+    /// Turns a decoder assembles from the bytes written: a real deck's frames lose the
+    /// few blocks in which no frame carries a channel, so this is what a driver can answer.
+    pub decodable: u64,
+}
+
+/// Plays the simulated pen into `pty` at `rate` Hz for `seconds`; returns what it wrote.
+pub fn play_pen(
+    pty: &Pty,
+    path: &HoverPath,
+    rate: f64,
+    seconds: f64,
+    noise: f64,
+) -> Result<PlayedPen> {
     let profile = PenProfile::lighthouse_deck();
+    let stations = StationSet::demo();
+    let channels: Vec<u8> = stations.stations.iter().map(|s| s.channel()).collect();
+    let mut reference =
+        LighthouseDecoder::new(profile.sensor_mask(), Some(stations.generation), &channels);
     let mut sim = PenSimulator::new(SimConfig {
         angle_noise_rad: noise,
-        ..SimConfig::clean(StationSet::demo(), profile.clone())
+        ..SimConfig::clean(stations, profile.clone())
     });
     let period_ns = (1e9 / rate) as u64;
     let start_ns = monotonic_ns();
     let end_ns = start_ns + (seconds * 1e9) as u64;
     let mut bytes = Vec::with_capacity(4096);
-    let mut emitted = 0u64;
+    let mut played = PlayedPen {
+        sweeps: 0,
+        decodable: 0,
+    };
     let mut next_ns = start_ns;
     while next_ns < end_ns {
         let now = monotonic_ns();
@@ -83,10 +107,14 @@ pub fn play_pen(pty: &Pty, path: &HoverPath, rate: f64, seconds: f64, noise: f64
         if written < bytes.len() {
             tracing::warn!("pty full: {} bytes dropped", bytes.len() - written);
         }
-        emitted += 1;
+        reference.feed(&bytes[..written], |event| {
+            played.decodable += u64::from(matches!(event, DecodedEvent::Lh2(_)));
+        });
+        played.sweeps += 1;
         next_ns += period_ns;
     }
-    Ok(emitted)
+    reference.finish(|event| played.decodable += u64::from(matches!(event, DecodedEvent::Lh2(_))));
+    Ok(played)
 }
 
 /// A child process that gets SIGTERM when dropped.
@@ -248,14 +276,16 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     wait_until_connected(&prefix, 2, 1)?;
 
     let path = demo_path(&Cell::demo(), args.still);
-    let emitted = play_pen(&pty, &path, args.rate, args.seconds, args.noise)?;
+    let played = play_pen(&pty, &path, args.rate, args.seconds, args.noise)?;
     // Let the last samples travel, then stop the watcher first so it prints its summary.
     std::thread::sleep(Duration::from_millis(300));
     watcher.stop()?;
     selector.stop()?;
     driver.stop()?;
     eprintln!(
-        "demo: {emitted} simulated sweeps written; files in {}",
+        "demo: {} simulated sweeps written ({} decodable); files in {}",
+        played.sweeps,
+        played.decodable,
         dir.display()
     );
     Ok(())

@@ -6,7 +6,7 @@ use crate::cmd::demo::demo_path;
 use anyhow::{Context, Result};
 use drivers::calibration::Generation;
 use drivers::pen::PenProfile;
-use drivers::sim::{Faults, PenSimulator, PivotPath, SimConfig};
+use drivers::sim::{DeckEffects, Faults, PenSimulator, PivotPath, SimConfig};
 use drivers::stations::StationSet;
 use std::path::PathBuf;
 
@@ -54,6 +54,51 @@ pub struct SimulateArgs {
     /// Pen profile (its tip is where `--path pivot` pivots): `lighthouse-deck` or a TOML file.
     #[arg(long, default_value = "lighthouse-deck")]
     pub pen: String,
+    /// LH2 frames as a real deck's FPGA sends them (`real`: channel-less first frames,
+    /// frames without offset, rare timestamp disorder, at the rates measured on real
+    /// recordings) or every frame complete and in order (`ideal`).
+    #[arg(long, default_value = "real", value_parser = ["real", "ideal"])]
+    pub deck: String,
+    /// Override: probability that a block's later frame has no channel (real: 0.19).
+    #[arg(long)]
+    pub deck_without_channel: Option<f64>,
+    /// Override: probability that a later frame with a channel carries its offset
+    /// (real: 0.06).
+    #[arg(long)]
+    pub deck_with_offset: Option<f64>,
+    /// Override: probability that a frame is sent after its successor (real: 0.001).
+    #[arg(long)]
+    pub deck_disorder: Option<f64>,
+}
+
+/// The deck effects of the `--deck*` options; probabilities outside 0..=1 are refused.
+fn deck_effects(args: &SimulateArgs) -> Result<DeckEffects> {
+    let mut deck = match args.deck.as_str() {
+        "ideal" => DeckEffects::ideal(),
+        _ => DeckEffects::real(),
+    };
+    for (name, value, slot) in [
+        (
+            "--deck-without-channel",
+            args.deck_without_channel,
+            &mut deck.later_without_channel,
+        ),
+        (
+            "--deck-with-offset",
+            args.deck_with_offset,
+            &mut deck.later_with_offset,
+        ),
+        ("--deck-disorder", args.deck_disorder, &mut deck.disorder),
+    ] {
+        if let Some(p) = value {
+            anyhow::ensure!(
+                (0.0..=1.0).contains(&p),
+                "{name} {p}: a probability is 0 to 1"
+            );
+            *slot = p;
+        }
+    }
+    Ok(deck)
 }
 
 /// Runs the subcommand.
@@ -78,6 +123,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
             drop_byte: args.drop_bytes,
             flip_byte: args.flip_bytes,
         },
+        deck: deck_effects(&args)?,
         seed: args.seed,
         ..SimConfig::clean(stations.clone(), profile.clone())
     };

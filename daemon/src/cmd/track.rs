@@ -5,9 +5,11 @@
 
 use crate::ipc::{self, Outbox};
 use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
-use anyhow::Result;
+use crate::tracking_report::{counters_json, station_json, status_json};
+use anyhow::{Context, Result};
 use drivers::clock::monotonic_ns;
 use drivers::geometry::{pose_to_parts, Pose};
+use drivers::health::{StatusCounts, TrackingHealth};
 use drivers::smoothing::{PoseSmoother, SmootherConfig};
 use drivers::solver::{SolveMethod, SolveStatus, SolverConfig};
 use drivers::tracker::{PenTracker, TrackedSample};
@@ -74,18 +76,6 @@ fn pen_status(status: SolveStatus) -> PenStatus {
     }
 }
 
-/// Samples counted by status, for the closing summary.
-#[derive(Debug, Default)]
-struct Tally {
-    by_status: [u64; 5],
-}
-
-impl Tally {
-    fn add(&mut self, status: SolveStatus) {
-        self.by_status[pen_status(status) as usize % 5] += 1;
-    }
-}
-
 fn triple(p: &nalgebra::Point3<f64>) -> [f64; 3] {
     [p.x, p.y, p.z]
 }
@@ -128,7 +118,8 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
     };
     let mut stream = PenStream::open(&args.input)?;
     let mut out = std::io::BufWriter::new(std::io::stdout());
-    let mut tally = Tally::default();
+    let mut statuses = StatusCounts::default();
+    let mut health = TrackingHealth::new();
     let (mut seq, mut last_cleanup) = (0u64, monotonic_ns());
     let mut failure: Option<anyhow::Error> = None;
     let print = args.json || !args.publish;
@@ -149,7 +140,8 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
             let result = match event {
                 PenEvent::Sample(tracked) => {
                     let s = &tracked.solution;
-                    tally.add(s.status);
+                    statuses.add(s.status);
+                    health.add_sample(tracked);
                     let t_s = s.t_ticks as f64 / 24e6;
                     let ok = s.status == SolveStatus::Ok;
                     let pose = match smoother.as_mut() {
@@ -225,14 +217,52 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
         }
         return Err(e.context("cannot write to stdout"));
     }
+    let counters = counters_json(&tracker.counters());
+    if args.json {
+        // The closing summary: one line per station, then the counters.
+        let mut summary = Ok(());
+        for station in health.summaries() {
+            summary = summary.and_then(|()| {
+                writeln!(
+                    out,
+                    "{}",
+                    json!({ "station_summary": station_json(&station) })
+                )
+            });
+        }
+        summary
+            .and_then(|()| {
+                writeln!(
+                    out,
+                    "{}",
+                    json!({"summary": {"samples": seq, "status": status_json(&statuses), "counters": counters, "chunks_dropped": stream.chunks_dropped()}})
+                )
+            })
+            .context("cannot write to stdout")?;
+    }
     let _ = out.flush();
-    let c = tracker.counters();
-    let [ok, occluded, too_few, diverged, degenerate] = tally.by_status;
+    let stations: Vec<String> = health
+        .summaries()
+        .map(|s| {
+            format!(
+                "station {}: {:.1} sweeps/s, {} sensors, {:.0} % solved, median rms {}",
+                s.station,
+                s.sweeps_per_s,
+                s.sensors_seen.count_ones(),
+                100.0 * s.solved_fraction.unwrap_or(0.0),
+                s.median_rms_rad
+                    .map_or("-".to_string(), |r| format!("{:.1} µrad", r * 1e6))
+            )
+        })
+        .collect();
     tracing::info!(
-        "{seq} samples: {ok} ok, {occluded} occluded, {too_few} too few sensors, {diverged} diverged, {degenerate} degenerate; {} frames, {} bytes dropped, {} resyncs, {} chunks dropped",
-        c.uart.frames,
-        c.uart.bytes_dropped,
-        c.uart.resyncs,
+        "{seq} samples: {} ok, {} occluded, {} too few sensors, {} diverged, {} degenerate; {}; counters {counters}; {} chunks dropped",
+        statuses.ok,
+        statuses.occluded,
+        statuses.too_few_sensors,
+        statuses.diverged,
+        statuses.degenerate,
+        stations.join("; "),
         stream.chunks_dropped()
     );
     Ok(())
@@ -260,15 +290,18 @@ fn print_sample(
                 "sensors": s.sensor_mask.count_ones(),
                 "stations": s.station_mask.count_ones(),
                 "rms_rad": s.rms_residual_rad,
+                "angle_pairs": s.sweeps_used,
                 "status": s.status.name(),
                 "position_sigma_m": s.position_sigma_m,
                 "orientation_sigma_rad": s.orientation_sigma_rad,
+                "tip_sigma_m": s.tip_sigma_m,
             })
         } else {
             json!({
                 "t_s": t_s,
                 "sensors": s.sensor_mask.count_ones(),
                 "stations": s.station_mask.count_ones(),
+                "angle_pairs": s.sweeps_used,
                 "status": s.status.name(),
             })
         };

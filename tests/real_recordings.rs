@@ -1,0 +1,316 @@
+//! `pinpoint decode` and `pinpoint track` on the five real Lighthouse-deck recordings of
+//! `../shared/data/lighthouse` (bitcraze positioning dataset: LH2, two stations, a
+//! Crazyflie resting at five places, motion-capture ground truth). The Crazyflie's own
+//! angles and Kalman positions on the same frames are the reference. The data is
+//! third-party and never committed: without it these tests print why and return.
+
+mod common;
+
+use common::pinpoint;
+use nalgebra::Point3;
+use serde_json::Value;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Recordings in the data folder.
+const RECORDINGS: usize = 5;
+
+/// The Crazyflie's Kalman jitter per recording (mm), as the dataset's figures give it
+/// (`../shared/data/lighthouse/README.md`).
+const CRAZYFLIE_JITTER_MM: [f64; RECORDINGS] = [0.27, 0.73, 0.78, 0.88, 0.28];
+
+fn data() -> Option<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
+    if dir.join("system-config.yaml").is_file() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipped: {} is absent (a fresh clone has no ../shared/data)",
+            dir.display()
+        );
+        None
+    }
+}
+
+fn recording(data: &Path, k: usize) -> PathBuf {
+    data.join(format!("lh2_kalman_jitter_0{k}"))
+}
+
+fn json_lines(text: &str) -> Vec<Value> {
+    text.lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+fn run(args: &[&str]) -> String {
+    let out = pinpoint(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+#[test]
+fn decode_matches_the_crazyflies_angles_on_every_recording() {
+    let Some(data) = data() else { return };
+    let stations = data.join("system-config.yaml");
+    for k in 0..RECORDINGS {
+        let dir = recording(&data, k);
+        let meta: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
+        let t0 = meta["stream_t0_deck_s"].as_f64().unwrap();
+        let lines = json_lines(&run(&[
+            "decode",
+            "--input",
+            dir.join("stream.bin").to_str().unwrap(),
+            "--stations",
+            stations.to_str().unwrap(),
+            "--json",
+        ]));
+        let (summary, angles) = lines.split_last().unwrap();
+        // Ours, per (station, sensor, plane), in deck seconds.
+        let mut ours: HashMap<(u64, u64, u64), Vec<(f64, f64)>> = HashMap::new();
+        for a in angles {
+            let key = (
+                a["station"].as_u64().unwrap(),
+                a["sensor"].as_u64().unwrap(),
+                a["sweep"].as_u64().unwrap(),
+            );
+            ours.entry(key).or_default().push((
+                a["t_s"].as_f64().unwrap() + t0,
+                a["angle"].as_f64().unwrap(),
+            ));
+        }
+        for v in ours.values_mut() {
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        let theirs = json_lines(&std::fs::read_to_string(dir.join("cf_angles.jsonl")).unwrap());
+        let mut errors = Vec::new();
+        for c in &theirs {
+            let key = (
+                c["station"].as_u64().unwrap(),
+                c["sensor"].as_u64().unwrap(),
+                c["sweep"].as_u64().unwrap(),
+            );
+            let t = c["t_s"].as_f64().unwrap();
+            let Some(list) = ours.get(&key) else { continue };
+            let i = list.partition_point(|(ti, _)| *ti < t);
+            let nearest = [i.checked_sub(1), Some(i)]
+                .into_iter()
+                .flatten()
+                .filter_map(|j| list.get(j))
+                .filter(|(ti, _)| (ti - t).abs() <= 0.025)
+                .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()));
+            if let Some((_, angle)) = nearest {
+                errors.push((angle - c["angle"].as_f64().unwrap()).abs());
+            }
+        }
+        errors.sort_by(f64::total_cmp);
+        let coverage = errors.len() as f64 / theirs.len() as f64;
+        let (median, p90) = (quantile(&errors, 0.5), quantile(&errors, 0.9));
+        eprintln!(
+            "recording {k}: {} of {} Crazyflie angles matched ({:.2} %), |Δ| median {median:.2e} p90 {p90:.2e} rad",
+            errors.len(),
+            theirs.len(),
+            100.0 * coverage
+        );
+        assert!(coverage >= 0.98, "recording {k}: coverage {coverage}");
+        assert!(median <= 2e-5, "recording {k}: median {median}");
+        assert!(p90 <= 6e-5, "recording {k}: p90 {p90}");
+        // The closing list names both stations, seen by all four sensors at ~25–50 Hz.
+        let listed = summary["stations"].as_array().unwrap();
+        assert_eq!(listed.len(), 2, "{summary}");
+        for s in listed {
+            assert_eq!(s["sensors_seen"], serde_json::json!([0, 1, 2, 3]));
+            let rate = s["sweeps_per_s"].as_f64().unwrap();
+            assert!((20.0..=50.2).contains(&rate), "{s}");
+            assert_eq!(s["calibration"], "file");
+        }
+        let c = &summary["counters"];
+        assert!(
+            c["lh2_frames_channel_from_workspace"].as_u64().unwrap() > 3000,
+            "{c}"
+        );
+        assert!(c["lh2_offsets_derived"].as_u64().unwrap() > 3000, "{c}");
+    }
+}
+
+/// `mocap.npy`: float64 rows of (time ms, x, y, z m); the mean of the rows with a marker.
+fn mocap_mean(path: &Path) -> Point3<f64> {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[..6], b"\x93NUMPY");
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+    assert!(
+        header.contains("'<f8'") && header.contains("False"),
+        "{header}"
+    );
+    let values: Vec<f64> = bytes[10 + header_len..]
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    let (mut sum, mut n) = (nalgebra::Vector3::zeros(), 0);
+    for row in values.chunks_exact(4) {
+        if row[1..].iter().all(|v| v.is_finite()) {
+            sum += nalgebra::Vector3::new(row[1], row[2], row[3]);
+            n += 1;
+        }
+    }
+    assert!(n > 1000, "{n} motion-capture rows");
+    Point3::from(sum / n as f64)
+}
+
+fn mean(points: &[Point3<f64>]) -> Point3<f64> {
+    let sum = points
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords);
+    Point3::from(sum / points.len() as f64)
+}
+
+/// RMS of consecutive differences (m), the dataset's jitter.
+fn jitter(points: &[Point3<f64>]) -> f64 {
+    let sum: f64 = points
+        .windows(2)
+        .map(|w| (w[1] - w[0]).norm_squared())
+        .sum();
+    (sum / (points.len() - 1) as f64).sqrt()
+}
+
+/// Mean absolute error (m) of the five mean positions after one rigid fit onto the
+/// motion-capture means.
+fn absolute_error(estimates: &[Point3<f64>], truth: &[Point3<f64>]) -> (f64, Vec<f64>) {
+    let fit = drivers::rigid_fit::fit_rigid(truth.iter().copied().zip(estimates.iter().copied()))
+        .unwrap();
+    let errors: Vec<f64> = estimates
+        .iter()
+        .zip(truth)
+        .map(|(e, t)| (fit.a_from_b * e - t).norm())
+        .collect();
+    (errors.iter().sum::<f64>() / errors.len() as f64, errors)
+}
+
+fn position(v: &Value) -> Point3<f64> {
+    let p: Vec<f64> = v["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    Point3::new(p[0], p[1], p[2])
+}
+
+#[test]
+fn track_matches_motion_capture_on_the_five_recordings() {
+    let Some(data) = data() else { return };
+    let stations = data.join("system-config.yaml");
+    let (mut ours, mut smooth, mut crazyflie, mut truth) = (vec![], vec![], vec![], vec![]);
+    let (mut raw_jitter, mut smooth_jitter) = (vec![], vec![]);
+    let (mut all_full, mut all_solved) = (0, 0);
+    for k in 0..RECORDINGS {
+        let dir = recording(&data, k);
+        let stream = dir.join("stream.bin");
+        let track = |extra: &[&str]| {
+            let mut args = vec![
+                "track",
+                "--input",
+                stream.to_str().unwrap(),
+                "--stations",
+                stations.to_str().unwrap(),
+                "--pen",
+                "crazyflie",
+                "--json",
+                "--all",
+            ];
+            args.extend_from_slice(extra);
+            json_lines(&run(&args))
+        };
+        let raw = track(&[]);
+        let samples: Vec<&Value> = raw.iter().filter(|v| v.get("status").is_some()).collect();
+        // Sweeps in which both stations saw all four sensors: 8 angle pairs. (At place 2
+        // one sensor never sees station 0's second plane: the Crazyflie, which needs all
+        // four, gave station 0 one angle there.)
+        let full: Vec<&&Value> = samples.iter().filter(|v| v["angle_pairs"] == 8).collect();
+        let solved = full.iter().filter(|v| v["status"] == "ok").count();
+        eprintln!(
+            "recording {k}: {solved} of {} sweeps with both stations and four sensors ok, {} of {} samples ok in all",
+            full.len(),
+            samples.iter().filter(|v| v["status"] == "ok").count(),
+            samples.len()
+        );
+        if full.len() >= 100 {
+            assert!(solved as f64 >= 0.95 * full.len() as f64, "recording {k}");
+        }
+        (all_full, all_solved) = (all_full + full.len(), all_solved + solved);
+        let positions: Vec<Point3<f64>> = samples
+            .iter()
+            .filter(|v| v["status"] == "ok")
+            .map(|v| position(v))
+            .collect();
+        let smoothed: Vec<Point3<f64>> = track(&["--smooth"])
+            .iter()
+            .filter(|v| v["status"] == "ok")
+            .map(position)
+            .collect();
+        raw_jitter.push(jitter(&positions));
+        smooth_jitter.push(jitter(&smoothed));
+        ours.push(mean(&positions));
+        smooth.push(mean(&smoothed));
+        // The Crazyflie's Kalman positions after its first 3 s (it needs them to settle).
+        let kalman = json_lines(&std::fs::read_to_string(dir.join("cf_kalman.jsonl")).unwrap());
+        let t_first = kalman[0]["t_s"].as_f64().unwrap();
+        let settled: Vec<Point3<f64>> = kalman
+            .iter()
+            .filter(|v| v["t_s"].as_f64().unwrap() > t_first + 3.0)
+            .map(position)
+            .collect();
+        crazyflie.push(mean(&settled));
+        truth.push(mocap_mean(&dir.join("mocap.npy")));
+    }
+    assert!(all_full > 3000, "{all_full}");
+    assert!(
+        all_solved as f64 >= 0.95 * all_full as f64,
+        "{all_solved} of {all_full}"
+    );
+    let (error, per_place) = absolute_error(&ours, &truth);
+    let (error_smooth, _) = absolute_error(&smooth, &truth);
+    let (error_crazyflie, per_place_crazyflie) = absolute_error(&crazyflie, &truth);
+    let mm = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{:.2}", x * 1e3))
+            .collect::<Vec<_>>()
+    };
+    eprintln!(
+        "absolute error: ours {:.2} mm (smoothed {:.2}) per place {:?}; Crazyflie Kalman {:.2} mm per place {:?}",
+        error * 1e3,
+        error_smooth * 1e3,
+        mm(&per_place),
+        error_crazyflie * 1e3,
+        mm(&per_place_crazyflie)
+    );
+    eprintln!(
+        "jitter: raw {:?} mm, smoothed {:?} mm, Crazyflie {CRAZYFLIE_JITTER_MM:?} mm",
+        mm(&raw_jitter),
+        mm(&smooth_jitter)
+    );
+    // Measured 11.2 mm against the Crazyflie's 10.1 mm (BENCHMARKS.md): the stations
+    // file's own inconsistency (rays of the two stations miss each other by up to 16 mm at
+    // place 3) bounds both; see TESTING.md.
+    assert!(error <= 0.012, "absolute error {error} m");
+    assert!(
+        error_smooth <= 0.012,
+        "absolute error smoothed {error_smooth} m"
+    );
+    for k in 0..RECORDINGS {
+        assert!(
+            smooth_jitter[k] * 1e3 <= CRAZYFLIE_JITTER_MM[k],
+            "recording {k}: smoothed jitter {} mm",
+            smooth_jitter[k] * 1e3
+        );
+    }
+}
