@@ -176,7 +176,13 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
     // no frame carries a channel (0.19³ of them).
     assert!(sweeps.len() >= 360 * 8 * 97 / 100, "{}", sweeps.len());
     assert_eq!(sweeps.len() % 8, 0);
+    // The corrected angles against the simulation's truth: the ideal plane angles of each
+    // sensor at the pose the simulator was given for that turn (120 turns a second from
+    // 0.1 s of deck time, the demo hover).
     let stations = drivers::stations::StationSet::load(&yaml).unwrap();
+    let profile = drivers::pen::PenProfile::lighthouse_deck();
+    let hover = pinpoint::cmd::demo::demo_path(&pinpoint::cell::Cell::demo(), false);
+    let (mut corrected_errors, mut raw_errors) = (Vec::new(), Vec::new());
     for pair in sweeps.chunks(2) {
         let (a, b) = (&pair[0], &pair[1]);
         assert_eq!(
@@ -187,15 +193,34 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
         let station = stations
             .by_id(a["station"].as_u64().unwrap() as u8)
             .unwrap();
-        let measured = [a["angle"].as_f64().unwrap(), b["angle"].as_f64().unwrap()];
-        let ideal = station
-            .calibration
-            .unwrap()
-            .measured_to_ideal(drivers::calibration::Generation::Lh2, measured);
-        assert!((a["corrected"].as_f64().unwrap() - ideal[0]).abs() < 1e-12);
-        assert!((b["corrected"].as_f64().unwrap() - ideal[1]).abs() < 1e-12);
-        assert!(a["t_s"].as_f64().unwrap() > 0.0);
+        let t_s = a["t_s"].as_f64().unwrap();
+        let turn = ((t_s - 0.1) * 120.0).round();
+        let pose = hover.tracker_from_pen(turn / 120.0, &profile.tip_in_pen);
+        let sensor = a["sensor"].as_u64().unwrap() as usize;
+        let p = station
+            .tracker_from_station
+            .inverse_transform_point(&(pose * profile.sensors_in_pen[sensor]));
+        let (t1, t2) = drivers::lh2::ideal_plane_angles([p.x, p.y, p.z]).unwrap();
+        for (line, ideal) in [(a, t1), (b, t2)] {
+            corrected_errors.push((line["corrected"].as_f64().unwrap() - ideal).abs());
+            raw_errors.push((line["angle"].as_f64().unwrap() - ideal).abs());
+        }
     }
+    // The raw angles are the calibrated model's, far from the ideal ones.
+    raw_errors.sort_by(f64::total_cmp);
+    assert!(
+        raw_errors[raw_errors.len() / 2] > 1e-3,
+        "{}",
+        raw_errors[raw_errors.len() / 2]
+    );
+    // Within about one 6 MHz offset tick (5.2e-5 rad; derived offsets are up to one off).
+    corrected_errors.sort_by(f64::total_cmp);
+    let worst = corrected_errors[corrected_errors.len() - 1];
+    let median = corrected_errors[corrected_errors.len() / 2];
+    assert!(
+        median < 3e-5 && worst < 6e-5,
+        "median {median}, worst {worst}"
+    );
     let c = &summary["counters"];
     assert_eq!(c["frames"], 360 * 8);
     assert_eq!(c["bytes_dropped"], 0);

@@ -122,6 +122,7 @@ impl LighthouseDecoder {
             generation,
             generation_fixed,
         } = self;
+        let mut turns = TurnSink::default();
         for frame in uart.feed(bytes) {
             let t_ticks = unwrapper.unwrap(frame.timestamp);
             on_event(DecodedEvent::Frame(frame, t_ticks));
@@ -130,9 +131,11 @@ impl LighthouseDecoder {
                 *generation = Some(Generation::Lh2);
             }
             if has_channel || *generation == Some(Generation::Lh2) {
-                let mut turns = TurnSink::default();
                 lh2.push(&frame, t_ticks, &mut |turn| turns.push(turn));
-                ootx.report_turns(&turns, &mut on_event);
+                if turns.len > 0 {
+                    ootx.report_turns(&turns, &mut on_event);
+                    turns.len = 0;
+                }
             } else {
                 let out = lh1.push(&frame, t_ticks);
                 if let Some(sweep) = out.sweep {

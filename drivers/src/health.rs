@@ -40,6 +40,14 @@ impl StatusCounts {
     }
 }
 
+/// Bit mask of the sensors whose flag is set, in sensor order.
+pub fn sensor_mask(seen: impl IntoIterator<Item = bool>) -> u32 {
+    seen.into_iter()
+        .enumerate()
+        .filter(|(_, seen)| *seen)
+        .fold(0, |mask, (i, _)| mask | (1 << i))
+}
+
 /// Bins of the residual histogram: log-spaced from [`RMS_MIN_RAD`], 50 per decade.
 const RMS_BINS: usize = 300;
 /// Lower edge of the residual histogram (rad); smaller residuals fall in the first bin.
@@ -125,13 +133,8 @@ impl TrackingHealth {
     /// Counts a solved sample: the sweep that triggered it and, when `ok`, its residual.
     pub fn add_sample(&mut self, sample: &TrackedSample) {
         let observation = &sample.observation;
-        let sensor_mask = observation
-            .sensors
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.is_some())
-            .fold(0, |mask, (i, _)| mask | (1 << i));
-        self.add_sweep(observation.station, observation.t_ticks, sensor_mask);
+        let seen = sensor_mask(observation.sensors.iter().map(Option::is_some));
+        self.add_sweep(observation.station, observation.t_ticks, seen);
         self.solves_counted = true;
         let Some(s) = self.stations.get_mut(observation.station as usize) else {
             return;

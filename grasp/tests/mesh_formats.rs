@@ -161,13 +161,27 @@ fn damaged_files_get_errors_with_their_position() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("count.ply:4"), "{e}");
-    let out_of_range = ply_text.replace("3 0 1 2\n", "3 0 1 999\n");
-    if out_of_range != ply_text {
-        let e = Mesh::load(&write("index.ply", out_of_range.as_bytes()), 1.0)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("face index 999"), "{e}");
-    }
+    // The first face line after the header, its last index made out of range.
+    let header_lines = ply_text.lines().position(|l| l == "end_header").unwrap() + 1;
+    let first_face = header_lines + reference.vertices.len();
+    let out_of_range: String = ply_text
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            if i == first_face {
+                assert!(line.starts_with("3 "), "{line}");
+                let (head, _) = line.rsplit_once(' ').unwrap();
+                format!("{head} 999\n")
+            } else {
+                format!("{line}\n")
+            }
+        })
+        .collect();
+    assert_ne!(out_of_range, ply_text);
+    let e = Mesh::load(&write("index.ply", out_of_range.as_bytes()), 1.0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("face index 999"), "{e}");
     let mut be = ply(&reference, "binary_big_endian");
     be.truncate(be.len() - 7);
     let e = Mesh::load(&write("cut.ply", &be), 1.0)

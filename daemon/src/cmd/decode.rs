@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use crossbeam_channel::RecvTimeoutError;
 use drivers::calibration::{Generation, StationCalibration};
 use drivers::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
-use drivers::health::TrackingHealth;
+use drivers::health::{sensor_mask, TrackingHealth};
 use drivers::lh2::{CHANNELS, MAX_SENSORS};
 use drivers::ootx::calibrations_differ;
 use drivers::serial::{
@@ -107,12 +107,7 @@ impl Printer {
             }
             DecodedEvent::Lh2(turn) => {
                 let station = turn.channel - 1;
-                let seen = turn
-                    .sensors
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, a)| a.has[0] || a.has[1])
-                    .fold(0, |mask, (i, _)| mask | (1 << i));
+                let seen = sensor_mask(turn.sensors.iter().map(|a| a.has[0] || a.has[1]));
                 self.health.add_sweep(station, turn.t_last_ticks, seen);
                 let calibration = self.calibration(station);
                 for (sensor, a) in turn.sensors.iter().enumerate() {
@@ -135,12 +130,7 @@ impl Printer {
                 }
             }
             DecodedEvent::Lh1(s) => {
-                let seen = s
-                    .angles
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, a)| a.is_some())
-                    .fold(0, |mask, (i, _)| mask | (1 << i));
+                let seen = sensor_mask(s.angles.iter().map(Option::is_some));
                 self.health.add_sweep(s.station, s.t_last_ticks, seen);
                 let calibration = self.calibration(s.station);
                 for (sensor, angle) in s.angles.iter().enumerate() {
