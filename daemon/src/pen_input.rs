@@ -52,8 +52,9 @@ impl PenInputArgs {
     pub fn profile(&self) -> Result<PenProfile> {
         PenProfile::builtin_or_file(&self.pen).with_context(|| {
             format!(
-                "--pen {}: not a built-in profile (lighthouse-deck, crazyflie) nor a readable profile file",
-                self.pen
+                "--pen {}: not a built-in profile ({}) nor a readable profile file",
+                self.pen,
+                PenProfile::BUILTIN_NAMES.join(", ")
             )
         })
     }

@@ -87,17 +87,17 @@ impl LighthouseDecoder {
     /// timestamp wrap (0.35 s), where the 24-bit deck clock can no longer be unwrapped;
     /// first ends the open LH2 workspace, calling `on_event` for what it completes.
     pub fn reset_time(&mut self, mut on_event: impl FnMut(DecodedEvent)) {
-        let mut turns = TurnSink::default();
-        self.lh2.restart(&mut |turn| turns.push(turn));
-        self.ootx.report_turns(&turns, &mut on_event);
+        let mut outputs = AssemblerOutputs::default();
+        self.lh2.restart(&mut |output| outputs.push(output));
+        self.ootx.report(&mut outputs, &mut on_event);
         self.unwrapper = TimestampUnwrapper::new();
     }
 
     /// Ends the stream: calls `on_event` for what the open LH2 workspace completes.
     pub fn finish(&mut self, mut on_event: impl FnMut(DecodedEvent)) {
-        let mut turns = TurnSink::default();
-        self.lh2.flush(&mut |turn| turns.push(turn));
-        self.ootx.report_turns(&turns, &mut on_event);
+        let mut outputs = AssemblerOutputs::default();
+        self.lh2.flush(&mut |output| outputs.push(output));
+        self.ootx.report(&mut outputs, &mut on_event);
     }
 
     /// Counters so far.
@@ -122,7 +122,7 @@ impl LighthouseDecoder {
             generation,
             generation_fixed,
         } = self;
-        let mut turns = TurnSink::default();
+        let mut outputs = AssemblerOutputs::default();
         for frame in uart.feed(bytes) {
             let t_ticks = unwrapper.unwrap(frame.timestamp);
             on_event(DecodedEvent::Frame(frame, t_ticks));
@@ -131,11 +131,8 @@ impl LighthouseDecoder {
                 *generation = Some(Generation::Lh2);
             }
             if has_channel || *generation == Some(Generation::Lh2) {
-                lh2.push(&frame, t_ticks, &mut |turn| turns.push(turn));
-                if turns.len > 0 {
-                    ootx.report_turns(&turns, &mut on_event);
-                    turns.len = 0;
-                }
+                lh2.push(&frame, t_ticks, &mut |output| outputs.push(output));
+                ootx.report(&mut outputs, &mut on_event);
             } else {
                 let out = lh1.push(&frame, t_ticks);
                 if let Some(sweep) = out.sweep {
@@ -178,10 +175,10 @@ impl OotxBank {
     }
 
     /// Reports LH2 turns and pushes the revolutions' slow bits (reporting the OOTX frames
-    /// they end), in the assembler's order.
-    fn report_turns(&mut self, turns: &TurnSink, on_event: &mut impl FnMut(DecodedEvent)) {
-        for output in turns.iter() {
-            match *output {
+    /// they end), in the assembler's order; empties `outputs`.
+    fn report(&mut self, outputs: &mut AssemblerOutputs, on_event: &mut impl FnMut(DecodedEvent)) {
+        for output in outputs.drain() {
+            match output {
                 AssemblerOutput::Turn(turn) => on_event(DecodedEvent::Lh2(turn)),
                 AssemblerOutput::SlowBit { station, bit } => self.push_bit(station, bit, on_event),
             }
@@ -192,12 +189,12 @@ impl OotxBank {
 /// What one frame completes (a workspace holds at most a few blocks: a turn and a slow
 /// bit each), kept on the stack so that it is reported after the assembler's borrow ends.
 #[derive(Debug, Default)]
-struct TurnSink {
+struct AssemblerOutputs {
     outputs: [Option<AssemblerOutput>; 32],
     len: usize,
 }
 
-impl TurnSink {
+impl AssemblerOutputs {
     fn push(&mut self, output: AssemblerOutput) {
         if let Some(slot) = self.outputs.get_mut(self.len) {
             *slot = Some(output);
@@ -205,7 +202,9 @@ impl TurnSink {
         }
     }
 
-    fn iter(&self) -> impl Iterator<Item = &AssemblerOutput> {
-        self.outputs[..self.len].iter().flatten()
+    /// The outputs in order; the buffer is empty afterwards.
+    fn drain(&mut self) -> impl Iterator<Item = AssemblerOutput> + '_ {
+        let len = core::mem::take(&mut self.len);
+        self.outputs[..len].iter_mut().filter_map(Option::take)
     }
 }

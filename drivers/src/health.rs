@@ -2,6 +2,7 @@
 //! sensors seen, how many sweeps solved, the residual). Fixed-size, so a driver can keep it
 //! for days without growing.
 
+use crate::clock::TIMESTAMP_HZ;
 use crate::lh2::CHANNELS;
 use crate::solver::SolveStatus;
 use crate::tracker::TrackedSample;
@@ -152,9 +153,9 @@ impl TrackingHealth {
             .enumerate()
             .filter(|(_, s)| s.sweeps > 0)
             .map(|(i, s)| {
-                let span_s = s
-                    .first_ticks
-                    .map_or(0.0, |first| (s.last_ticks - first) as f64 / 24e6);
+                let span_s = s.first_ticks.map_or(0.0, |first| {
+                    (s.last_ticks - first) as f64 / TIMESTAMP_HZ as f64
+                });
                 StationSummary {
                     station: i as u8,
                     sweeps: s.sweeps,

@@ -105,8 +105,6 @@ pub struct StationSweep {
     pub channel: u8,
     /// Unwrapped 24 MHz timestamp of the newest frame of the turn.
     pub t_last_ticks: u64,
-    /// The OOTX slow bit the turn carried (nPoly & 1).
-    pub slow_bit: u8,
     /// Per sensor.
     pub sensors: [SensorAngles; MAX_SENSORS],
 }
@@ -117,7 +115,6 @@ impl StationSweep {
         Self {
             channel,
             t_last_ticks: 0,
-            slow_bit: 0,
             sensors: [SensorAngles::default(); MAX_SENSORS],
         }
     }

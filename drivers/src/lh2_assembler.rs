@@ -442,7 +442,6 @@ impl SweepAssembler {
             return;
         }
         let mut turn = StationSweep::empty(first.channel);
-        turn.slow_bit = first.slow_bit;
         turn.t_last_ticks = first.t_last_ticks.max(second.t_last_ticks);
         for (sensor, angles) in turn.sensors.iter_mut().enumerate() {
             for (plane, block) in [first, second].iter().enumerate() {

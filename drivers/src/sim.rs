@@ -365,7 +365,7 @@ impl PenSimulator {
                 let t = start_ticks + TICKS_PER_OFFSET_TICK * u64::from(offset) + jitter;
                 *slot = Some((t, offset));
             }
-            frames += self.emit_block(channel, slow_bit, index, &mut block);
+            frames += self.emit_block(channel, slow_bit, index, &block);
         }
         self.flush(out, frames)
     }
@@ -377,7 +377,7 @@ impl PenSimulator {
         channel: u8,
         slow_bit: u8,
         index: usize,
-        block: &mut [Option<(u64, u32)>; MAX_SENSORS],
+        block: &[Option<(u64, u32)>; MAX_SENSORS],
     ) -> usize {
         let mut order: [usize; MAX_SENSORS] = core::array::from_fn(|i| i);
         order.sort_unstable_by_key(|&i| block[i].map_or(u64::MAX, |(t, _)| t));
@@ -404,30 +404,24 @@ impl PenSimulator {
             let has_channel = self.rng.uniform() >= without_channel;
             let sends_offset =
                 has_channel && (!offset_sent || self.rng.uniform() < deck.later_with_offset);
-            let frame = if has_channel {
+            let (n_poly, beam_word) = if has_channel {
                 let table = self.stations[index].tables[slow_bit as usize].as_ref();
-                PulseFrame {
-                    sensor: sensor as u8,
-                    n_poly: 2 * (channel - 1) + slow_bit,
-                    width: PULSE_WIDTH,
-                    offset: if sends_offset { offset } else { 0 },
-                    beam_word: table.and_then(|t| t.state_after(offset)).unwrap_or(0),
-                    timestamp: (t & 0xFF_FFFF) as u32,
-                }
+                let beam_word = table.and_then(|t| t.state_after(offset)).unwrap_or(0);
+                (2 * (channel - 1) + slow_bit, beam_word)
             } else {
-                PulseFrame {
-                    sensor: sensor as u8,
-                    n_poly: NO_CHANNEL_NPOLY,
-                    width: PULSE_WIDTH,
-                    offset: 0,
-                    beam_word: 0,
-                    timestamp: (t & 0xFF_FFFF) as u32,
-                }
+                (NO_CHANNEL_NPOLY, 0)
+            };
+            let frame = PulseFrame {
+                sensor: sensor as u8,
+                n_poly,
+                width: PULSE_WIDTH,
+                offset: if sends_offset { offset } else { 0 },
+                beam_word,
+                timestamp: (t & 0xFF_FFFF) as u32,
             };
             offset_sent |= sends_offset;
             self.scratch.extend_from_slice(&frame.encode());
         }
-        *block = [None; MAX_SENSORS];
         count
     }
 

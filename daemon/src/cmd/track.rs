@@ -219,26 +219,8 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
     }
     let counters = counters_json(&tracker.counters());
     if args.json {
-        // The closing summary: one line per station, then the counters.
-        let mut summary = Ok(());
-        for station in health.summaries() {
-            summary = summary.and_then(|()| {
-                writeln!(
-                    out,
-                    "{}",
-                    json!({ "station_summary": station_json(&station) })
-                )
-            });
-        }
-        summary
-            .and_then(|()| {
-                writeln!(
-                    out,
-                    "{}",
-                    json!({"summary": {"samples": seq, "status": status_json(&statuses), "counters": counters, "chunks_dropped": stream.chunks_dropped()}})
-                )
-            })
-            .context("cannot write to stdout")?;
+        let totals = json!({"samples": seq, "status": status_json(&statuses), "counters": counters, "chunks_dropped": stream.chunks_dropped()});
+        print_summary(&mut out, &health, totals).context("cannot write to stdout")?;
     }
     let _ = out.flush();
     let stations: Vec<String> = health
@@ -266,6 +248,22 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
         stream.chunks_dropped()
     );
     Ok(())
+}
+
+/// The closing summary of `--json`: one line per station, then the totals.
+fn print_summary(
+    out: &mut impl Write,
+    health: &TrackingHealth,
+    totals: serde_json::Value,
+) -> std::io::Result<()> {
+    for station in health.summaries() {
+        writeln!(
+            out,
+            "{}",
+            json!({ "station_summary": station_json(&station) })
+        )?;
+    }
+    writeln!(out, "{}", json!({ "summary": totals }))
 }
 
 fn print_sample(
