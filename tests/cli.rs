@@ -401,16 +401,23 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let model_dir = root.join("../shared/data/dexnet4/FC-GQCNN-4.0-SUCTION");
     if !model_dir.is_dir() {
-        eprintln!("skipped: {} is absent", model_dir.display());
+        common::skip::record(
+            "cli::precompute_with_a_converted_fc_gqcnn_rates_the_block",
+            &format!(
+                "{} is absent (a fresh clone has no ../shared/data)",
+                model_dir.display()
+            ),
+        );
         return;
     }
     let python = Command::new("python3")
         .args(["-c", "import numpy, onnx"])
         .output();
-    if !python.is_ok_and(|o| o.status.success()) {
-        eprintln!("skipped: python3 with numpy and onnx is needed (pip install -r tools/requirements.txt)");
-        return;
-    }
+    assert!(
+        python.is_ok_and(|o| o.status.success()),
+        "{} is here but python3 cannot import numpy and onnx: pip install -r tools/requirements.txt",
+        model_dir.display()
+    );
     let dir = temp_dir("cli-precompute-model");
     let onnx = dir.join("suction.onnx");
     assert!(Command::new("python3")

@@ -45,9 +45,13 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
         let played = play_pen(&pty, &path, 120.0, 3.0, 1e-4).unwrap();
         (pty, played)
     });
+    let mut player = Some(player);
+    let mut played = None;
     let mut pen_samples = BTreeMap::new();
     let mut received = Vec::new();
-    let mut quiet_since = None;
+    let mut finished_at = None;
+    // Receive until every written sweep has its sample and every sample its preview, or
+    // for a generous time after the player finished (then the counts below fail).
     loop {
         let _ = pens.listener.timed_wait(|_| {}, Duration::from_millis(20));
         while let Some(s) = pens.receive().unwrap() {
@@ -56,14 +60,19 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
         while let Some(p) = previews.receive().unwrap() {
             received.push((p, monotonic_ns()));
         }
-        if player.is_finished() {
-            let since = *quiet_since.get_or_insert_with(std::time::Instant::now);
-            if since.elapsed() > Duration::from_millis(500) {
+        if player.as_ref().is_some_and(|p| p.is_finished()) {
+            played = Some(player.take().unwrap().join().unwrap());
+            finished_at = Some(std::time::Instant::now());
+        }
+        if let (Some((_, played)), Some(at)) = (&played, finished_at) {
+            let complete =
+                pen_samples.len() as u64 >= played.decodable && received.len() >= pen_samples.len();
+            if complete || at.elapsed() > common::EVENT_TIMEOUT {
                 break;
             }
         }
     }
-    let (pty, played) = player.join().unwrap();
+    let (pty, played) = played.unwrap();
     assert!(driver.is_running());
 
     // Nothing dropped: one sample per sweep a decoder can assemble from the bytes written

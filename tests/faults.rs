@@ -1,20 +1,35 @@
 //! Faults with real processes: the pen's serial device unplugged and plugged back, a viewer
 //! killed and restarted, a stalled subscriber, and commits that cannot be written or are
-//! cut short by SIGKILL. Nothing taught may be lost.
+//! cut short by SIGKILL. Nothing taught may be lost. Every wait is for an event (a status,
+//! a count of messages, a log line, a file), so a loaded machine only makes these slower.
 
 mod common;
 
-use common::{bundled_store, collect, exe, temp_dir, unique_prefix, Proc};
+use common::{
+    bundled_store, collect_until, drain, exe, temp_dir, unique_prefix, wait_for, Player, Proc,
+    EVENT_TIMEOUT,
+};
 use drivers::serial::Pty;
-use pinpoint::cell::Cell;
-use pinpoint::cmd::demo::{demo_path, play_pen, wait_until_connected};
+use pinpoint::cmd::demo::wait_until_connected;
 use pinpoint::ipc::{self, Inbox};
 use pinpoint::library::GraspLibrary;
 use shm_types::{GraspPreview, PenSample, PenStatus, ServiceNames};
 use std::io::{BufRead, BufReader};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Good samples counted as "tracking" (about 0.7 s at 120 Hz).
+const TRACKING: usize = 80;
+
+fn ok_samples<'a>(samples: impl IntoIterator<Item = &'a PenSample>) -> usize {
+    samples
+        .into_iter()
+        .filter(|s| s.status == PenStatus::Ok as u32)
+        .count()
+}
 
 #[test]
 fn driver_reconnects_when_the_serial_device_comes_back() {
@@ -29,7 +44,7 @@ fn driver_reconnects_when_the_serial_device_comes_back() {
         let _ = std::fs::remove_file(&link);
         std::os::unix::fs::symlink(pty.slave_path(), &link).unwrap();
     };
-    let first = Pty::open().unwrap();
+    let first = Arc::new(Pty::open().unwrap());
     plug(&first);
     let _selector = Proc::start(
         &prefix,
@@ -37,55 +52,37 @@ fn driver_reconnects_when_the_serial_device_comes_back() {
     );
     let mut driver = Proc::start(&prefix, &["driver", "--serial", link.to_str().unwrap()]);
     wait_until_connected(&prefix, 2, 0).unwrap();
-    let path = demo_path(&Cell::demo(), false);
-    let play = |pty: Pty| {
-        std::thread::spawn(move || {
-            play_pen(&pty, &path, 120.0, 1.0, 1e-4).unwrap();
-            pty
-        })
-    };
-    let player = play(first);
-    let before = collect(&pens, Duration::from_millis(1200));
-    let first = player.join().unwrap();
-    assert!(
-        before
-            .iter()
-            .filter(|s| s.status == PenStatus::Ok as u32)
-            .count()
-            > 80,
-        "tracking before the unplug"
-    );
+    let player = Player::start(first.clone());
+    let before = collect_until(&pens, "tracking before the unplug", |s| {
+        ok_samples(s) >= TRACKING
+    });
+    player.stop();
 
     // Unplug: the pty disappears; the driver says so and keeps trying.
-    drop(first);
-    let during = collect(&pens, Duration::from_millis(800));
-    assert!(
-        during
-            .iter()
-            .any(|s| s.status == PenStatus::Disconnected as u32),
-        "a Disconnected status was published"
-    );
+    drop(Arc::into_inner(first).expect("the player let go of the pty"));
+    let during = collect_until(&pens, "a Disconnected status", |s| {
+        s.last().unwrap().status == PenStatus::Disconnected as u32
+    });
     assert!(driver.is_running());
 
-    // Plug a new device in at the same path: tracking resumes without restarting the driver.
-    let second = Pty::open().unwrap();
+    // Plug a new device in at the same path: tracking resumes without restarting the driver
+    // (its reconnect backoff decides when; the pen plays until then).
+    let second = Arc::new(Pty::open().unwrap());
     plug(&second);
-    std::thread::sleep(Duration::from_millis(2500)); // the reconnect backoff is at most 2 s
-    let player = play(second);
-    let after = collect(&pens, Duration::from_millis(1200));
-    drop(player.join().unwrap());
-    let ok = after
-        .iter()
-        .filter(|s| s.status == PenStatus::Ok as u32)
-        .count();
-    assert!(ok > 80, "tracking resumed: {ok} good samples");
+    let player = Player::start(second.clone());
+    let after = collect_until(&pens, "tracking resumed", |s| ok_samples(s) >= TRACKING);
+    player.stop();
     assert!(driver.is_running());
     let last_before = before.last().unwrap().seq;
     assert!(
-        after.iter().all(|s| s.seq > last_before),
+        during.iter().chain(&after).all(|s| s.seq > last_before),
         "same driver, numbering continues"
     );
 }
+
+/// Samples the driver publishes while a viewer stays stopped (2 s at 120 Hz; the viewer's
+/// 64-deep queues are full after about 0.5 s).
+const WHILE_STALLED: usize = 240;
 
 #[test]
 fn killed_viewer_and_stalled_subscriber_do_not_disturb_the_flow() {
@@ -96,57 +93,46 @@ fn killed_viewer_and_stalled_subscriber_do_not_disturb_the_flow() {
     let node = ipc::node("viewer-test").unwrap();
     let previews = Inbox::<GraspPreview>::open(&node, &names.preview).unwrap();
     let pens = Inbox::<PenSample>::open(&node, &names.pen).unwrap();
-    let pty = std::sync::Arc::new(Pty::open().unwrap());
+    let pty = Arc::new(Pty::open().unwrap());
     let serial = pty.slave_path().to_string_lossy().into_owned();
     let _selector = Proc::start(
         &prefix,
         &["select", "--candidates", store.to_str().unwrap()],
     );
     let _driver = Proc::start(&prefix, &["driver", "--serial", &serial]);
-    let spawn_watcher = || {
-        Command::new(exe())
+    let spawn_watcher = || Proc {
+        child: Command::new(exe())
             .args(["--prefix", &prefix, "watch", "--json"])
             .env("RUST_LOG", "warn")
             .stdout(Stdio::piped())
             .spawn()
-            .unwrap()
+            .unwrap(),
     };
     let mut watcher = spawn_watcher();
     wait_until_connected(&prefix, 3, 2).unwrap();
-    let player = {
-        let pty = pty.clone();
-        let path = demo_path(&Cell::demo(), false);
-        std::thread::spawn(move || play_pen(&pty, &path, 120.0, 9.0, 1e-4).unwrap())
-    };
-    std::thread::sleep(Duration::from_millis(500));
+    let player = Player::start(pty.clone());
+    let _ = collect_until(&previews, "previews flow", |p| p.len() >= TRACKING);
 
-    // A stalled viewer (SIGSTOP) holds its queues full; the rest of the flow does not notice.
-    let pid = nix::unistd::Pid::from_raw(watcher.id() as i32);
+    // A stalled viewer (SIGSTOP) holds its queues full; the rest of the flow does not notice:
+    // the driver keeps publishing and the selector answers every sample.
+    let pid = nix::unistd::Pid::from_raw(watcher.pid());
     nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGSTOP).unwrap();
-    let _ = collect(&previews, Duration::from_millis(100));
-    let _ = collect(&pens, Duration::from_millis(10));
-    let start = Instant::now();
-    let (mut got_pens, mut got_previews) = (Vec::new(), Vec::new());
-    while start.elapsed() < Duration::from_secs(2) {
-        let _ = previews
-            .listener
-            .timed_wait(|_| {}, Duration::from_millis(10));
-        while let Some(p) = pens.receive().unwrap() {
-            got_pens.push(p.seq);
-        }
-        while let Some(p) = previews.receive().unwrap() {
-            got_previews.push(p.pen_seq);
-        }
-    }
-    while let Some(p) = pens.receive().unwrap() {
-        got_pens.push(p.seq);
-    }
+    let _ = drain(&pens);
+    let _ = drain(&previews);
+    // Both queues are read together (each holds 64): samples until enough arrived while the
+    // viewer stalls, then previews until the last of them is answered.
+    let (mut got_pens, mut answered) = (Vec::new(), std::collections::BTreeSet::new());
+    wait_for("the preview of every sample while a viewer stalls", || {
+        got_pens.extend(drain(&pens).iter().map(|s| s.seq));
+        answered.extend(drain(&previews).iter().map(|p| p.pen_seq));
+        got_pens.len() >= WHILE_STALLED && answered.last() >= got_pens.get(WHILE_STALLED - 1)
+    });
+    got_pens.truncate(WHILE_STALLED);
+    let last = *got_pens.last().unwrap();
     assert!(
-        got_pens.len() > 200,
-        "the driver kept its rate: {} samples in 2 s",
-        got_pens.len()
+        got_pens.windows(2).all(|w| w[1] == w[0] + 1),
+        "the driver numbered every sample while a viewer stalled"
     );
-    let answered: std::collections::BTreeSet<u64> = got_previews.iter().copied().collect();
     let missing = got_pens.iter().filter(|s| !answered.contains(s)).count();
     assert!(
         missing <= 2,
@@ -154,21 +140,30 @@ fn killed_viewer_and_stalled_subscriber_do_not_disturb_the_flow() {
     );
 
     // Kill the stalled viewer outright, start a new one: it prints previews.
-    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGKILL).unwrap();
-    watcher.wait().unwrap();
+    watcher.kill_hard();
     let mut watcher = spawn_watcher();
-    let mut lines = BufReader::new(watcher.stdout.take().unwrap()).lines();
-    let first: serde_json::Value = serde_json::from_str(&lines.next().unwrap().unwrap()).unwrap();
-    assert!(first["pen_seq"].as_u64().unwrap() > *got_pens.last().unwrap());
-    let _ = watcher.kill();
-    let _ = watcher.wait();
-    player.join().unwrap();
+    let mut lines = BufReader::new(watcher.child.stdout.take().unwrap()).lines();
+    let (line_tx, line_rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = line_tx.send(lines.next());
+    });
+    let first = line_rx
+        .recv_timeout(EVENT_TIMEOUT)
+        .expect("the new viewer prints a preview")
+        .unwrap()
+        .unwrap();
+    let first: serde_json::Value = serde_json::from_str(&first).unwrap();
+    assert!(first["pen_seq"].as_u64().unwrap() > last);
+    watcher.kill_hard();
+    player.stop();
 }
 
-/// Runs `pinpoint commit`; returns the library index it reports.
-fn commit(prefix: &str) -> Option<u64> {
+/// Runs `pinpoint commit`, waiting up to `timeout_ms` for the answer; returns the library
+/// index it reports.
+fn commit(prefix: &str, timeout_ms: u64) -> Option<u64> {
     let out = Command::new(exe())
-        .args(["--prefix", prefix, "commit", "--timeout-ms", "1500"])
+        .args(["--prefix", prefix, "commit", "--timeout-ms"])
+        .arg(timeout_ms.to_string())
         .env("RUST_LOG", "warn")
         .output()
         .unwrap();
@@ -178,42 +173,84 @@ fn commit(prefix: &str) -> Option<u64> {
     serde_json::from_slice::<serde_json::Value>(&out.stdout).ok()?["library_index"].as_u64()
 }
 
-/// Starts a selector with a pen playing; returns them with the pty kept alive.
-fn teaching(
-    prefix: &str,
-    store: &Path,
-    library: &Path,
-) -> (Proc, Proc, std::thread::JoinHandle<()>) {
-    let pty = Pty::open().unwrap();
+/// How long a commit that must land may take (ms).
+const COMMIT_LANDS_MS: u64 = 30_000;
+
+/// A selector whose standard error (at info level) is collected line by line.
+struct Selector {
+    proc: Proc,
+    log: Arc<Mutex<Vec<String>>>,
+}
+
+impl Selector {
+    fn start(prefix: &str, store: &Path, library: &Path) -> Self {
+        let mut command = Command::new(exe());
+        command
+            .args(["--prefix", prefix, "select", "--candidates"])
+            .arg(store)
+            .arg("--library")
+            .arg(library)
+            .env("RUST_LOG", "info")
+            .stderr(Stdio::piped());
+        let mut proc = Proc {
+            child: command.spawn().unwrap(),
+        };
+        let log = Arc::new(Mutex::new(Vec::new()));
+        let stderr = BufReader::new(proc.child.stderr.take().unwrap());
+        {
+            let log = log.clone();
+            std::thread::spawn(move || {
+                for line in stderr.lines().map_while(Result::ok) {
+                    log.lock().unwrap().push(line);
+                }
+            });
+        }
+        Self { proc, log }
+    }
+
+    /// Lines of its log that contain `text`.
+    fn lines_with(&self, text: &str) -> usize {
+        self.log
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|l| l.contains(text))
+            .count()
+    }
+
+    /// The whole log so far.
+    fn log(&self) -> String {
+        self.log.lock().unwrap().join("\n")
+    }
+}
+
+/// Waits until the selector of `prefix` publishes a preview with a grasp, so that a commit
+/// has something to store.
+fn wait_for_a_grasp(prefix: &str) {
+    let names = ServiceNames::new(prefix);
+    let node = ipc::node("faults-grasp-wait").unwrap();
+    let previews = Inbox::<GraspPreview>::open(&node, &names.preview).unwrap();
+    let _ = collect_until(&previews, "a preview with a grasp", |p| {
+        p.last().unwrap().best.ugm > 0.0
+    });
+}
+
+/// Starts a selector and a driver with the pen playing; returns once a grasp is previewed.
+fn teaching(prefix: &str, store: &Path, library: &Path) -> (Selector, Proc, Player) {
+    let pty = Arc::new(Pty::open().unwrap());
     let serial = pty.slave_path().to_string_lossy().into_owned();
-    let mut selector = Command::new(exe());
-    selector
-        .args([
-            "--prefix",
-            prefix,
-            "select",
-            "--candidates",
-            store.to_str().unwrap(),
-            "--library",
-            library.to_str().unwrap(),
-        ])
-        .env("RUST_LOG", "info")
-        .stderr(Stdio::piped());
-    let selector = Proc {
-        child: selector.spawn().unwrap(),
-    };
+    let selector = Selector::start(prefix, store, library);
     let driver = Proc::start(prefix, &["driver", "--serial", &serial]);
     wait_until_connected(prefix, 1, 0).unwrap();
-    let path = demo_path(&Cell::demo(), false);
-    let player = std::thread::spawn(move || {
-        play_pen(&pty, &path, 120.0, 8.0, 1e-4).unwrap();
-    });
-    std::thread::sleep(Duration::from_millis(400));
+    let player = Player::start(pty);
+    wait_for_a_grasp(prefix);
     (selector, driver, player)
 }
 
 #[test]
 fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
+    const TEST: &str =
+        "faults::commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps";
     let prefix = unique_prefix("full");
     let dir = temp_dir("full");
     let store = bundled_store(&dir);
@@ -222,27 +259,35 @@ fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
     let mounted = Command::new("mount")
         .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
         .arg(&disk)
+        .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
     if !mounted {
-        eprintln!("skipped: cannot mount a small tmpfs here (needs root); the full-disk case is not exercised");
+        common::skip::record(
+            TEST,
+            "cannot mount a small tmpfs here (needs root): the full-disk case is not exercised",
+        );
         return;
     }
     let library = disk.join("part.grasps.json");
     let (mut selector, _driver, player) = teaching(&prefix, &store, &library);
-    assert_eq!(commit(&prefix), Some(0));
-    assert_eq!(commit(&prefix), Some(1));
+    assert_eq!(commit(&prefix, COMMIT_LANDS_MS), Some(0));
+    assert_eq!(commit(&prefix, COMMIT_LANDS_MS), Some(1));
     // Fill the disk to the last byte.
     let _ = Command::new("dd")
         .args(["if=/dev/zero", "bs=1k", "count=1000"])
         .arg(format!("of={}", disk.join("filler").display()))
         .stderr(Stdio::null())
         .status();
+    // A refused commit is not answered: the selector's log line is the event to wait for,
+    // so that it cannot land late, after the disk is freed.
+    let refusals = || selector.lines_with("commit to ");
     assert_eq!(
-        commit(&prefix),
+        commit(&prefix, 2000),
         None,
         "a commit that cannot be written is not acknowledged"
     );
+    wait_for("the selector's refusal on a full disk", || refusals() >= 1);
     let stored = GraspLibrary::load(&library).unwrap();
     assert_eq!(
         stored.grasps.len(),
@@ -254,10 +299,14 @@ fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
     let immutable = Command::new("chattr")
         .arg("+i")
         .arg(&disk)
+        .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
     if immutable {
-        assert_eq!(commit(&prefix), None);
+        assert_eq!(commit(&prefix, 2000), None);
+        wait_for("the selector's refusal on a read-only folder", || {
+            refusals() >= 2
+        });
         let _ = Command::new("chattr").arg("-i").arg(&disk).status();
         assert_eq!(
             GraspLibrary::load(&library).unwrap().grasps.len(),
@@ -265,19 +314,56 @@ fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
             "earlier grasps intact on a read-only disk"
         );
     } else {
-        eprintln!("note: chattr unavailable; the read-only case is not exercised");
+        common::skip::record(TEST, "chattr +i is refused here (tmpfs without the immutable flag, or no privilege): the read-only case is not exercised");
     }
     // Space again: the next commit lands as grasp 2.
-    assert_eq!(commit(&prefix), Some(2));
-    selector.terminate();
-    let mut log = String::new();
-    std::io::Read::read_to_string(selector.child.stderr.as_mut().unwrap(), &mut log).unwrap();
+    assert_eq!(commit(&prefix, COMMIT_LANDS_MS), Some(2));
+    let log = selector.log();
     assert!(
         log.contains("No space left on device"),
         "the selector says why: {log}"
     );
-    player.join().unwrap();
+    selector.proc.terminate();
+    player.stop();
     let _ = Command::new("umount").arg(&disk).status();
+}
+
+/// The temporary file the selector `pid` writes a commit into before renaming it over
+/// `library` (`atomic_file`'s naming).
+fn commit_temp_file(library: &Path, pid: i32) -> PathBuf {
+    let mut name = library.file_name().unwrap().to_os_string();
+    name.push(format!(".tmp-{pid}"));
+    library.with_file_name(name)
+}
+
+/// Kills `selector` with SIGKILL while it is between writing a commit's temporary file and
+/// renaming it: the process is stopped (SIGSTOP) as soon as the file appears, and killed
+/// only if the file is still there once it has stopped. Returns how many stops that took,
+/// `None` if it did not happen within [`EVENT_TIMEOUT`].
+fn kill_in_the_middle_of_a_commit(selector: &mut Proc, temp: &Path) -> Option<usize> {
+    use nix::sys::signal::{kill, Signal};
+    use nix::sys::wait::{waitpid, WaitPidFlag, WaitStatus};
+    let pid = nix::unistd::Pid::from_raw(selector.pid());
+    let start = Instant::now();
+    let mut stops = 0;
+    while start.elapsed() < EVENT_TIMEOUT {
+        if !temp.exists() {
+            std::hint::spin_loop();
+            continue;
+        }
+        kill(pid, Signal::SIGSTOP).unwrap();
+        stops += 1;
+        match waitpid(pid, Some(WaitPidFlag::WUNTRACED)) {
+            Ok(WaitStatus::Stopped(..)) => {}
+            other => panic!("the selector did not stop: {other:?}"),
+        }
+        if temp.exists() {
+            selector.kill_hard();
+            return Some(stops);
+        }
+        kill(pid, Signal::SIGCONT).unwrap();
+    }
+    None
 }
 
 #[test]
@@ -287,23 +373,28 @@ fn selector_killed_during_commits_leaves_a_valid_library() {
     let store = bundled_store(&dir);
     let library = dir.join("part.grasps.json");
     let (mut selector, _driver, player) = teaching(&prefix, &store, &library);
-    let acknowledged = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let acknowledged = Arc::new(AtomicU64::new(0));
+    let stop = Arc::new(AtomicBool::new(false));
     let committer = {
-        let (prefix, acknowledged) = (prefix.clone(), acknowledged.clone());
+        let (prefix, acknowledged, stop) = (prefix.clone(), acknowledged.clone(), stop.clone());
         std::thread::spawn(move || {
-            while let Some(i) = commit(&prefix) {
-                acknowledged.store(i + 1, std::sync::atomic::Ordering::SeqCst);
+            while !stop.load(Ordering::SeqCst) {
+                if let Some(i) = commit(&prefix, 10_000) {
+                    acknowledged.fetch_max(i + 1, Ordering::SeqCst);
+                }
             }
         })
     };
-    std::thread::sleep(Duration::from_millis(1500));
-    selector.kill_hard();
+    wait_for("three commits acknowledged", || {
+        acknowledged.load(Ordering::SeqCst) >= 3
+    });
+    let temp = commit_temp_file(&library, selector.proc.pid());
+    let stops = kill_in_the_middle_of_a_commit(&mut selector.proc, &temp)
+        .expect("the selector was never caught between writing and renaming a commit");
+    eprintln!("killed between write and rename after {stops} stop(s)");
+    stop.store(true, Ordering::SeqCst);
     committer.join().unwrap();
-    let acked = acknowledged.load(std::sync::atomic::Ordering::SeqCst);
-    assert!(
-        acked >= 3,
-        "several commits landed before the kill: {acked}"
-    );
+    let acked = acknowledged.load(Ordering::SeqCst);
     let stored = GraspLibrary::load(&library).expect("the library parses after SIGKILL");
     assert!(
         stored.grasps.len() as u64 >= acked,
@@ -316,25 +407,11 @@ fn selector_killed_during_commits_leaves_a_valid_library() {
         .iter()
         .all(|g| g.quality > 0.0 && g.position_in_object[2] > 0.03));
     // A restarted selector continues the same library.
-    let mut again = Command::new(exe());
-    again
-        .args([
-            "--prefix",
-            &prefix,
-            "select",
-            "--candidates",
-            store.to_str().unwrap(),
-            "--library",
-            library.to_str().unwrap(),
-        ])
-        .env("RUST_LOG", "warn");
-    let _again = Proc {
-        child: again.spawn().unwrap(),
-    };
-    std::thread::sleep(Duration::from_millis(800));
-    let next = commit(&prefix).expect("commit after restart");
+    let _again = Selector::start(&prefix, &store, &library);
+    wait_for_a_grasp(&prefix);
+    let next = commit(&prefix, COMMIT_LANDS_MS).expect("commit after restart");
     assert_eq!(next, stored.grasps.len() as u64);
-    player.join().unwrap();
+    player.stop();
 }
 
 #[test]
@@ -373,12 +450,7 @@ fn shared_memory_is_owner_only() {
 fn wait_until_connected_selector(prefix: &str) {
     let names = ServiceNames::new(prefix);
     let node = ipc::node("perm-wait").unwrap();
-    let start = Instant::now();
-    while ipc::publisher_count::<GraspPreview>(&node, &names.preview).unwrap() == 0 {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "selector did not start"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_for("the selector starts", || {
+        ipc::publisher_count::<GraspPreview>(&node, &names.preview).unwrap() > 0
+    });
 }

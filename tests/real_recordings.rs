@@ -19,14 +19,18 @@ const RECORDINGS: usize = 5;
 /// (`../shared/data/lighthouse/README.md`).
 const CRAZYFLIE_JITTER_MM: [f64; RECORDINGS] = [0.27, 0.73, 0.78, 0.88, 0.28];
 
-fn data() -> Option<PathBuf> {
+/// The data folder; `None`, with the skip recorded for `test`, when it is absent.
+fn data(test: &str) -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
     if dir.join("system-config.yaml").is_file() {
         Some(dir)
     } else {
-        eprintln!(
-            "skipped: {} is absent (a fresh clone has no ../shared/data)",
-            dir.display()
+        common::skip::record(
+            &format!("real_recordings::{test}"),
+            &format!(
+                "{} is absent (a fresh clone has no ../shared/data)",
+                dir.display()
+            ),
         );
         None
     }
@@ -58,7 +62,9 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 
 #[test]
 fn decode_matches_the_crazyflies_angles_on_every_recording() {
-    let Some(data) = data() else { return };
+    let Some(data) = data("decode_matches_the_crazyflies_angles_on_every_recording") else {
+        return;
+    };
     let stations = data.join("system-config.yaml");
     for k in 0..RECORDINGS {
         let dir = recording(&data, k);
@@ -207,7 +213,9 @@ fn position(v: &Value) -> Point3<f64> {
 
 #[test]
 fn track_matches_motion_capture_on_the_five_recordings() {
-    let Some(data) = data() else { return };
+    let Some(data) = data("track_matches_motion_capture_on_the_five_recordings") else {
+        return;
+    };
     let stations = data.join("system-config.yaml");
     let (mut ours, mut smooth, mut crazyflie, mut truth) = (vec![], vec![], vec![], vec![]);
     let (mut raw_jitter, mut smooth_jitter) = (vec![], vec![]);

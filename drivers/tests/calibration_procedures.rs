@@ -175,6 +175,23 @@ fn stations_estimated_at_the_origin_track_like_the_true_ones() {
         assert!(resolved.runner_up_median_rms_rad.unwrap() > margin * resolved.median_rms_rad);
         // Through the stations file and back.
         let estimated = StationSet::parse(&resolved.stations.to_yaml(), "estimated.yaml").unwrap();
+        assert_eq!(estimated.generation, resolved.stations.generation);
+        assert_eq!(estimated.stations.len(), resolved.stations.stations.len());
+        for (back, written) in estimated.stations.iter().zip(&resolved.stations.stations) {
+            assert_eq!(back.id, written.id);
+            assert_eq!(back.calibration, written.calibration, "station {}", back.id);
+            let (b, w) = (&back.tracker_from_station, &written.tracker_from_station);
+            assert!(
+                (b.translation.vector - w.translation.vector).norm() < 1e-12,
+                "station {} origin",
+                back.id
+            );
+            assert!(
+                b.rotation.angle_to(&w.rotation) < 1e-9,
+                "station {} rotation",
+                back.id
+            );
+        }
         // Track a hover with both station sets: the same tips.
         let mut bytes = Vec::new();
         let mut s = sim(1e-4, &pen, 4);

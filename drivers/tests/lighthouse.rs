@@ -1,6 +1,9 @@
 //! Simulate → decode round trips through the real decoder, assembler, OOTX decoder,
 //! calibration model and solver, for LH2 and LH1; and corruption of the byte stream.
 
+#[path = "../../tests/common/skip.rs"]
+mod skip;
+
 use drivers::calibration::{Generation, StationCalibration};
 use drivers::decoder::{DecodedEvent, LighthouseDecoder};
 use drivers::lh2::period_6mhz;
@@ -420,9 +423,12 @@ fn the_simulated_deck_sends_what_real_decks_send() {
         }
         deck_rates(&all)
     } else {
-        eprintln!(
-            "{} is absent: comparing with the documented rates",
-            data.display()
+        skip::record(
+            "lighthouse::the_simulated_deck_sends_what_real_decks_send",
+            &format!(
+                "{} is absent: the real-rate half compares with the documented rates",
+                data.display()
+            ),
         );
         (0.388, 0.362)
     };

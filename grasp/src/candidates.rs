@@ -13,7 +13,7 @@ use crate::views::View;
 use crate::weight::{cup_load_ratio, safety_score, CupLimits, WeightWrench, DEFAULT_DENSITY_KG_M3};
 use nalgebra::{Point3, Vector3};
 use parry3d::math::Vector as ParryVector;
-use parry3d::query::{Ray, RayCast};
+use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::TriMesh;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -206,6 +206,12 @@ impl Scene {
             normal = -normal;
         }
         Some((f64::from(hit.time_of_impact), normal.normalize()))
+    }
+
+    /// Distance (m) from `point` (m, object frame) to the part's surface, inside or out.
+    pub fn distance_to_surface(&self, point: &Point3<f64>) -> f64 {
+        let p = ParryVector::new(point.x as f32, point.y as f32, point.z as f32);
+        f64::from(self.trimesh.distance_to_local_point(p, false))
     }
 
     /// Height of the table plane (m, object z): the part's lowest point.

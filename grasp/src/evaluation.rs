@@ -325,8 +325,19 @@ mod tests {
             // at least as well by the UGM.
             assert!(o.ugm.ugm >= o.raw.ugm - 1e-12, "{o:?}");
             assert!((0.0..=1.0).contains(&o.ugm.success) && (0.0..=1.0).contains(&o.raw.success));
-            // Every guess lies on the block and is seen by a view.
-            assert!(o.guess.x.abs() <= 0.0376 && o.guess.y.abs() <= 0.0151);
+            // Every guess lies on the block's surface (to float precision) and is seen by
+            // a view.
+            let off_surface = scene.distance_to_surface(&o.guess);
+            assert!(
+                off_surface < 1e-5,
+                "guess {} m off the surface",
+                off_surface
+            );
+            assert!(
+                visible(&scene, &views[..6], &o.guess),
+                "{:?} unseen",
+                o.guess
+            );
         }
         let s = summarise(&outcomes);
         assert!(s.distance_m[1].0 < s.distance_m[0].0);

@@ -3,8 +3,11 @@
 //! and after hole filling the best grasps lie on the objects.
 //!
 //! Needs ../shared/data (research-only weights, never committed) and Python with the
-//! packages of tools/requirements.txt; skipped with the reason printed when either is
-//! missing.
+//! packages of tools/requirements.txt. Without the data the tests are skipped, and the skip
+//! recorded for the run's summary; with the data, missing Python packages are a failure.
+
+#[path = "../../tests/common/skip.rs"]
+mod skip;
 
 use grasp::depth_image::{DepthImage, Mask};
 use grasp::gqcnn::{Gqcnn, GqcnnError, GqcnnGripper};
@@ -19,24 +22,28 @@ fn tools() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tools")
 }
 
-/// Converts a model folder; `None` (with the reason printed) when the data or Python is
-/// missing.
-fn convert(model: &str, out: &Path) -> Option<PathBuf> {
+/// Converts a model folder for `test`; `None`, with the skip recorded, when the data is
+/// absent. Panics when the data is here but Python cannot convert it.
+fn convert(test: &str, model: &str, out: &Path) -> Option<PathBuf> {
     let dir = shared().join("dexnet4").join(model);
     if !dir.is_dir() {
-        eprintln!(
-            "skipped: {} is absent (a fresh clone has no ../shared/data)",
-            dir.display()
+        skip::record(
+            &format!("dexnet4::{test}"),
+            &format!(
+                "{} is absent (a fresh clone has no ../shared/data)",
+                dir.display()
+            ),
         );
         return None;
     }
     let python = Command::new("python3")
         .args(["-c", "import numpy, onnx"])
         .output();
-    if !python.is_ok_and(|o| o.status.success()) {
-        eprintln!("skipped: python3 with numpy and onnx is needed (pip install -r tools/requirements.txt)");
-        return None;
-    }
+    assert!(
+        python.is_ok_and(|o| o.status.success()),
+        "{} is here but python3 cannot import numpy and onnx: pip install -r tools/requirements.txt",
+        dir.display()
+    );
     let onnx = out.join(format!("{model}.onnx"));
     let status = Command::new("python3")
         .arg(tools().join("dexnet_to_onnx.py"))
@@ -78,7 +85,11 @@ fn max_difference(
 #[test]
 fn converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects() {
     let dir = temp_dir("dexnet4-suction");
-    let Some(onnx) = convert("FC-GQCNN-4.0-SUCTION", &dir) else {
+    let Some(onnx) = convert(
+        "converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects",
+        "FC-GQCNN-4.0-SUCTION",
+        &dir,
+    ) else {
         return;
     };
     let data = shared();
@@ -117,14 +128,47 @@ fn converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects
         mask.contains(u, v),
         "best grasp at ({u}, {v}) is off the objects"
     );
-    assert!(q > 0.8);
-    assert!(good_on_objects >= 30);
+    // The figures TESTING.md quotes, measured 2026-12-13 with tract 0.23.
+    assert_eq!((h, w, u, v), (40, 28, 160, 208), "best cell");
+    assert!((q - 0.950).abs() < 0.01, "best q {q}");
+    assert!(
+        (90..=100).contains(&good_on_objects),
+        "{good_on_objects} good cells"
+    );
+
+    // gqcnn's own inpainting (autolab_core, TensorFlow's map on it): the same best cell,
+    // q 0.939 and 90 good on-object cells. Its policy masks the last row and column.
+    let gqcnn =
+        grasp::npy::read(&data.join("dexnet4/reference/suction_q_inpainted_0.npy")).unwrap();
+    assert_eq!(gqcnn.shape, vec![map.rows, map.cols]);
+    let cells = (0..map.rows - 1).flat_map(|h| (0..map.cols - 1).map(move |w| (h, w)));
+    let on_objects: Vec<(usize, usize, f64)> = cells
+        .filter(|&(h, w)| {
+            let (u, v) = map.pixel(h, w);
+            mask.contains(u, v)
+        })
+        .map(|(h, w)| (h, w, gqcnn.data[h * map.cols + w]))
+        .collect();
+    let &(gh, gw, gq) = on_objects
+        .iter()
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .unwrap();
+    let gqcnn_good = on_objects.iter().filter(|c| c.2 > 0.5).count();
+    eprintln!("gqcnn's inpainting: best cell ({gh}, {gw}) q {gq:.3}; {gqcnn_good} on-object cells above 0.5");
+    assert_eq!((gh, gw), (h, w), "gqcnn's best cell");
+    assert!((gq - 0.939).abs() < 0.005, "gqcnn's best q {gq}");
+    assert_eq!(gqcnn_good, 90);
+    assert!(good_on_objects.abs_diff(gqcnn_good) <= 10);
 }
 
 #[test]
 fn converted_parallel_jaw_model_reproduces_tensorflow() {
     let dir = temp_dir("dexnet4-pj");
-    let Some(onnx) = convert("FC-GQCNN-4.0-PJ", &dir) else {
+    let Some(onnx) = convert(
+        "converted_parallel_jaw_model_reproduces_tensorflow",
+        "FC-GQCNN-4.0-PJ",
+        &dir,
+    ) else {
         return;
     };
     let data = shared();
@@ -147,7 +191,11 @@ fn converted_parallel_jaw_model_reproduces_tensorflow() {
 #[test]
 fn a_model_that_does_not_fit_is_refused_clearly() {
     let dir = temp_dir("dexnet4-contract");
-    let Some(onnx) = convert("FC-GQCNN-4.0-SUCTION", &dir) else {
+    let Some(onnx) = convert(
+        "a_model_that_does_not_fit_is_refused_clearly",
+        "FC-GQCNN-4.0-SUCTION",
+        &dir,
+    ) else {
         return;
     };
     // Too small a view for the 96 px receptive field.

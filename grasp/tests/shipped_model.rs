@@ -71,9 +71,24 @@ fn shipped_model_rates_a_whole_view_and_likes_the_block_top() {
     let on_part = |u: usize, v: usize| rendered.part_mask[v * 516 + u];
     let (_, h, w, q) = map.best(on_part).unwrap();
     let (u, v) = map.pixel(h, w);
-    // The best cell on the part lies on the tall top face (depth ≈ 0.53 m from this view).
-    let depth = rendered.depth.at(u, v);
-    eprintln!("best on-part cell ({h}, {w}) at ({u}, {v}), q {q:.3}, depth {depth:.3} m");
+    // The best cell on the part lies on the tall top face: the ray through its pixel hits
+    // the mesh at the top's height (0.040 m; the lower step's top is at 0.025 m), on an
+    // upward face, between the chamfer and the step (x from −0.0325 to 0.0125 m).
+    let block = TestBlock::default();
+    let origin = nalgebra::Point3::from(view.object_from_view.translation.vector);
+    let dir = view.object_from_view.rotation * view.intrinsics.ray(u as f64, v as f64);
+    let (t, normal) = scene
+        .cast_part(&origin, &dir, 10.0)
+        .expect("the pixel sees the part");
+    let hit = origin + dir * t;
+    eprintln!(
+        "best on-part cell ({h}, {w}) at ({u}, {v}), q {q:.3}, hits ({:.4}, {:.4}, {:.4}) m",
+        hit.x, hit.y, hit.z
+    );
     assert!(q > 0.5);
-    assert!((0.52..0.545).contains(&depth), "depth {depth}");
+    assert!((hit.z - block.height).abs() < 1e-3, "hit at z {}", hit.z);
+    assert!(normal.z > 0.99, "normal {normal:?}");
+    let top_x = -block.length / 2.0 + block.chamfer..block.length / 2.0 - block.step_length;
+    assert!(top_x.contains(&hit.x), "hit at x {}", hit.x);
+    assert!(hit.y.abs() <= block.depth / 2.0, "hit at y {}", hit.y);
 }

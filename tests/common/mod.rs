@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod skip;
+
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 
@@ -136,20 +138,126 @@ impl Drop for Proc {
     }
 }
 
-/// Receives everything `inbox` gets for `window`, woken by its listener.
+/// How long a test waits for an event before it fails: generous, so that a loaded machine
+/// only makes a test slower, never makes it fail.
+pub const EVENT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
+
+/// Receives everything `inbox` gets for `window`, woken by its listener. Only for checking
+/// that nothing arrives: a test that needs messages waits for them with [`collect_until`].
 pub fn collect<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     inbox: &pinpoint::ipc::Inbox<T>,
     window: std::time::Duration,
 ) -> Vec<T> {
-    let start = std::time::Instant::now();
     let mut out = Vec::new();
-    while start.elapsed() < window {
-        let _ = inbox
-            .listener
-            .timed_wait(|_| {}, std::time::Duration::from_millis(20));
-        while let Some(v) = inbox.receive().unwrap() {
-            out.push(v);
-        }
+    let deadline = std::time::Instant::now() + window;
+    receive_until(inbox, deadline, &mut out, |_| false);
+    out
+}
+
+/// Everything `inbox` holds now, without waiting.
+pub fn drain<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    inbox: &pinpoint::ipc::Inbox<T>,
+) -> Vec<T> {
+    let mut out = Vec::new();
+    while let Some(v) = inbox.receive().unwrap() {
+        out.push(v);
     }
     out
+}
+
+/// Receives from `inbox` until `done` says the messages so far are enough; panics naming
+/// `what` after [`EVENT_TIMEOUT`].
+pub fn collect_until<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    inbox: &pinpoint::ipc::Inbox<T>,
+    what: &str,
+    done: impl FnMut(&[T]) -> bool,
+) -> Vec<T> {
+    let mut out = Vec::new();
+    let deadline = std::time::Instant::now() + EVENT_TIMEOUT;
+    assert!(
+        receive_until(inbox, deadline, &mut out, done),
+        "{what}: not within {EVENT_TIMEOUT:?} ({} messages received)",
+        out.len()
+    );
+    out
+}
+
+/// Receives into `out` until `done` or `deadline`; returns whether `done` said so.
+fn receive_until<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    inbox: &pinpoint::ipc::Inbox<T>,
+    deadline: std::time::Instant,
+    out: &mut Vec<T>,
+    mut done: impl FnMut(&[T]) -> bool,
+) -> bool {
+    loop {
+        while let Some(v) = inbox.receive().unwrap() {
+            out.push(v);
+            if done(out) {
+                return true;
+            }
+        }
+        let now = std::time::Instant::now();
+        if now >= deadline {
+            return false;
+        }
+        let _ = inbox.listener.timed_wait(
+            |_| {},
+            (deadline - now).min(std::time::Duration::from_millis(20)),
+        );
+    }
+}
+
+/// Waits until `condition` holds, checking every 10 ms; panics naming `what` after
+/// [`EVENT_TIMEOUT`].
+pub fn wait_for(what: &str, mut condition: impl FnMut() -> bool) {
+    let start = std::time::Instant::now();
+    while !condition() {
+        assert!(
+            start.elapsed() < EVENT_TIMEOUT,
+            "{what}: not within {EVENT_TIMEOUT:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+/// The demo pen played into a pty at 120 Hz from a thread until [`Player::stop`].
+pub struct Player {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<pinpoint::cmd::demo::PlayedPen>>,
+}
+
+impl Player {
+    /// Starts playing the demo path into `pty` (angle noise 0.1 mrad).
+    pub fn start(pty: std::sync::Arc<drivers::serial::Pty>) -> Self {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let thread = {
+            let stop = stop.clone();
+            let path = pinpoint::cmd::demo::demo_path(&pinpoint::cell::Cell::demo(), false);
+            std::thread::spawn(move || {
+                pinpoint::cmd::demo::play_pen_while(&pty, &path, 120.0, 1e-4, |_| {
+                    !stop.load(std::sync::atomic::Ordering::Relaxed)
+                })
+                .unwrap()
+            })
+        };
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Stops playing; returns what was written.
+    pub fn stop(mut self) -> pinpoint::cmd::demo::PlayedPen {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.thread.take().unwrap().join().unwrap()
+    }
+}
+
+impl Drop for Player {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
 }

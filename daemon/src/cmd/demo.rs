@@ -72,6 +72,21 @@ pub fn play_pen(
     seconds: f64,
     noise: f64,
 ) -> Result<PlayedPen> {
+    // One turn per period of the schedule, however late the machine runs.
+    let turns = (seconds * rate).ceil() as u64;
+    play_pen_while(pty, path, rate, noise, |played| played.sweeps < turns)
+}
+
+/// Plays the simulated pen into `pty` at `rate` Hz while `keep_playing` (asked before every
+/// turn with what was written so far) says so; returns what it wrote. Tests stop it on an
+/// event instead of after a fixed time, so a slow machine only makes them slower.
+pub fn play_pen_while(
+    pty: &Pty,
+    path: &HoverPath,
+    rate: f64,
+    noise: f64,
+    mut keep_playing: impl FnMut(&PlayedPen) -> bool,
+) -> Result<PlayedPen> {
     let profile = PenProfile::lighthouse_deck();
     let stations = StationSet::demo();
     let channels: Vec<u8> = stations.stations.iter().map(|s| s.channel()).collect();
@@ -83,14 +98,13 @@ pub fn play_pen(
     });
     let period_ns = (1e9 / rate) as u64;
     let start_ns = monotonic_ns();
-    let end_ns = start_ns + (seconds * 1e9) as u64;
     let mut bytes = Vec::with_capacity(4096);
     let mut played = PlayedPen {
         sweeps: 0,
         decodable: 0,
     };
     let mut next_ns = start_ns;
-    while next_ns < end_ns {
+    while keep_playing(&played) {
         let now = monotonic_ns();
         if now < next_ns {
             std::thread::sleep(Duration::from_nanos(next_ns - now));
