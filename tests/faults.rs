@@ -415,6 +415,29 @@ fn selector_killed_during_commits_leaves_a_valid_library() {
 }
 
 #[test]
+fn two_selectors_sharing_a_library_keep_every_grasp() {
+    // Two teaching set-ups on different prefixes write one library: commits X, Y, X are
+    // stored as grasps 0, 1, 2 (each append re-reads the library under its lock).
+    let dir = temp_dir("twolib");
+    let store = bundled_store(&dir);
+    let library = dir.join("shared.grasps.json");
+    let (x, y) = (unique_prefix("twolib-x"), unique_prefix("twolib-y"));
+    let (_selector_x, _driver_x, player_x) = teaching(&x, &store, &library);
+    let (_selector_y, _driver_y, player_y) = teaching(&y, &store, &library);
+    assert_eq!(commit(&x, COMMIT_LANDS_MS), Some(0));
+    assert_eq!(commit(&y, COMMIT_LANDS_MS), Some(1));
+    assert_eq!(commit(&x, COMMIT_LANDS_MS), Some(2));
+    let stored = GraspLibrary::load(&library).unwrap();
+    assert_eq!(
+        stored.grasps.len(),
+        3,
+        "every acknowledged grasp is in the library"
+    );
+    player_x.stop();
+    player_y.stop();
+}
+
+#[test]
 fn shared_memory_is_owner_only() {
     use std::os::unix::fs::PermissionsExt;
     let prefix = unique_prefix("perm");

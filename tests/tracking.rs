@@ -327,6 +327,67 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
         cell.robot_from_camera, demo.robot_from_camera,
         "other fields kept"
     );
+    // One robot point 5 m off (line 5 of the file): refused, naming the line; the cell is
+    // left alone. With --force the fit without it is written, as good as the clean one.
+    let tracker_robot = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "tracker-robot",
+            "--pairs",
+            pairs.to_str().unwrap(),
+            "--cell",
+            cell_path.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        pinpoint(&args)
+    };
+    // A fit whose pairs scatter more than --max-rms-mm (here 0.01 mm; the noise is 0.3 mm)
+    // is refused too.
+    let out = tracker_robot(&["--max-rms-mm", "0.01"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("--max-rms-mm"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read_to_string(&cell_path).unwrap(), text);
+    let mut lines: Vec<String> = std::fs::read_to_string(&pairs)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    let mut fields: Vec<f64> = lines[4].split(',').map(|v| v.parse().unwrap()).collect();
+    fields[3] += 5.0;
+    lines[4] = fields
+        .iter()
+        .map(f64::to_string)
+        .collect::<Vec<_>>()
+        .join(",");
+    std::fs::write(&pairs, lines.join("\n") + "\n").unwrap();
+    let before = std::fs::read_to_string(&cell_path).unwrap();
+    let out = tracker_robot(&[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("line 5 (") && stderr.contains("outlier") && stderr.contains("--force"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&cell_path).unwrap(),
+        before,
+        "cell untouched"
+    );
+    let forced = tracker_robot(&["--force", "--json"]);
+    let report: serde_json::Value = serde_json::from_str(ok(&forced).trim()).unwrap();
+    assert_eq!(report["outlier_lines"], serde_json::json!([5]));
+    assert!(report["rms_m"].as_f64().unwrap() < 1e-3);
+    let cell = pinpoint::cell::Cell::load(&cell_path).unwrap();
+    let error = (cell.robot_from_tracker.translation.vector - truth.translation.vector).norm();
+    assert!(
+        error < 1e-3,
+        "forced fit without the outlier: {error} m off"
+    );
+    let text = std::fs::read_to_string(&cell_path).unwrap();
+
     // Collinear points are refused, and the cell is left alone.
     std::fs::write(
         &pairs,

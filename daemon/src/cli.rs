@@ -9,7 +9,7 @@ use std::path::PathBuf;
 #[command(name = "pinpoint", version, about)]
 pub struct Cli {
     /// Prefix of the shared-memory service names (two instances with different prefixes never meet).
-    #[arg(long, global = true, env = "PINPOINT_PREFIX", default_value = shm_types::DEFAULT_PREFIX)]
+    #[arg(long, global = true, env = "PINPOINT_PREFIX", default_value = shm_types::DEFAULT_PREFIX, value_parser = service_prefix)]
     pub prefix: String,
     /// What to run.
     #[command(subcommand)]
@@ -90,6 +90,36 @@ pub fn main() -> std::process::ExitCode {
             eprintln!("pinpoint: error: {error:#}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+/// Longest `--prefix` (characters): service names add up to ~20 more, and iceoryx2 limits
+/// a name's file to 255 bytes.
+pub const MAX_PREFIX_LEN: usize = 64;
+
+/// Parses a service-name prefix: 1–64 ASCII letters, digits, `-` and `_`, starting with a
+/// letter or digit. Nothing else reaches a file name (no `/`, `..`, spaces or controls).
+pub fn service_prefix(value: &str) -> Result<String, String> {
+    let allowed = |c: char| c.is_ascii_alphanumeric() || c == '-' || c == '_';
+    let starts_well = value
+        .chars()
+        .next()
+        .is_some_and(|c| c.is_ascii_alphanumeric());
+    if starts_well && value.len() <= MAX_PREFIX_LEN && value.chars().all(allowed) {
+        Ok(value.to_string())
+    } else {
+        Err(format!(
+            "`{}` is not a service prefix: 1–{MAX_PREFIX_LEN} ASCII letters, digits, `-` and `_`, starting with a letter or digit",
+            value.escape_default()
+        ))
+    }
+}
+
+/// Parses a length in millimetres: finite and positive, at most 1 m.
+pub fn positive_mm(value: &str) -> Result<f64, String> {
+    match value.parse::<f64>() {
+        Ok(mm) if mm.is_finite() && mm > 0.0 && mm <= 1000.0 => Ok(mm),
+        _ => Err(format!("`{value}` is not a length in mm in (0, 1000]")),
     }
 }
 

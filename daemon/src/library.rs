@@ -4,6 +4,11 @@
 //! it, fsyncs it, renames it over the old one and fsyncs the directory, so a crash at any
 //! point leaves either the old or the new library, never a torn one, and history is never
 //! dropped.
+//!
+//! Several writers may share one library (two selectors on different prefixes, say): an
+//! append takes an exclusive `flock` on the lock file beside the library (`.NAME.lock`),
+//! re-reads the library under it, appends and writes, so no writer's copy overwrites
+//! another's grasps.
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -105,15 +110,21 @@ impl GraspLibrary {
         Ok(library)
     }
 
-    /// Appends `entry` and writes the whole library atomically. On error the file on disk
-    /// is unchanged and the entry is not kept in memory either.
-    pub fn append_atomically(&mut self, path: &Path, entry: TaughtEntry) -> Result<()> {
-        self.grasps.push(entry);
-        if let Err(e) = self.write_atomically(path) {
-            self.grasps.pop();
-            return Err(e);
-        }
-        Ok(())
+    /// Appends `entry` to the library file at `path` of part `object_id` / `mesh_hash`
+    /// under its lock: the file is re-read, so grasps another writer appended are kept, and
+    /// written whole, atomically. Returns the entry's index and the library as written. On
+    /// error the file on disk is unchanged.
+    pub fn append_locked(
+        path: &Path,
+        object_id: u32,
+        mesh_hash: u64,
+        entry: TaughtEntry,
+    ) -> Result<(usize, Self)> {
+        let _lock = lock(path)?;
+        let mut library = Self::load_or_new(path, object_id, mesh_hash)?;
+        library.grasps.push(entry);
+        library.write_atomically(path)?;
+        Ok((library.grasps.len() - 1, library))
     }
 
     fn write_atomically(&self, path: &Path) -> Result<()> {
@@ -121,6 +132,66 @@ impl GraspLibrary {
         text.push('\n');
         crate::atomic_file::write_atomically(path, text.as_bytes())
     }
+}
+
+/// Where one part's taught grasps go: the library file and the part it must belong to.
+#[derive(Debug, Clone)]
+pub struct LibraryFile {
+    /// The library file.
+    pub path: std::path::PathBuf,
+    /// Part identifier of the candidate store.
+    pub object_id: u32,
+    /// Mesh hash of the candidate store.
+    pub mesh_hash: u64,
+}
+
+impl LibraryFile {
+    /// Checks that the file at `path`, if any, is a library of this part; returns it with
+    /// the number of grasps it holds.
+    pub fn open(path: std::path::PathBuf, object_id: u32, mesh_hash: u64) -> Result<(Self, usize)> {
+        let held = GraspLibrary::load_or_new(&path, object_id, mesh_hash)?
+            .grasps
+            .len();
+        Ok((
+            Self {
+                path,
+                object_id,
+                mesh_hash,
+            },
+            held,
+        ))
+    }
+
+    /// Appends `entry` under the lock ([`GraspLibrary::append_locked`]); returns its index.
+    pub fn append(&self, entry: TaughtEntry) -> Result<usize> {
+        GraspLibrary::append_locked(&self.path, self.object_id, self.mesh_hash, entry)
+            .map(|(index, _)| index)
+    }
+}
+
+/// The lock file of the library at `path`: `.NAME.lock` in the same folder.
+fn lock_path(path: &Path) -> std::path::PathBuf {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
+    name.push(".lock");
+    path.with_file_name(name)
+}
+
+/// Takes the exclusive lock of the library at `path`, waiting for another writer's append
+/// to finish; released when the returned guard drops.
+fn lock(path: &Path) -> Result<nix::fcntl::Flock<std::fs::File>> {
+    use std::os::unix::fs::OpenOptionsExt;
+    let lock_path = lock_path(path);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .mode(0o600)
+        .custom_flags(nix::libc::O_NOFOLLOW)
+        .open(&lock_path)
+        .with_context(|| format!("cannot open the library lock {}", lock_path.display()))?;
+    nix::fcntl::Flock::lock(file, nix::fcntl::FlockArg::LockExclusive)
+        .map_err(|(_, errno)| anyhow::anyhow!("cannot lock {}: {errno}", lock_path.display()))
 }
 
 #[cfg(test)]
@@ -160,8 +231,7 @@ mod tests {
             0.042903690475206244,
         ];
         e.position_in_robot = [0.1 + 0.2, 1.0 / 3.0, f64::MIN_POSITIVE];
-        let mut library = GraspLibrary::new(1, 2);
-        library.append_atomically(&path, e.clone()).unwrap();
+        GraspLibrary::append_locked(&path, 1, 2, e.clone()).unwrap();
         let back = GraspLibrary::load(&path).unwrap();
         assert_eq!(
             back.grasps[0].guess_in_object.map(f64::to_bits),
@@ -180,9 +250,9 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("part.grasps.json");
         let _ = std::fs::remove_file(&path);
-        let mut library = GraspLibrary::load_or_new(&path, 1, 0xabc).unwrap();
         for i in 0..3 {
-            library.append_atomically(&path, entry(i)).unwrap();
+            let (index, _) = GraspLibrary::append_locked(&path, 1, 0xabc, entry(i)).unwrap();
+            assert_eq!(index, i as usize);
         }
         let back = GraspLibrary::load_or_new(&path, 1, 0xabc).unwrap();
         assert_eq!(back.grasps, vec![entry(0), entry(1), entry(2)]);
@@ -194,10 +264,45 @@ mod tests {
     }
 
     #[test]
-    fn failed_write_keeps_memory_and_disk_unchanged() {
-        let mut library = GraspLibrary::new(1, 1);
+    fn a_failed_append_names_the_path() {
         let path = Path::new("/nonexistent-dir-pinpoint/lib.json");
-        assert!(library.append_atomically(path, entry(0)).is_err());
-        assert!(library.grasps.is_empty());
+        let e = GraspLibrary::append_locked(path, 1, 1, entry(0)).unwrap_err();
+        assert!(
+            format!("{e:#}").contains("/nonexistent-dir-pinpoint"),
+            "{e:#}"
+        );
+    }
+
+    #[test]
+    fn two_writers_of_one_library_keep_each_others_grasps() {
+        let dir = std::env::temp_dir().join(format!("pinpoint-lib-two-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("shared.grasps.json");
+        let _ = std::fs::remove_file(&path);
+        // Four threads append 25 grasps each, interleaved: all 100 are kept, with distinct
+        // indices 0..100.
+        let threads: Vec<_> = (0..4u64)
+            .map(|t| {
+                let path = path.clone();
+                std::thread::spawn(move || {
+                    (0..25)
+                        .map(|i| {
+                            GraspLibrary::append_locked(&path, 1, 0xabc, entry(100 * t + i))
+                                .unwrap()
+                                .0
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        let mut indices: Vec<usize> = threads
+            .into_iter()
+            .flat_map(|t| t.join().unwrap())
+            .collect();
+        indices.sort_unstable();
+        assert_eq!(indices, (0..100).collect::<Vec<_>>());
+        let back = GraspLibrary::load(&path).unwrap();
+        assert_eq!(back.grasps.len(), 100);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -4,6 +4,7 @@
 //! to the command. A reader thread takes the bytes (serial port or file) and passes them
 //! over a bounded channel; the caller's thread decodes and solves.
 
+use crate::output_paths::{if_file, PathArg};
 use anyhow::{Context, Result};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
 use drivers::pen::PenProfile;
@@ -48,6 +49,24 @@ pub struct PenInputArgs {
 }
 
 impl PenInputArgs {
+    /// The files these arguments read (for [`crate::output_paths::check`]).
+    pub fn input_paths(&self) -> Vec<PathArg<'_>> {
+        let mut paths = Vec::new();
+        if let Some(p) = &self.input {
+            paths.push(PathArg::new("--input", p));
+        }
+        if let Some(p) = &self.serial {
+            paths.push(PathArg::new("--serial", p));
+        }
+        if let Some(p) = if_file(&self.pen) {
+            paths.push(PathArg::new("--pen", p));
+        }
+        if let Some(p) = if_file(&self.stations) {
+            paths.push(PathArg::new("--stations", p));
+        }
+        paths
+    }
+
     /// The pen profile of `--pen`.
     pub fn profile(&self) -> Result<PenProfile> {
         PenProfile::builtin_or_file(&self.pen).with_context(|| {

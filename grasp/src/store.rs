@@ -242,22 +242,6 @@ impl CandidateStore {
         out
     }
 
-    /// Writes the store atomically (temporary file, fsync, rename).
-    pub fn write(&self, path: &Path) -> Result<(), StoreError> {
-        let io = |source| StoreError::Io {
-            path: path.display().to_string(),
-            source,
-        };
-        let tmp = path.with_extension("ppc.tmp");
-        {
-            use std::io::Write;
-            let mut file = std::fs::File::create(&tmp).map_err(io)?;
-            file.write_all(&self.to_bytes()).map_err(io)?;
-            file.sync_all().map_err(io)?;
-        }
-        std::fs::rename(&tmp, path).map_err(io)
-    }
-
     /// Reads and validates a store file.
     pub fn read(path: &Path) -> Result<Self, StoreError> {
         let name = path.display().to_string();

@@ -84,7 +84,7 @@ pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
             .unwrap();
     let store = pinpoint::cmd::precompute::compute_store(&mesh, 1, "analytic", 2, false).unwrap();
     let path = dir.join("test_block.ppc");
-    store.write(&path).unwrap();
+    pinpoint::atomic_file::write_atomically(&path, &store.to_bytes()).unwrap();
     path
 }
 

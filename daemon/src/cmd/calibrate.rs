@@ -12,12 +12,13 @@
 
 use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
+use crate::output_paths::{self, PathArg};
 use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
 use crate::point_pairs;
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
 use drivers::pivot::{fit_pivot, PivotMethod};
-use drivers::rigid_fit::fit_rigid;
+use drivers::rigid_fit::fit_rigid_robust;
 use drivers::solver::{Observation, SolveStatus, SolverConfig};
 use drivers::station_survey::{resolve_with_motion, StationSurvey, CLEAR_RATIO};
 use drivers::tracker::PenTracker;
@@ -101,6 +102,15 @@ pub struct TrackerRobotArgs {
     /// Cell file whose `robot_from_tracker` is replaced (other fields and comments kept).
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub cell: Option<PathBuf>,
+    /// A pair farther than this from the fit of the others is an outlier (mm).
+    #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive_mm)]
+    pub outlier_mm: f64,
+    /// The cell is not written when the fit's rms over its inliers exceeds this (mm).
+    #[arg(long, default_value_t = 5.0, value_parser = crate::cli::positive_mm)]
+    pub max_rms_mm: f64,
+    /// Write the cell even with outliers (the fit without them) or above --max-rms-mm.
+    #[arg(long)]
+    pub force: bool,
     /// Print the result as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -122,6 +132,11 @@ fn pen_time_s(t_ticks: u64) -> f64 {
 }
 
 fn pivot(args: PivotArgs) -> Result<()> {
+    output_paths::check(
+        &args.input.input_paths(),
+        &[PathArg::new("--out", &args.out)],
+        &[],
+    )?;
     let mut profile = args.input.profile()?;
     let stations = args.input.station_set()?;
     let mut tracker = PenTracker::new(profile.clone(), &stations, SolverConfig::default());
@@ -219,6 +234,11 @@ fn parse_pose(text: &str) -> Result<Pose> {
 const PICK_UP_S: f64 = 0.5;
 
 fn stations(args: StationsArgs) -> Result<()> {
+    output_paths::check(
+        &args.input.input_paths(),
+        &[PathArg::new("--out", &args.out)],
+        &[],
+    )?;
     let profile = args.input.profile()?;
     let base = args.input.station_set()?;
     let tracker_from_pen = match &args.pose {
@@ -364,20 +384,53 @@ fn stations(args: StationsArgs) -> Result<()> {
 }
 
 fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
+    if let Some(cell) = &args.cell {
+        output_paths::check(
+            &[PathArg::new("--pairs", &args.pairs)],
+            &[PathArg::new("--cell", cell)],
+            &[],
+        )?;
+    }
     let pairs = point_pairs::load(&args.pairs)?;
-    let fit = fit_rigid(pairs.iter().map(|p| (p.in_robot, p.in_tracker))).with_context(|| {
+    let both: Vec<_> = pairs.iter().map(|p| (p.in_robot, p.in_tracker)).collect();
+    let robust = fit_rigid_robust(&both, args.outlier_mm * 1e-3).with_context(|| {
         format!(
-            "{}: {} pairs; need at least 3 points that are not on one line",
+            "{}: {} pairs; need at least 3 points that are not on one line and agree within --outlier-mm {}",
             args.pairs.display(),
-            pairs.len()
+            pairs.len(),
+            args.outlier_mm
         )
     })?;
+    let fit = robust.fit;
     let robot_from_tracker = fit.a_from_b;
-    let residuals: Vec<f64> = pairs
-        .iter()
-        .map(|p| (p.in_robot - robot_from_tracker * p.in_tracker).norm())
-        .collect();
-    if let Some(path) = &args.cell {
+    let residuals = &robust.residual_m;
+    let outliers: Vec<usize> = robust.outliers().map(|i| pairs[i].line).collect();
+    let refusal = if !outliers.is_empty() {
+        Some(format!(
+            "{}: {} of {} pairs are outliers (farther than --outlier-mm {} from the fit of the others): {}; measure them again or remove them, or pass --force to write the fit without them",
+            args.pairs.display(),
+            outliers.len(),
+            pairs.len(),
+            args.outlier_mm,
+            robust
+                .outliers()
+                .map(|i| format!("line {} ({:.1} mm)", pairs[i].line, residuals[i] * 1e3))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    } else if fit.rms_m * 1e3 > args.max_rms_mm {
+        Some(format!(
+            "{}: rms {:.2} mm over the {} pairs exceeds --max-rms-mm {}; pass --force to write it anyway",
+            args.pairs.display(),
+            fit.rms_m * 1e3,
+            pairs.len(),
+            args.max_rms_mm
+        ))
+    } else {
+        None
+    };
+    let write_cell = refusal.is_none() || args.force;
+    if let Some(path) = args.cell.as_ref().filter(|_| write_cell) {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {name}"))?;
         let updated = Cell::with_robot_from_tracker(&text, &name, &robot_from_tracker)?;
@@ -387,8 +440,9 @@ fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
     if args.json {
         let per_point: Vec<_> = pairs
             .iter()
-            .zip(&residuals)
-            .map(|(p, r)| json!({"line": p.line, "residual_m": r}))
+            .zip(residuals)
+            .zip(&robust.inlier)
+            .map(|((p, r), inlier)| json!({"line": p.line, "residual_m": r, "inlier": inlier}))
             .collect();
         println!(
             "{}",
@@ -397,7 +451,8 @@ fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
                 "rms_m": fit.rms_m,
                 "max_m": fit.max_m,
                 "points": per_point,
-                "cell": args.cell.as_ref().map(|p| p.display().to_string()),
+                "outlier_lines": outliers,
+                "cell": args.cell.as_ref().filter(|_| write_cell).map(|p| p.display().to_string()),
             })
         );
     } else {
@@ -405,24 +460,38 @@ fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
             "robot_from_tracker: translation [{:.5}, {:.5}, {:.5}] m, quaternion [{:.6}, {:.6}, {:.6}, {:.6}]",
             translation[0], translation[1], translation[2], quaternion[0], quaternion[1], quaternion[2], quaternion[3]
         );
-        for (p, r) in pairs.iter().zip(&residuals) {
-            println!("  line {:3}: residual {:.2} mm", p.line, r * 1e3);
+        for ((p, r), inlier) in pairs.iter().zip(residuals).zip(&robust.inlier) {
+            println!(
+                "  line {:3}: residual {:.2} mm{}",
+                p.line,
+                r * 1e3,
+                if *inlier {
+                    ""
+                } else {
+                    "  OUTLIER, not in the fit"
+                }
+            );
         }
         println!(
-            "rms {:.2} mm, max {:.2} mm over {} points",
+            "rms {:.2} mm, max {:.2} mm over {} of {} points",
             fit.rms_m * 1e3,
             fit.max_m * 1e3,
+            pairs.len() - outliers.len(),
             pairs.len()
         );
-        if let Some(path) = &args.cell {
+        if let Some(path) = args.cell.as_ref().filter(|_| write_cell) {
             println!("wrote robot_from_tracker into {}", path.display());
         }
     }
-    if fit.max_m > 5e-3 {
-        tracing::warn!(
-            "a point is {:.1} mm off the fit: check it was measured at the same spot by both",
-            fit.max_m * 1e3
-        );
+    match refusal {
+        Some(reason) if args.force => {
+            tracing::warn!("{reason}");
+            Ok(())
+        }
+        Some(reason) => match &args.cell {
+            Some(cell) => bail!("{reason}; {} was not changed", cell.display()),
+            None => bail!("{reason}"),
+        },
+        None => Ok(()),
     }
-    Ok(())
 }

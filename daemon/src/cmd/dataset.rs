@@ -46,8 +46,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let n = data.len();
     let write = |name: &str, bytes: Vec<u8>| {
-        let path = args.out.join(name);
-        std::fs::write(&path, bytes).with_context(|| format!("cannot write {}", path.display()))
+        crate::atomic_file::write_atomically(&args.out.join(name), &bytes)
     };
     write(
         "patches.npy",

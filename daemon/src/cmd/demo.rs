@@ -3,10 +3,12 @@
 //! and plays a simulated pen hovering over the part into a pseudo-terminal that the driver
 //! reads as its serial port. Ends with the watcher's JSON summary line.
 
+use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
 use crate::cmd::part::BUNDLED_TEST_BLOCK_OBJ;
 use crate::cmd::precompute::compute_store;
 use crate::ipc;
+use crate::private_dir::PrivateDir;
 use anyhow::{bail, Context, Result};
 use drivers::clock::monotonic_ns;
 use drivers::decoder::{DecodedEvent, LighthouseDecoder};
@@ -39,6 +41,10 @@ pub struct DemoArgs {
     /// Print every preview as JSON instead of readable lines.
     #[arg(long)]
     pub json: bool,
+    /// Keep the demo's working folder (candidate store, grasp library, stations file) when
+    /// it ends; without it the folder is removed.
+    #[arg(long)]
+    pub keep: bool,
 }
 
 /// The demo pen path: the tip hovers 3 mm above the tall part of the test block, tilted 15°,
@@ -236,7 +242,7 @@ fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
     );
     let store = compute_store(&mesh, Cell::demo().object_id, "shipped", 2, true)?;
     let path = dir.join("test_block.ppc");
-    store.write(&path)?;
+    write_atomically(&path, &store.to_bytes())?;
     eprintln!(
         "demo: {} candidates from {} views → {}",
         store.candidates.len(),
@@ -253,9 +259,12 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     } else {
         prefix.to_string()
     };
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let store = write_bundled_store(&dir)?;
+    let mut private = PrivateDir::create("pinpoint-demo")?;
+    if args.keep {
+        private.keep();
+    }
+    let dir = private.path();
+    let store = write_bundled_store(dir)?;
     let pty = Pty::open()?;
     let serial = pty.slave_path().to_string_lossy().into_owned();
     eprintln!(
@@ -279,8 +288,7 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         &["select", "--candidates", &store_arg, "--library", &library],
     )?;
     let stations = dir.join("stations.yaml");
-    std::fs::write(&stations, StationSet::demo().to_yaml())
-        .with_context(|| format!("cannot write {}", stations.display()))?;
+    write_atomically(&stations, StationSet::demo().to_yaml().as_bytes())?;
     let stations = stations.to_string_lossy().into_owned();
     let driver = Daemon::spawn(
         "driver",
@@ -289,18 +297,29 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     )?;
     wait_until_connected(&prefix, 2, 1)?;
 
+    // SIGINT or SIGTERM to the demo ends the pen early; the children are then stopped and
+    // reaped below like at the end of a full run (and by `Daemon`'s drop on an error).
+    crate::interrupt::install();
     let path = demo_path(&Cell::demo(), args.still);
-    let played = play_pen(&pty, &path, args.rate, args.seconds, args.noise)?;
+    let turns = (args.seconds * args.rate).ceil() as u64;
+    let played = play_pen_while(&pty, &path, args.rate, args.noise, |played| {
+        played.sweeps < turns && !crate::interrupt::requested()
+    })?;
     // Let the last samples travel, then stop the watcher first so it prints its summary.
     std::thread::sleep(Duration::from_millis(300));
     watcher.stop()?;
     selector.stop()?;
     driver.stop()?;
     eprintln!(
-        "demo: {} simulated sweeps written ({} decodable); files in {}",
+        "demo: {} simulated sweeps written ({} decodable); files in {}{}",
         played.sweeps,
         played.decodable,
-        dir.display()
+        dir.display(),
+        if args.keep {
+            ""
+        } else {
+            " (removed; --keep keeps them)"
+        }
     );
     Ok(())
 }

@@ -6,6 +6,7 @@
 
 use crate::cmd::part::{generated_obj, test_block_obj, BUNDLED_SEED};
 use crate::cmd::precompute::{load_and_check, QualityModel, RenderOptions};
+use crate::output_paths::{self, if_file, PathArg};
 use anyhow::Result;
 use grasp::candidates::{Grippers, Scene};
 use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
@@ -167,7 +168,7 @@ fn write_png(path: &std::path::Path, canvas: &grasp::figures::Canvas) -> Result<
     let bytes = canvas
         .to_png()
         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    std::fs::write(path, bytes).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+    crate::atomic_file::write_atomically(path, &bytes)
 }
 
 fn candidates_of(
@@ -191,6 +192,9 @@ fn gripper_of(name: &str) -> Result<Grippers> {
 
 /// Runs `pinpoint figure`.
 pub fn run_figure(args: FigureArgs) -> Result<()> {
+    let mut inputs = vec![PathArg::new("--mesh", &args.mesh)];
+    inputs.extend(if_file(&args.model).map(|p| PathArg::new("--model", p)));
+    output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &[])?;
     let mesh = load_and_check(&args.mesh, 1.0)?;
     let views = ViewSphere::dexnet_default().views();
     let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;

@@ -1,7 +1,7 @@
 //! `pinpoint grasps`: read a part's grasp library.
 
 use crate::library::GraspLibrary;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use drivers::geometry::pose_from_parts;
 use nalgebra::Vector3;
 use serde_json::json;
@@ -94,11 +94,19 @@ pub fn run(args: GraspsArgs) -> Result<()> {
             }
         }
         GraspsAction::Export { library, out } => {
+            if let Some(path) = &out {
+                crate::output_paths::check(
+                    &[crate::output_paths::PathArg::new("LIBRARY", &library)],
+                    &[crate::output_paths::PathArg::new("--out", path)],
+                    &[],
+                )?;
+            }
             let lib = GraspLibrary::load(&library)?;
             let text = serde_json::to_string_pretty(&export_json(&lib))?;
             match out {
-                Some(path) => std::fs::write(&path, text + "\n")
-                    .with_context(|| format!("cannot write {}", path.display()))?,
+                Some(path) => {
+                    crate::atomic_file::write_atomically(&path, (text + "\n").as_bytes())?
+                }
                 None => println!("{text}"),
             }
         }

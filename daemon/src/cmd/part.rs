@@ -47,6 +47,11 @@ pub const BUNDLED_TEST_BLOCK_OBJ: &str = include_str!("../../../assets/test_bloc
 
 /// Runs the subcommand.
 pub fn run(args: PartArgs) -> Result<()> {
+    crate::output_paths::check(
+        &[],
+        &[crate::output_paths::PathArg::new("--out", &args.out)],
+        &[],
+    )?;
     let text = if args.name == "test-block" {
         test_block_obj()
     } else {
@@ -58,8 +63,7 @@ pub fn run(args: PartArgs) -> Result<()> {
             )
         })?
     };
-    std::fs::write(&args.out, text)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    crate::atomic_file::write_atomically(&args.out, text.as_bytes())?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

@@ -6,6 +6,8 @@
 //! any `FILE.onnx` with the contract in its metadata, suction or parallel jaw. A gripper
 //! that `--gripper` asks for and the model does not rate gets the analytic score.
 
+use crate::atomic_file::write_atomically;
+use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{Context, Result};
 use grasp::candidates::{Candidate, CandidateConfig, Grippers, Scene};
 use grasp::gqcnn::{Gqcnn, GqcnnGripper};
@@ -337,10 +339,10 @@ fn export_view(dir: Option<&Path>, index: usize, r: &grasp::render::RenderedView
     };
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let png = r.depth.to_png16().context("cannot encode PNG")?;
-    std::fs::write(dir.join(format!("view_{index:02}_depth.png")), png)?;
-    std::fs::write(
-        dir.join(format!("view_{index:02}_depth.npy")),
-        r.depth.to_npy(),
+    write_atomically(&dir.join(format!("view_{index:02}_depth.png")), &png)?;
+    write_atomically(
+        &dir.join(format!("view_{index:02}_depth.npy")),
+        &r.depth.to_npy(),
     )?;
     Ok(())
 }
@@ -372,8 +374,7 @@ fn export_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
         ),
     ];
     for (name, shape, data) in files {
-        std::fs::write(dir.join(name), grasp::npy::encode_f32(&shape, &data))
-            .with_context(|| format!("cannot write {}", dir.join(name).display()))?;
+        write_atomically(&dir.join(name), &grasp::npy::encode_f32(&shape, &data))?;
     }
     Ok(())
 }
@@ -466,6 +467,13 @@ impl QualityModel {
 
 /// Runs the subcommand.
 pub fn run(args: PrecomputeArgs) -> Result<()> {
+    let mut inputs = vec![PathArg::new("--mesh", &args.mesh)];
+    inputs.extend(if_file(&args.model).map(|p| PathArg::new("--model", p)));
+    let folders: Vec<PathArg> = [("--export-views", &args.export_views), ("--npy", &args.npy)]
+        .into_iter()
+        .filter_map(|(option, p)| Some(PathArg::new(option, p.as_deref()?)))
+        .collect();
+    output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &folders)?;
     let mesh = load_and_check(&args.mesh, args.scale)?;
     let views = view_sphere(args.views)?;
     let start = std::time::Instant::now();
@@ -532,9 +540,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
     if let Some(dir) = &args.npy {
         export_npy(dir, &store.candidates)?;
     }
-    store
-        .write(&args.out)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    write_atomically(&args.out, &store.to_bytes())?;
     eprintln!(
         "wrote {}: {} candidates from {} views in {:.2} s (part {:.3} kg at {} kg/m³)",
         args.out.display(),

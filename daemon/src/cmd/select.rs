@@ -3,7 +3,8 @@
 
 use crate::cell::Cell;
 use crate::ipc::{self, Inbox, Outbox};
-use crate::library::{GraspLibrary, TaughtEntry};
+use crate::library::{LibraryFile, TaughtEntry};
+use crate::output_paths::{self, PathArg};
 use crate::selector::Selector;
 use anyhow::{anyhow, Context, Result};
 use drivers::clock::monotonic_ns;
@@ -51,14 +52,17 @@ pub fn run(prefix: &str, args: SelectArgs) -> Result<()> {
         .library
         .clone()
         .unwrap_or_else(|| args.candidates.with_extension("grasps.json"));
-    let mut library =
-        GraspLibrary::load_or_new(&library_path, store.meta.object_id, store.meta.mesh_hash)?;
+    let mut inputs = vec![PathArg::new("--candidates", &args.candidates)];
+    inputs.extend(args.cell.as_deref().map(|p| PathArg::new("--cell", p)));
+    output_paths::check(&inputs, &[PathArg::new("--library", &library_path)], &[])?;
+    let (library, held) =
+        LibraryFile::open(library_path, store.meta.object_id, store.meta.mesh_hash)?;
     tracing::info!(
         "{} candidates of part {}; library {} holds {} grasps",
         store.candidates.len(),
         store.meta.object_id,
-        library_path.display(),
-        library.grasps.len()
+        library.path.display(),
+        held
     );
     let mut selector = Selector::new(store, cell);
 
@@ -111,13 +115,7 @@ pub fn run(prefix: &str, args: SelectArgs) -> Result<()> {
         if tick || id.has_event_from(&command_guard) {
             ports.command.clear_events();
             while let Some(command) = ports.command.receive()? {
-                handle_command(
-                    &command,
-                    &mut selector,
-                    &mut library,
-                    &library_path,
-                    &ports.taught,
-                );
+                handle_command(&command, &mut selector, &library, &ports.taught);
             }
         }
         Ok(())
@@ -140,8 +138,7 @@ pub fn run(prefix: &str, args: SelectArgs) -> Result<()> {
 fn handle_command(
     command: &Command,
     selector: &mut Selector,
-    library: &mut GraspLibrary,
-    path: &std::path::Path,
+    library: &LibraryFile,
     taught_out: &Outbox<TaughtGrasp>,
 ) {
     match CommandKind::from_u32(command.kind) {
@@ -172,16 +169,16 @@ fn handle_command(
                 view: g.view,
                 pixel_uv: g.pixel_uv,
             };
-            taught.library_index = library.grasps.len() as u32;
             match library
-                .append_atomically(path, entry)
-                .with_context(|| format!("commit to {}", path.display()))
+                .append(entry)
+                .with_context(|| format!("commit to {}", library.path.display()))
             {
-                Ok(()) => {
+                Ok(index) => {
+                    taught.library_index = index as u32;
                     tracing::info!(
                         "taught grasp {} stored in {}",
                         taught.library_index,
-                        path.display()
+                        library.path.display()
                     );
                     if let Err(e) = taught_out.send(&taught) {
                         tracing::warn!("cannot publish taught grasp: {e:#}");

@@ -1,8 +1,10 @@
 //! `pinpoint simulate`: writes the byte stream a simulated pen's deck would send, for
 //! bring-up, tests and replays (`pinpoint decode --input`, `pinpoint driver --input`).
 
+use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
 use crate::cmd::demo::demo_path;
+use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{Context, Result};
 use drivers::calibration::Generation;
 use drivers::pen::PenProfile;
@@ -103,6 +105,17 @@ fn deck_effects(args: &SimulateArgs) -> Result<DeckEffects> {
 
 /// Runs the subcommand.
 pub fn run(args: SimulateArgs) -> Result<()> {
+    let inputs: Vec<PathArg> = if_file(&args.pen)
+        .map(|p| PathArg::new("--pen", p))
+        .into_iter()
+        .collect();
+    let mut outputs = vec![PathArg::new("--out", &args.out)];
+    outputs.extend(
+        args.stations_out
+            .as_deref()
+            .map(|p| PathArg::new("--stations-out", p)),
+    );
+    output_paths::check(&inputs, &outputs, &[])?;
     let mut stations = StationSet::demo();
     stations.generation = match args.generation.as_str() {
         "lh1" => Generation::Lh1,
@@ -150,11 +163,9 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         let t_s = i as f64 / rate;
         sim.emit(t_ns, &pose_at(t_s), &mut bytes);
     }
-    std::fs::write(&args.out, &bytes)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    write_atomically(&args.out, &bytes)?;
     if let Some(path) = &args.stations_out {
-        std::fs::write(path, stations.to_yaml())
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        write_atomically(path, stations.to_yaml().as_bytes())?;
     }
     let c = sim.counters();
     eprintln!(

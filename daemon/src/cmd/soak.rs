@@ -2,6 +2,7 @@
 //! corrupted byte bursts, serial unplugs, SIGKILL of driver, selector and a viewer — and a
 //! report of samples in and out, losses per fault kind, latency and memory.
 
+use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
 use crate::cmd::demo::{demo_path, wait_until_connected, Daemon};
 use crate::cmd::precompute::compute_store;
@@ -78,17 +79,20 @@ pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
     } else {
         prefix.to_string()
     };
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir)?;
+    let private = crate::private_dir::PrivateDir::create("pinpoint-soak")?;
+    let dir = private.path();
     let mesh = Mesh::parse_obj(
         crate::cmd::part::BUNDLED_TEST_BLOCK_OBJ,
         "assets/test_block.obj",
         1.0,
     )?;
     let store_path = dir.join("test_block.ppc");
-    compute_store(&mesh, 1, "analytic", 2, false)?.write(&store_path)?;
+    write_atomically(
+        &store_path,
+        &compute_store(&mesh, 1, "analytic", 2, false)?.to_bytes(),
+    )?;
     let stations_path = dir.join("stations.yaml");
-    std::fs::write(&stations_path, StationSet::demo().to_yaml())?;
+    write_atomically(&stations_path, StationSet::demo().to_yaml().as_bytes())?;
     let link = dir.join("pen-serial");
     let pty = Arc::new(Mutex::new(Some(Pty::open()?)));
     if let Some(p) = pty
