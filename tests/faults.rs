@@ -161,6 +161,11 @@ fn killed_viewer_and_stalled_subscriber_do_not_disturb_the_flow() {
 /// Runs `pinpoint commit`, waiting up to `timeout_ms` for the answer; returns the library
 /// index it reports.
 fn commit(prefix: &str, timeout_ms: u64) -> Option<u64> {
+    commit_answer(prefix, timeout_ms).ok()
+}
+
+/// Runs `pinpoint commit`; the library index it reports, or its error message.
+fn commit_answer(prefix: &str, timeout_ms: u64) -> Result<u64, String> {
     let out = Command::new(exe())
         .args(["--prefix", prefix, "commit", "--timeout-ms"])
         .arg(timeout_ms.to_string())
@@ -168,9 +173,12 @@ fn commit(prefix: &str, timeout_ms: u64) -> Option<u64> {
         .output()
         .unwrap();
     if !out.status.success() {
-        return None;
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
-    serde_json::from_slice::<serde_json::Value>(&out.stdout).ok()?["library_index"].as_u64()
+    serde_json::from_slice::<serde_json::Value>(&out.stdout)
+        .ok()
+        .and_then(|v| v["library_index"].as_u64())
+        .ok_or_else(|| String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
 /// How long a commit that must land may take (ms).
@@ -279,13 +287,13 @@ fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
         .arg(format!("of={}", disk.join("filler").display()))
         .stderr(Stdio::null())
         .status();
-    // A refused commit is not answered: the selector's log line is the event to wait for,
-    // so that it cannot land late, after the disk is freed.
+    // The selector's log line says why.
     let refusals = || selector.lines_with("commit to ");
-    assert_eq!(
-        commit(&prefix, 2000),
-        None,
-        "a commit that cannot be written is not acknowledged"
+    // The selector answers at once that it could not store it.
+    let answer = commit_answer(&prefix, COMMIT_LANDS_MS).unwrap_err();
+    assert!(
+        answer.contains("the library could not be written"),
+        "a commit that cannot be written is answered as failed: {answer}"
     );
     wait_for("the selector's refusal on a full disk", || refusals() >= 1);
     let stored = GraspLibrary::load(&library).unwrap();
@@ -303,7 +311,8 @@ fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
         .status()
         .is_ok_and(|s| s.success());
     if immutable {
-        assert_eq!(commit(&prefix, 2000), None);
+        let answer = commit_answer(&prefix, COMMIT_LANDS_MS).unwrap_err();
+        assert!(answer.contains("could not be written"), "{answer}");
         wait_for("the selector's refusal on a read-only folder", || {
             refusals() >= 2
         });

@@ -190,9 +190,11 @@ impl Cell {
     /// Reads and validates a cell file.
     pub fn load(path: &Path) -> Result<Self, CellError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CellError::Io {
-            path: name.clone(),
-            source,
+        let text = files::read_text_bounded(path, files::CONFIG_LIMIT).map_err(|source| {
+            CellError::Io {
+                path: name.clone(),
+                source,
+            }
         })?;
         Self::parse(&text, &name)
     }
@@ -376,6 +378,26 @@ impl Cell {
             if hash != store_mesh_hash {
                 return Err(format!("the candidates were computed from mesh {store_mesh_hash:016x}, but the cell's part has mesh {hash:016x}; re-run `pinpoint precompute` on the right mesh"));
             }
+        }
+        Ok(())
+    }
+
+    /// Checks that candidates of the store's `grippers` (gripper codes, one per candidate)
+    /// include one the cell allows; else every preview would be empty.
+    pub fn check_grippers(&self, grippers: &[u8]) -> Result<(), String> {
+        let held = grippers.iter().fold(0u32, |mask, &g| mask | (1 << g));
+        if held & self.gripper_mask == 0 {
+            let name = |mask: u32| match mask & (GRIPPER_MASK_SUCTION | GRIPPER_MASK_PARALLEL_JAW) {
+                GRIPPER_MASK_SUCTION => "suction",
+                GRIPPER_MASK_PARALLEL_JAW => "parallel-jaw",
+                0 => "no",
+                _ => "suction and parallel-jaw",
+            };
+            return Err(format!(
+                "the cell's gripper is {} but the store holds {} candidates: no preview could ever have a grasp; precompute with `--gripper` for it, or change the cell",
+                name(self.gripper_mask),
+                name(held)
+            ));
         }
         Ok(())
     }

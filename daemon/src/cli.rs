@@ -87,10 +87,28 @@ pub fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("pinpoint: error: {error:#}");
+            eprintln!("pinpoint: error: {}", error_chain(&error));
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// An error and its causes as one line, `outer: inner: ...`, leaving out a cause whose text
+/// the line already holds (library errors quote their OS error, which is also their source:
+/// printed once, not twice).
+pub fn error_chain(error: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in error.chain() {
+        let text = cause.to_string();
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    line
 }
 
 /// Longest `--prefix` (characters): service names add up to ~20 more, and iceoryx2 limits
@@ -133,12 +151,42 @@ pub fn density(value: &str) -> Result<f64, String> {
     }
 }
 
-/// Parses `PATH` arguments that must exist.
+/// Parses `PATH` arguments that must name an existing regular file; a folder or a device
+/// is refused as what it is.
 pub fn existing_file(value: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(value);
-    if path.is_file() {
-        Ok(path)
-    } else {
-        Err(format!("{value}: no such file"))
+    match std::fs::metadata(&path) {
+        Ok(m) if m.is_file() => Ok(path),
+        Ok(m) if m.is_dir() => Err(format!("{value}: is a folder, not a file")),
+        Ok(_) => Err(format!("{value}: not a regular file")),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(format!("{value}: no such file")),
+        Err(e) => Err(format!("{value}: {e}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_os_error_quoted_by_its_wrapper_is_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file or directory");
+        let e = anyhow::Error::new(drivers::stations::StationsError::Io {
+            path: "/x.yaml".into(),
+            source: io,
+        })
+        .context("--stations /x.yaml");
+        assert_eq!(
+            error_chain(&e),
+            "--stations /x.yaml: /x.yaml: No such file or directory"
+        );
+    }
+
+    #[test]
+    fn prefixes_are_service_names() {
+        assert!(service_prefix("pinpoint-test_1").is_ok());
+        for bad in ["", "../x", "/abs", "a/b", "-a", "a b", "é", &"x".repeat(65)] {
+            assert!(service_prefix(bad).is_err(), "{bad:?}");
+        }
     }
 }

@@ -17,6 +17,15 @@ use std::path::Path;
 /// Format tag of the library file.
 pub const FORMAT: &str = "pinpoint-grasp-library";
 
+/// Format version this build writes and reads.
+pub const VERSION: u32 = 1;
+
+/// Gripper names a library entry may hold.
+pub const GRIPPERS: [&str; 2] = ["suction", "parallel_jaw"];
+
+/// Farthest a taught position may be from the part's or the robot's origin (m).
+const MAX_POSITION_M: f64 = 100.0;
+
 /// One taught grasp, object frame unless named otherwise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaughtEntry {
@@ -50,6 +59,64 @@ pub struct TaughtEntry {
     pub pixel_uv: [f32; 2],
 }
 
+impl TaughtEntry {
+    /// Checks that the entry is physically plausible: a known gripper, finite positions
+    /// within 100 m, unit quaternions, quality and UGM in 0..1, a width in 0..1 m.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        if !GRIPPERS.contains(&self.gripper.as_str()) {
+            return Err(format!(
+                "gripper `{}` is not one of {}",
+                self.gripper.escape_default(),
+                GRIPPERS.join(", ")
+            ));
+        }
+        for (field, p) in [
+            ("position_in_object", self.position_in_object),
+            ("position_in_robot", self.position_in_robot),
+            ("guess_in_object", self.guess_in_object),
+        ] {
+            let norm = p.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !norm.is_finite() || norm > MAX_POSITION_M {
+                return Err(format!(
+                    "{field} {p:?} is not a position within {MAX_POSITION_M} m"
+                ));
+            }
+        }
+        for (field, q) in [
+            (
+                "quaternion_object_from_grasp",
+                self.quaternion_object_from_grasp,
+            ),
+            (
+                "quaternion_robot_from_grasp",
+                self.quaternion_robot_from_grasp,
+            ),
+        ] {
+            let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !norm.is_finite() || (norm - 1.0).abs() > 1e-4 {
+                return Err(format!(
+                    "{field} {q:?} has norm {norm}; it must be a unit quaternion"
+                ));
+            }
+        }
+        for (field, v) in [("quality", self.quality), ("ugm", self.ugm)] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{field} {v} is outside 0..1"));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.width_m) {
+            return Err(format!("width_m {} is outside 0..1 m", self.width_m));
+        }
+        if !self.distance_m.is_finite() || self.distance_m < 0.0 {
+            return Err(format!(
+                "distance_m {} must be finite and ≥ 0",
+                self.distance_m
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The library document.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GraspLibrary {
@@ -70,7 +137,7 @@ impl GraspLibrary {
     pub fn new(object_id: u32, mesh_hash: u64) -> Self {
         Self {
             format: FORMAT.to_string(),
-            version: 1,
+            version: VERSION,
             object_id,
             mesh_hash: format!("{mesh_hash:016x}"),
             grasps: Vec::new(),
@@ -96,7 +163,7 @@ impl GraspLibrary {
 
     /// Reads and checks a library file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
+        let text = files::read_text_bounded(path, files::LIBRARY_LIMIT)
             .with_context(|| format!("cannot read grasp library {}", path.display()))?;
         let library: Self = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a valid grasp library", path.display()))?;
@@ -106,6 +173,17 @@ impl GraspLibrary {
                 path.display(),
                 library.format
             );
+        }
+        if library.version != VERSION {
+            bail!(
+                "{}: version {} is not one this build reads (version {VERSION})",
+                path.display(),
+                library.version
+            );
+        }
+        for (i, g) in library.grasps.iter().enumerate() {
+            g.check()
+                .map_err(|e| anyhow::anyhow!("{}: grasps[{i}]: {e}", path.display()))?;
         }
         Ok(library)
     }
@@ -260,6 +338,38 @@ mod tests {
             GraspLibrary::load_or_new(&path, 2, 0xabc).is_err(),
             "another part's library is refused"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn implausible_libraries_are_refused_with_the_entry_and_field() {
+        let dir = std::env::temp_dir().join(format!("pinpoint-lib-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("bad.json");
+        let write = |edit: &dyn Fn(&mut serde_json::Value)| {
+            let mut doc = serde_json::to_value(GraspLibrary {
+                grasps: vec![entry(0), entry(1)],
+                ..GraspLibrary::new(1, 2)
+            })
+            .unwrap();
+            edit(&mut doc);
+            std::fs::write(&path, doc.to_string()).unwrap();
+            GraspLibrary::load(&path)
+                .map(|_| ())
+                .map_err(|e| format!("{e:#}"))
+        };
+        assert_eq!(write(&|_| {}), Ok(()));
+        let e = write(&|d| d["version"] = 99.into()).unwrap_err();
+        assert!(e.contains("version 99"), "{e}");
+        let e = write(&|d| d["grasps"][1]["gripper"] = "laser".into()).unwrap_err();
+        assert!(e.contains("grasps[1]") && e.contains("laser"), "{e}");
+        let e = write(&|d| {
+            d["grasps"][0]["quaternion_object_from_grasp"] = serde_json::json!([0.0, 0.0, 0.0, 0.0])
+        })
+        .unwrap_err();
+        assert!(e.contains("grasps[0]: quaternion_object_from_grasp"), "{e}");
+        let e = write(&|d| d["grasps"][0]["position_in_robot"][0] = 1e300.into()).unwrap_err();
+        assert!(e.contains("position_in_robot"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -36,7 +36,7 @@ pub struct PenInputArgs {
     #[arg(long, requires = "input")]
     pub pace: bool,
     /// Baud rate (8N1).
-    #[arg(long, default_value_t = DECK_BAUD)]
+    #[arg(long, default_value_t = DECK_BAUD, value_parser = crate::options::count32(1200, 12_000_000))]
     pub baud: u32,
     /// Pen profile: `lighthouse-deck` (the deck as a pen, tip 100 mm below it),
     /// `crazyflie` (the deck on a Crazyflie: the deck's centre is tracked) or a TOML file.

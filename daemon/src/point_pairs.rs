@@ -44,10 +44,11 @@ pub enum PairsError {
 /// Reads the pairs of a CSV file.
 pub fn load(path: &Path) -> Result<Vec<PointPair>, PairsError> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| PairsError::Io {
-        path: name.clone(),
-        source,
-    })?;
+    let text =
+        files::read_text_bounded(path, files::CONFIG_LIMIT).map_err(|source| PairsError::Io {
+            path: name.clone(),
+            source,
+        })?;
     parse(&text, &name)
 }
 

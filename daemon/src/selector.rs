@@ -172,7 +172,7 @@ impl Selector {
             pen_seq: self.last.pen_seq,
             guess_in_object: self.last.tip_in_object,
             library_index: 0,
-            _reserved: 0,
+            status: shm_types::CommitStatus::Stored as u32,
             grasp,
         };
         self.taught_seq += 1;

@@ -13,6 +13,10 @@ use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// Farthest a pen profile's tip or sensor may be from the pen's origin (m): a hand-held pen
+/// or a deck on a drone is well within it; 1e300 is a typo.
+pub const MAX_PEN_EXTENT_M: f64 = 1.0;
+
 /// Errors reading a pen profile file; each names the file and field.
 #[derive(Debug, thiserror::Error)]
 pub enum PenProfileError {
@@ -117,9 +121,11 @@ impl PenProfile {
     /// Reads a profile from a TOML file.
     pub fn load(path: &Path) -> Result<Self, PenProfileError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| PenProfileError::Io {
-            path: name.clone(),
-            source,
+        let text = files::read_text_bounded(path, files::CONFIG_LIMIT).map_err(|source| {
+            PenProfileError::Io {
+                path: name.clone(),
+                source,
+            }
         })?;
         Self::parse(&text, &name)
     }
@@ -157,6 +163,15 @@ impl PenProfile {
                 "must be finite numbers (m)".into(),
             ));
         }
+        let tip_m = Vector3::from(file.tip_in_pen).norm();
+        if tip_m > MAX_PEN_EXTENT_M {
+            return Err(invalid(
+                "tip_in_pen".into(),
+                format!(
+                    "{tip_m} m from the pen's origin; a pen's tip is within {MAX_PEN_EXTENT_M} m"
+                ),
+            ));
+        }
         let mut sensors_in_pen = Vec::new();
         let mut normals_in_pen = Vec::new();
         for (i, s) in file.sensors.iter().enumerate() {
@@ -164,6 +179,13 @@ impl PenProfile {
                 return Err(invalid(
                     format!("sensors[{i}]"),
                     "position and normal must be finite numbers".into(),
+                ));
+            }
+            let extent_m = Vector3::from(s.position).norm();
+            if extent_m > MAX_PEN_EXTENT_M {
+                return Err(invalid(
+                    format!("sensors[{i}].position"),
+                    format!("{extent_m} m from the pen's origin; a pen's sensors are within {MAX_PEN_EXTENT_M} m"),
                 ));
             }
             let normal = Vector3::from(s.normal);

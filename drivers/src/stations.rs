@@ -37,6 +37,10 @@ impl Station {
     }
 }
 
+/// Farthest a station may be from the tracker origin (m): LH2 covers up to 10 m × 10 m, so
+/// 100 m is surely a typo or a unit error.
+pub const MAX_STATION_DISTANCE_M: f64 = 100.0;
+
 /// The base stations of a tracking volume.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StationSet {
@@ -194,9 +198,11 @@ impl StationSet {
     /// Reads a cfclient system configuration file.
     pub fn load(path: &Path) -> Result<Self, StationsError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| StationsError::Io {
-            path: name.clone(),
-            source,
+        let text = files::read_text_bounded(path, files::CONFIG_LIMIT).map_err(|source| {
+            StationsError::Io {
+                path: name.clone(),
+                source,
+            }
         })?;
         Self::parse(&text, &name)
     }
@@ -252,6 +258,13 @@ impl StationSet {
                 return Err(invalid(
                     format!("geos.{id}"),
                     "origin and rotation must be finite numbers".into(),
+                ));
+            }
+            let distance_m = Vector3::from(geo.origin).norm();
+            if distance_m > MAX_STATION_DISTANCE_M {
+                return Err(invalid(
+                    format!("geos.{id}.origin"),
+                    format!("{distance_m} m from the tracker origin; lighthouse stations reach {MAX_STATION_DISTANCE_M} m at most"),
                 ));
             }
             let r = Matrix3::from_fn(|i, j| geo.rotation[i][j]);

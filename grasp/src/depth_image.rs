@@ -157,8 +157,9 @@ impl Mask {
     /// Reads a grayscale (or RGB/RGBA, first channel) 8-bit PNG.
     pub fn read_png(path: &Path) -> Result<Self, String> {
         let name = path.display();
-        let file = std::fs::File::open(path).map_err(|e| format!("{name}: {e}"))?;
-        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        let bytes =
+            files::read_bounded(path, files::DATA_LIMIT).map_err(|e| format!("{name}: {e}"))?;
+        let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
             .read_info()
             .map_err(|e| format!("{name}: {e}"))?;
         let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];

@@ -237,14 +237,11 @@ impl Gqcnn {
     /// Loads `path`, checks its contract, and prepares it for `width × height` images.
     pub fn load(path: &Path, width: usize, height: usize) -> Result<Self, GqcnnError> {
         let name = path.display().to_string();
-        let proto =
-            tract_onnx::onnx()
-                .proto_model_for_path(path)
-                .map_err(|e| GqcnnError::Load {
-                    path: name.clone(),
-                    message: format!("{e}"),
-                })?;
-        Self::from_proto(proto, &name, width, height)
+        let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(|e| GqcnnError::Load {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_bytes(&bytes, &name, width, height)
     }
 
     /// Loads a model from its bytes (`name` is used in errors), as [`Gqcnn::load`].

@@ -98,10 +98,11 @@ impl Mesh {
     /// `v/vt/vn` indices are accepted), scaling positions by `scale` (0.001 for mm files).
     pub fn load_obj(path: &Path, scale: f64) -> Result<Self, MeshError> {
         let display = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| MeshError::Io {
-            path: display.clone(),
-            source,
-        })?;
+        let text =
+            files::read_text_bounded(path, files::DATA_LIMIT).map_err(|source| MeshError::Io {
+                path: display.clone(),
+                source,
+            })?;
         Self::parse_obj(&text, &display, scale)
     }
 

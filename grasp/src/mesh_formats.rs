@@ -37,10 +37,11 @@ impl Mesh {
     /// The format comes from the extension, else from the content.
     pub fn load(path: &Path, scale: f64) -> Result<Self, MeshError> {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
-            path: name.clone(),
-            source,
-        })?;
+        let bytes =
+            files::read_bounded(path, files::DATA_LIMIT).map_err(|source| MeshError::Io {
+                path: name.clone(),
+                source,
+            })?;
         let extension = path
             .extension()
             .and_then(|e| e.to_str())

@@ -44,7 +44,7 @@ pub struct NpyArray {
 /// Reads a `.npy` file of `<f4` or `<f8` values.
 pub fn read(path: &Path) -> Result<NpyArray, NpyError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| NpyError::Io {
+    let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(|source| NpyError::Io {
         path: name.clone(),
         source,
     })?;

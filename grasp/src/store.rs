@@ -27,6 +27,10 @@ pub const MAGIC: [u8; 8] = *b"PPCAND01";
 pub const FORMAT_VERSION: u32 = 2;
 
 const HEADER_LEN: usize = 120;
+
+/// Farthest a candidate may be from the part's origin, and the widest jaw opening (m): a
+/// part a pen teaches is at most a few metres across, so 1e30 m is damage, not a part.
+pub const MAX_PART_EXTENT_M: f64 = 10.0;
 const VIEW_LEN: usize = 7 * 8;
 /// f32 columns per candidate.
 const F32_COLUMNS: usize = 13;
@@ -245,10 +249,16 @@ impl CandidateStore {
     /// Reads and validates a store file.
     pub fn read(path: &Path) -> Result<Self, StoreError> {
         let name = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| StoreError::Io {
+        let io = |source| StoreError::Io {
             path: name.clone(),
             source,
-        })?;
+        };
+        // The magic first: a file that is no store is refused before it is read whole.
+        let head = files::read_prefix(path, MAGIC.len()).map_err(io)?;
+        if head[..] != MAGIC {
+            return Self::from_bytes(&head, &name);
+        }
+        let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(io)?;
         Self::from_bytes(&bytes, &name)
     }
 
@@ -310,6 +320,24 @@ impl CandidateStore {
             value,
             reason,
         };
+        if views == 0 {
+            return Err(invalid(
+                24,
+                "views",
+                0,
+                "0".into(),
+                "a store has at least one view",
+            ));
+        }
+        if count == 0 {
+            return Err(invalid(
+                16,
+                "candidates",
+                0,
+                "0".into(),
+                "a store has at least one candidate",
+            ));
+        }
         let density_kg_m3 = f32_at(28);
         if !density_kg_m3.is_finite() || density_kg_m3 < 0.0 {
             return Err(invalid(
@@ -389,6 +417,16 @@ impl CandidateStore {
                     "must be finite",
                 ));
             }
+            let distance = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+            if f64::from(distance) > MAX_PART_EXTENT_M {
+                return Err(invalid(
+                    column(0, i),
+                    "position",
+                    i,
+                    distance.to_string(),
+                    "must lie within 10 m of the part's origin",
+                ));
+            }
             let approach_norm = (f[3] * f[3] + f[4] * f[4] + f[5] * f[5]).sqrt();
             if (approach_norm - 1.0).abs() > 1e-3 {
                 return Err(invalid(
@@ -408,13 +446,13 @@ impl CandidateStore {
                     "must lie in 0..1",
                 ));
             }
-            if f[10] < 0.0 {
+            if !(0.0..=MAX_PART_EXTENT_M as f32).contains(&f[10]) {
                 return Err(invalid(
                     column(10, i),
                     "width",
                     i,
                     f[10].to_string(),
-                    "must not be negative",
+                    "must lie in 0..10 m",
                 ));
             }
             let view_offset = column(F32_COLUMNS, i);
@@ -559,6 +597,28 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("must be finite"), "{e}");
+        // Finite but absurd: a position 1e30 m away, no candidates, no views.
+        let mut store = sample();
+        store.candidates.position[2][0] = 1e30;
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "far.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("position of candidate 2") && e.contains("10 m"),
+            "{e}"
+        );
+        let mut store = sample();
+        store.candidates = Candidates::default();
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "empty.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at least one candidate"), "{e}");
+        let mut store = sample();
+        store.meta.object_from_view.clear();
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "noviews.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at least one view"), "{e}");
     }
 
     #[test]

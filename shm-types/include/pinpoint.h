@@ -129,7 +129,7 @@ typedef struct pinpoint_taught_grasp {
     uint64_t pen_seq;
     double guess_in_object[3];
     uint32_t library_index;
-    uint32_t _reserved;
+    uint32_t status; /* 0 stored, 1 no grasp near the pen yet, 2 library write failed */
     pinpoint_grasp grasp;
 } pinpoint_taught_grasp;
 

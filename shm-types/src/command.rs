@@ -63,12 +63,65 @@ pub struct TaughtGrasp {
     pub pen_seq: u64,
     /// The operator's initial grasp guess P, the tip in the object frame (m).
     pub guess_in_object: [f64; 3],
-    /// Index of the grasp in the part's grasp library file (0-based).
+    /// Index of the grasp in the part's grasp library file (0-based); meaningful only when
+    /// `status` is [`CommitStatus::Stored`].
     pub library_index: u32,
-    /// Always 0.
-    pub _reserved: u32,
+    /// [`CommitStatus`]: whether the grasp was stored, and if not, why. (This word was
+    /// reserved and always 0 before; 0 is `Stored`, so older writers read right.)
+    pub status: u32,
     /// The committed grasp.
     pub grasp: Grasp,
+}
+
+impl Default for TaughtGrasp {
+    /// An empty answer: no grasp, status [`CommitStatus::Stored`] until set.
+    fn default() -> Self {
+        Self {
+            version: crate::MESSAGE_VERSION,
+            object_id: 0,
+            seq: 0,
+            t_commit_ns: 0,
+            pen_seq: 0,
+            guess_in_object: [0.0; 3],
+            library_index: 0,
+            status: CommitStatus::Stored as u32,
+            grasp: Grasp::default(),
+        }
+    }
+}
+
+/// Outcome of a commit, in [`TaughtGrasp::status`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum CommitStatus {
+    /// Stored in the library at `library_index`.
+    Stored = 0,
+    /// Not stored: no preview with a grasp near the pen yet (`grasp` is empty).
+    NoGrasp = 1,
+    /// Not stored: the library could not be written (full disk, read-only folder); the
+    /// selector's log says why. `grasp` is the one that was not stored.
+    WriteFailed = 2,
+}
+
+impl CommitStatus {
+    /// The status of a raw value, `None` for an unknown one.
+    pub fn from_u32(value: u32) -> Option<Self> {
+        Some(match value {
+            0 => Self::Stored,
+            1 => Self::NoGrasp,
+            2 => Self::WriteFailed,
+            _ => return None,
+        })
+    }
+
+    /// What the status means, for messages.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::Stored => "stored",
+            Self::NoGrasp => "no grasp near the pen yet",
+            Self::WriteFailed => "the library could not be written (see the selector's log)",
+        }
+    }
 }
 
 #[cfg(test)]

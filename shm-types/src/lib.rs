@@ -18,7 +18,7 @@ mod pen_sample;
 mod preview;
 mod services;
 
-pub use command::{Command, CommandKind, TaughtGrasp};
+pub use command::{Command, CommandKind, CommitStatus, TaughtGrasp};
 pub use grasp::{Grasp, GripperKind};
 pub use object_pose::ObjectPose;
 pub use pen_sample::{PenSample, PenStatus};

@@ -106,7 +106,7 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
             pen_seq,
             guess_in_object,
             library_index,
-            _reserved,
+            status,
             grasp
         ]
     );

@@ -220,6 +220,20 @@ pub fn wait_for(what: &str, mut condition: impl FnMut() -> bool) {
     }
 }
 
+/// Like [`wait_for`] with five times the limit, for a wait that includes a computation a
+/// debug build runs slowly (the demo's candidate store).
+pub fn wait_for_long(what: &str, mut condition: impl FnMut() -> bool) {
+    let start = std::time::Instant::now();
+    while !condition() {
+        assert!(
+            start.elapsed() < 5 * EVENT_TIMEOUT,
+            "{what}: not within {:?}",
+            5 * EVENT_TIMEOUT
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
 /// The demo pen played into a pty at 120 Hz from a thread until [`Player::stop`].
 pub struct Player {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,

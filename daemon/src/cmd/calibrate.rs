@@ -21,6 +21,7 @@ use drivers::pivot::{fit_pivot, PivotMethod};
 use drivers::rigid_fit::fit_rigid_robust;
 use drivers::solver::{Observation, SolveStatus, SolverConfig};
 use drivers::station_survey::{resolve_with_motion, StationSurvey, CLEAR_RATIO};
+use drivers::stations::MAX_STATION_DISTANCE_M;
 use drivers::tracker::PenTracker;
 use serde_json::json;
 use std::ops::ControlFlow;
@@ -55,7 +56,7 @@ pub struct PivotArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Stop after this many seconds of pen time (default: the end of --input, or Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
     /// `sphere` (robust to orientation noise) or `linear` (DESIGN §4's least squares).
     #[arg(long, default_value = "sphere", value_parser = ["sphere", "linear"])]
@@ -76,16 +77,16 @@ pub struct StationsArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Seconds (pen time) the pen lies still at the start.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = crate::options::positive(3600.0))]
     pub still_seconds: f64,
     /// The resting pose, `x,y,z` (m) or `x,y,z,qx,qy,qz,qw`; default: the tracker origin.
     #[arg(long)]
     pub pose: Option<String>,
     /// Stop after this many seconds of pen time (default: the end of --input, or Ctrl-C).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
     /// Fewest sweeps of a sensor to use it.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = 50, value_parser = crate::options::count32(1, 1_000_000))]
     pub min_sweeps: u32,
     /// Print the result as one JSON object.
     #[arg(long)]
@@ -216,6 +217,12 @@ fn parse_pose(text: &str) -> Result<Pose> {
         .with_context(|| format!("--pose {text}: not numbers"))?;
     if values.iter().any(|v| !v.is_finite()) {
         anyhow::bail!("--pose {text}: values must be finite");
+    }
+    let distance_m = values.iter().take(3).map(|v| v * v).sum::<f64>().sqrt();
+    if distance_m > MAX_STATION_DISTANCE_M {
+        anyhow::bail!(
+            "--pose {text}: {distance_m} m from the tracker origin; the pen must be within the stations' {MAX_STATION_DISTANCE_M} m"
+        );
     }
     match values.as_slice() {
         [x, y, z] => Ok(pose_from_parts([*x, *y, *z], [0.0, 0.0, 0.0, 1.0])),
@@ -432,7 +439,8 @@ fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
     let write_cell = refusal.is_none() || args.force;
     if let Some(path) = args.cell.as_ref().filter(|_| write_cell) {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {name}"))?;
+        let text = files::read_text_bounded(path, files::CONFIG_LIMIT)
+            .with_context(|| format!("cannot read {name}"))?;
         let updated = Cell::with_robot_from_tracker(&text, &name, &robot_from_tracker)?;
         write_atomically(path, updated.as_bytes())?;
     }

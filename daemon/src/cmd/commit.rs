@@ -5,14 +5,14 @@ use crate::ipc::{self, Inbox, Outbox};
 use anyhow::{bail, Result};
 use drivers::clock::monotonic_ns;
 use serde_json::json;
-use shm_types::{Command, CommandKind, ServiceNames, TaughtGrasp, MESSAGE_VERSION};
+use shm_types::{Command, CommandKind, CommitStatus, ServiceNames, TaughtGrasp, MESSAGE_VERSION};
 use std::time::Duration;
 
 /// Arguments of `pinpoint commit`.
 #[derive(Debug, clap::Args)]
 pub struct CommitArgs {
     /// How long to wait for the selector's answer (ms).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = crate::options::count(1, 3_600_000))]
     pub timeout_ms: u64,
 }
 
@@ -37,6 +37,11 @@ pub fn run(prefix: &str, args: CommitArgs) -> Result<()> {
     let deadline = t_ns + args.timeout_ms * 1_000_000;
     loop {
         if let Some(grasp) = taught.receive()? {
+            match CommitStatus::from_u32(grasp.status) {
+                Some(CommitStatus::Stored) => {}
+                Some(status) => bail!("the selector refused the commit: {}", status.describe()),
+                None => bail!("the selector answered with unknown status {}", grasp.status),
+            }
             let out = json!({
                 "library_index": grasp.library_index,
                 "pen_seq": grasp.pen_seq,

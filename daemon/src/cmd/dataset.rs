@@ -18,13 +18,13 @@ pub struct DatasetArgs {
     #[arg(long, default_value_t = 0)]
     pub first_seed: u64,
     /// Number of generated parts.
-    #[arg(long, default_value_t = 70)]
+    #[arg(long, default_value_t = 70, value_parser = crate::options::size(1, 10_000))]
     pub parts: usize,
     /// Random views per part.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, value_parser = crate::options::size(1, 360))]
     pub views: usize,
     /// Patches per view.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = crate::options::size(1, 10_000))]
     pub patches: usize,
 }
 

@@ -31,7 +31,7 @@ pub struct DecodeArgs {
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub input: Option<PathBuf>,
     /// Baud rate (8N1).
-    #[arg(long, default_value_t = DECK_BAUD)]
+    #[arg(long, default_value_t = DECK_BAUD, value_parser = crate::options::count32(1200, 12_000_000))]
     pub baud: u32,
     /// cfclient system configuration whose calibration corrects the angles (otherwise the
     /// stations' OOTX broadcast is used once received).

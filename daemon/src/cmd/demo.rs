@@ -27,13 +27,13 @@ use std::time::Duration;
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
     /// How long the simulated pen moves (s).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(86_400.0))]
     pub seconds: f64,
     /// Pen sample rate (Hz): one base-station sweep per sample, stations in turn.
-    #[arg(long, default_value_t = 120.0)]
+    #[arg(long, default_value_t = 120.0, value_parser = crate::options::positive(10_000.0))]
     pub rate: f64,
     /// Standard deviation of the simulated sweep-angle noise (rad).
-    #[arg(long, default_value_t = 1e-4)]
+    #[arg(long, default_value_t = 1e-4, value_parser = crate::options::between(0.0, 0.1))]
     pub noise: f64,
     /// Hold the pen still (for measuring the idle load of the processes).
     #[arg(long)]
@@ -259,12 +259,20 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     } else {
         prefix.to_string()
     };
+    // SIGINT or SIGTERM to the demo ends it early: the pen stops, the children are stopped
+    // and reaped like at the end of a full run (or by `Daemon`'s drop on an error) and the
+    // working folder is removed.
+    crate::interrupt::install();
     let mut private = PrivateDir::create("pinpoint-demo")?;
     if args.keep {
         private.keep();
     }
     let dir = private.path();
     let store = write_bundled_store(dir)?;
+    if crate::interrupt::requested() {
+        eprintln!("demo: interrupted");
+        return Ok(());
+    }
     let pty = Pty::open()?;
     let serial = pty.slave_path().to_string_lossy().into_owned();
     eprintln!(
@@ -297,9 +305,6 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     )?;
     wait_until_connected(&prefix, 2, 1)?;
 
-    // SIGINT or SIGTERM to the demo ends the pen early; the children are then stopped and
-    // reaped below like at the end of a full run (and by `Daemon`'s drop on an error).
-    crate::interrupt::install();
     let path = demo_path(&Cell::demo(), args.still);
     let turns = (args.seconds * args.rate).ceil() as u64;
     let played = play_pen_while(&pty, &path, args.rate, args.noise, |played| {

@@ -25,7 +25,7 @@ pub struct EvaluateArgs {
     #[arg(long, num_args = 1.., value_parser = crate::cli::existing_file)]
     pub mesh: Vec<PathBuf>,
     /// Guesses per part.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, default_value_t = 100, value_parser = crate::options::size(1, 100_000))]
     pub guesses: usize,
     /// Seed of the guesses.
     #[arg(long, default_value_t = 1)]
@@ -46,7 +46,7 @@ pub struct EvaluateArgs {
     #[arg(long)]
     pub json: bool,
     /// Worker threads for rendering.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = crate::options::size(1, 256))]
     pub threads: usize,
     /// Write, per part, the first guess's view panel and box plots (PNG) into this folder,
     /// and the pooled box plots.

@@ -73,7 +73,10 @@ pub fn run(args: InspectArgs) -> Result<()> {
         println!("{}: valid", args.store.display());
         println!(
             "  part {} (mesh {:016x}), model {} ({:016x})",
-            m.object_id, m.mesh_hash, m.model_name, m.model_hash
+            m.object_id,
+            m.mesh_hash,
+            m.model_name.escape_debug(),
+            m.model_hash
         );
         if m.density_kg_m3 > 0.0 {
             println!(

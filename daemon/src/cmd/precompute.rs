@@ -8,7 +8,7 @@
 
 use crate::atomic_file::write_atomically;
 use crate::output_paths::{self, if_file, PathArg};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use grasp::candidates::{Candidate, CandidateConfig, Grippers, Scene};
 use grasp::gqcnn::{Gqcnn, GqcnnGripper};
 use grasp::mesh::Mesh;
@@ -25,7 +25,7 @@ pub struct PrecomputeArgs {
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub mesh: PathBuf,
     /// Factor applied to the mesh coordinates (0.001 for millimetre files).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = crate::options::positive(1000.0))]
     pub scale: f64,
     /// Density of the part (kg/m³), for the weight a grasp must hold: aluminium 2700,
     /// steel 7850, ABS 1050.
@@ -38,7 +38,7 @@ pub struct PrecomputeArgs {
     #[arg(long, default_value_t = 1)]
     pub object_id: u32,
     /// Number of views: three rings (0.55, 0.65, 0.75 m; 5°, 10°, 15° tilt) of N/3 azimuths.
-    #[arg(long, default_value_t = 36)]
+    #[arg(long, default_value_t = 36, value_parser = crate::options::size(3, 360))]
     pub views: usize,
     /// Quality: `shipped` (the project's suction FC-GQ-CNN, models/), `analytic` (suction
     /// seal and antipodal parallel jaw on the mesh) or an FC-GQ-CNN ONNX model file.
@@ -49,10 +49,10 @@ pub struct PrecomputeArgs {
     #[arg(long, default_value = "suction", value_parser = ["suction", "parallel-jaw", "both"])]
     pub gripper: String,
     /// Gripper depths per view at which a parallel-jaw network is run (gqcnn samples 16).
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 16, value_parser = crate::options::size(1, 64))]
     pub depth_bins: usize,
     /// Standard deviation of Gaussian depth noise in rendered views (m).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::options::between(0.0, 0.01))]
     pub depth_noise: f64,
     /// Write each view's depth as 16-bit PNG (0.1 mm per count) and `.npy` into this folder.
     #[arg(long)]
@@ -62,7 +62,7 @@ pub struct PrecomputeArgs {
     #[arg(long)]
     pub npy: Option<PathBuf>,
     /// Worker threads.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = crate::options::size(1, 64))]
     pub threads: usize,
 }
 
@@ -231,7 +231,8 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 fn file_hash(path: &Path) -> Result<u64> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bytes = files::read_bounded(path, files::DATA_LIMIT)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     Ok(fnv1a(&bytes))
 }
 
@@ -404,6 +405,13 @@ pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
         },
         report.degenerate_triangles
     );
+    let longest_mm = x.max(y).max(z);
+    if !(MIN_PART_MM..=MAX_PART_MM).contains(&longest_mm) {
+        bail!(
+            "{}: the part is {longest_mm:.3} mm long after --scale {scale}; a part a gripper can hold is {MIN_PART_MM}–{MAX_PART_MM} mm (is the unit right? --scale 0.001 reads millimetres)",
+            path.display()
+        );
+    }
     if report.implausible_size {
         eprintln!("warning: {}: a part {x:.1} mm long is implausible; is the unit right (try --scale 0.001 for millimetres)?", path.display());
     }
@@ -423,6 +431,13 @@ pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
     }
     Ok(mesh)
 }
+
+/// Shortest longest side of a part (mm): below it no cup or jaw fits, and a zero-size mesh
+/// would give a store without candidates.
+const MIN_PART_MM: f64 = 1.0;
+
+/// Longest side of a part (mm) the views are placed for: 10 m.
+const MAX_PART_MM: f64 = 10_000.0;
 
 /// The quality model `--model` names: none for `analytic`, the shipped model, or a file.
 pub struct QualityModel {
@@ -537,6 +552,14 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
         &name,
         args.density,
     );
+    if store.candidates.is_empty() {
+        bail!(
+            "{}: no view found a candidate for --gripper {}; nothing was written to {}",
+            args.mesh.display(),
+            args.gripper,
+            args.out.display()
+        );
+    }
     if let Some(dir) = &args.npy {
         export_npy(dir, &store.candidates)?;
     }

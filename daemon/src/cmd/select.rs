@@ -11,8 +11,8 @@ use drivers::clock::monotonic_ns;
 use grasp::store::CandidateStore;
 use iceoryx2::prelude::*;
 use shm_types::{
-    Command, CommandKind, GraspPreview, GripperKind, ObjectPose, PenSample, ServiceNames,
-    TaughtGrasp,
+    Command, CommandKind, CommitStatus, GraspPreview, GripperKind, ObjectPose, PenSample,
+    ServiceNames, TaughtGrasp,
 };
 use std::path::PathBuf;
 use std::time::Duration;
@@ -41,12 +41,14 @@ struct Ports {
 
 /// Runs the selector until SIGINT/SIGTERM.
 pub fn run(prefix: &str, args: SelectArgs) -> Result<()> {
+    let _only_selector = crate::prefix_lock::PrefixLock::acquire("selector", prefix)?;
     let store = CandidateStore::read(&args.candidates)?;
     let cell = match &args.cell {
         Some(path) => Cell::load(path)?,
         None => Cell::demo(),
     };
     cell.check_store(store.meta.object_id, store.meta.mesh_hash)
+        .and_then(|()| cell.check_grippers(&store.candidates.gripper))
         .map_err(|e| anyhow!("{}: {e}", args.candidates.display()))?;
     let library_path = args
         .library
@@ -144,7 +146,16 @@ fn handle_command(
     match CommandKind::from_u32(command.kind) {
         Some(CommandKind::Commit) => {
             let Some(mut taught) = selector.commit(monotonic_ns()) else {
-                tracing::warn!("commit ignored: no grasp near the pen yet");
+                tracing::warn!("commit refused: no grasp near the pen yet");
+                let refusal = TaughtGrasp {
+                    version: shm_types::MESSAGE_VERSION,
+                    t_commit_ns: monotonic_ns(),
+                    status: CommitStatus::NoGrasp as u32,
+                    ..TaughtGrasp::default()
+                };
+                if let Err(e) = taught_out.send(&refusal) {
+                    tracing::warn!("cannot publish the refusal: {e:#}");
+                }
                 return;
             };
             let g = &taught.grasp;
@@ -184,7 +195,13 @@ fn handle_command(
                         tracing::warn!("cannot publish taught grasp: {e:#}");
                     }
                 }
-                Err(e) => tracing::error!("{e:#}"),
+                Err(e) => {
+                    tracing::error!("{e:#}");
+                    taught.status = CommitStatus::WriteFailed as u32;
+                    if let Err(e) = taught_out.send(&taught) {
+                        tracing::warn!("cannot publish the failed commit: {e:#}");
+                    }
+                }
             }
         }
         Some(CommandKind::Clear) => selector.clear(),

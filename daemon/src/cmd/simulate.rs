@@ -22,25 +22,25 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub stations_out: Option<PathBuf>,
     /// Simulated duration (s).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(86_400.0))]
     pub seconds: f64,
     /// LH2 rotor turns per second (LH1 always runs at its 120 cycles per second).
-    #[arg(long, default_value_t = 120.0)]
+    #[arg(long, default_value_t = 120.0, value_parser = crate::options::positive(10_000.0))]
     pub rate: f64,
     /// Base-station generation: lh1 or lh2.
     #[arg(long, default_value = "lh2")]
     pub generation: String,
     /// Standard deviation of the angle noise (rad).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::options::between(0.0, 0.1))]
     pub noise: f64,
     /// Probability that a sensor is occluded for one turn.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::options::probability)]
     pub occlusion: f64,
     /// Probability that a byte is dropped.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::options::probability)]
     pub drop_bytes: f64,
     /// Probability that a byte has a bit flipped.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::options::probability)]
     pub flip_bytes: f64,
     /// Noise seed.
     #[arg(long, default_value_t = 1)]
@@ -51,7 +51,7 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "hover", value_parser = ["hover", "pivot", "origin"])]
     pub path: String,
     /// With `--path origin`: seconds the pen lies still at the origin.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = crate::options::between(0.0, 86_400.0))]
     pub still_seconds: f64,
     /// Pen profile (its tip is where `--path pivot` pivots): `lighthouse-deck` or a TOML file.
     #[arg(long, default_value = "lighthouse-deck")]
@@ -62,14 +62,14 @@ pub struct SimulateArgs {
     #[arg(long, default_value = "real", value_parser = ["real", "ideal"])]
     pub deck: String,
     /// Override: probability that a block's later frame has no channel (real: 0.19).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::options::probability)]
     pub deck_without_channel: Option<f64>,
     /// Override: probability that a later frame with a channel carries its offset
     /// (real: 0.06).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::options::probability)]
     pub deck_with_offset: Option<f64>,
     /// Override: probability that a frame is sent after its successor (real: 0.001).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::options::probability)]
     pub deck_disorder: Option<f64>,
 }
 

@@ -25,13 +25,13 @@ use std::time::Duration;
 #[derive(Debug, clap::Args)]
 pub struct SoakArgs {
     /// Duration (minutes).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(10_080.0))]
     pub minutes: f64,
     /// Pen sample rate (Hz).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, value_parser = crate::options::positive(10_000.0))]
     pub rate: f64,
     /// Mean time between faults (s).
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, value_parser = crate::options::positive(3600.0))]
     pub fault_interval: f64,
     /// Seed of the fault schedule.
     #[arg(long, default_value_t = 1)]

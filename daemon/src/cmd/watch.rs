@@ -19,10 +19,10 @@ pub struct WatchArgs {
     #[arg(long)]
     pub summary: bool,
     /// Readable lines per second (without --json).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, value_parser = crate::options::positive(1000.0))]
     pub print_hz: f64,
     /// Stop after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
 }
 

@@ -1,0 +1,668 @@
+//! What an adversarial user tried, one test per class (issue 20). Data: nothing a user has
+//! is lost or overwritten by mistake (an output over one of the command's inputs is
+//! refused, every file is written atomically: a full disk leaves the old file and no
+//! temporary behind and the error names the file; the service prefix cannot reach the file
+//! system; the demo works in a fresh private folder). Runaways: numeric options have
+//! ranges, file reads have size limits. Processes: the demo owns its children, one selector
+//! per prefix, configurations that cannot work are refused at start and failed commits are
+//! answered as failed. Validation and messages. The two-writer library case is in
+//! `faults.rs` (it needs the teaching processes).
+
+mod common;
+
+use common::{pinpoint, temp_dir, unique_prefix};
+use pinpoint::library::{GraspLibrary, TaughtEntry};
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+fn entry(i: u64) -> TaughtEntry {
+    TaughtEntry {
+        t_commit_ns: i,
+        unix_time_s: 1.0,
+        gripper: "suction".into(),
+        position_in_object: [0.01, 0.0, 0.04],
+        quaternion_object_from_grasp: [1.0, 0.0, 0.0, 0.0],
+        position_in_robot: [0.5, 0.0, 0.04],
+        quaternion_robot_from_grasp: [0.0, 1.0, 0.0, 0.0],
+        width_m: 0.0,
+        guess_in_object: [0.0, 0.0, 0.043],
+        quality: 0.9,
+        distance_m: 0.003,
+        ugm: 0.9,
+        view: 3,
+        pixel_uv: [100.0, 120.0],
+    }
+}
+
+fn failed(out: &std::process::Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "expected a refusal: {stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    stderr
+}
+
+#[test]
+fn an_output_over_an_input_is_refused_and_the_input_kept() {
+    let dir = temp_dir("outover");
+    let library = dir.join("lib.json");
+    GraspLibrary::append_locked(&library, 1, 2, entry(0)).unwrap();
+    let original = std::fs::read(&library).unwrap();
+    let link = dir.join("link.json");
+    std::os::unix::fs::symlink(&library, &link).unwrap();
+    for out in [&library, &link] {
+        let stderr = failed(&pinpoint(&[
+            "grasps",
+            "export",
+            library.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        assert!(
+            stderr.contains("--out") && stderr.contains("refusing to overwrite an input"),
+            "{stderr}"
+        );
+        assert_eq!(std::fs::read(&library).unwrap(), original, "library intact");
+    }
+    // Two outputs of one command on one path.
+    let sim = dir.join("sim.bin");
+    let stderr = failed(&pinpoint(&[
+        "simulate",
+        "--out",
+        sim.to_str().unwrap(),
+        "--stations-out",
+        sim.to_str().unwrap(),
+        "--seconds",
+        "0.1",
+    ]));
+    assert!(stderr.contains("--stations-out"), "{stderr}");
+    assert!(!sim.exists());
+    // The selector's library over its own candidate store.
+    let store = common::bundled_store(&dir);
+    let store_bytes = std::fs::read(&store).unwrap();
+    let stderr = failed(&pinpoint(&[
+        "select",
+        "--candidates",
+        store.to_str().unwrap(),
+        "--library",
+        store.to_str().unwrap(),
+    ]));
+    assert!(
+        stderr.contains("--library") && stderr.contains("--candidates"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&store).unwrap(), store_bytes);
+    // A library in a folder that does not exist is refused at start, not at the first
+    // commit.
+    let stderr = failed(&pinpoint(&[
+        "select",
+        "--candidates",
+        store.to_str().unwrap(),
+        "--library",
+        "/nonexistent-pinpoint/l.json",
+    ]));
+    assert!(stderr.contains("does not exist"), "{stderr}");
+}
+
+#[test]
+fn a_prefix_cannot_reach_the_file_system() {
+    for prefix in ["../x", "/tmp/abs", "a/b", "", "-x", "a b", "x\u{1b}[31m"] {
+        let out = Command::new(common::exe())
+            .arg(format!("--prefix={prefix}"))
+            .arg("commit")
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{prefix:?}: {stderr}");
+        assert!(stderr.contains("service prefix"), "{prefix:?}: {stderr}");
+    }
+}
+
+/// The folder the demo's last line names (`files in DIR`).
+fn demo_folder(stderr: &str) -> std::path::PathBuf {
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("files in "))
+        .unwrap_or_else(|| panic!("no `files in` line: {stderr}"));
+    let rest = &line[line.find("files in ").unwrap() + "files in ".len()..];
+    std::path::PathBuf::from(rest.split(" (").next().unwrap().trim())
+}
+
+#[test]
+fn the_demo_works_in_a_fresh_private_folder_and_follows_no_planted_link() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = temp_dir("demo-private");
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, "keep me\n").unwrap();
+    // What an attacker could plant where the demo used to write: /tmp/PREFIX/stations.yaml.
+    let prefix = unique_prefix("demolink");
+    let planted = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&planted).unwrap();
+    let _ = std::fs::remove_file(planted.join("stations.yaml"));
+    std::os::unix::fs::symlink(&victim, planted.join("stations.yaml")).unwrap();
+    let demo = |keep: bool| {
+        let mut args = vec!["--prefix", &prefix, "demo", "--seconds", "0.3"];
+        if keep {
+            args.push("--keep");
+        }
+        let out = Command::new(common::exe())
+            .args(&args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::null())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{stderr}");
+        demo_folder(&stderr)
+    };
+    let kept = demo(true);
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me\n");
+    assert_ne!(kept, planted);
+    let mode = std::fs::metadata(&kept).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o700, "{}", kept.display());
+    assert!(kept.join("test_block.ppc").is_file() && kept.join("stations.yaml").is_file());
+    std::fs::remove_dir_all(&kept).unwrap();
+    let removed = demo(false);
+    assert!(!removed.exists(), "{} left behind", removed.display());
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me\n");
+    std::fs::remove_dir_all(&planted).unwrap();
+}
+
+/// Files in `folder` whose name marks a temporary write.
+fn temporaries(folder: &Path) -> Vec<String> {
+    std::fs::read_dir(folder)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect()
+}
+
+#[test]
+fn a_full_disk_keeps_the_old_file_leaves_no_temporary_and_names_the_file() {
+    const TEST: &str =
+        "hardening::a_full_disk_keeps_the_old_file_leaves_no_temporary_and_names_the_file";
+    let dir = temp_dir("fulldisk");
+    let disk = dir.join("disk");
+    std::fs::create_dir_all(&disk).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
+        .arg(&disk)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        common::skip::record(TEST, "cannot mount a small tmpfs here (needs root)");
+        return;
+    }
+    let unmount = || {
+        let _ = Command::new("umount").arg(&disk).status();
+    };
+    let sim = disk.join("sim.bin");
+    let simulate = |seconds: &str| {
+        pinpoint(&[
+            "simulate",
+            "--out",
+            sim.to_str().unwrap(),
+            "--seconds",
+            seconds,
+        ])
+    };
+    assert!(simulate("0.05").status.success());
+    let old = std::fs::read(&sim).unwrap();
+    let library = dir.join("lib.json");
+    GraspLibrary::append_locked(&library, 1, 2, entry(0)).unwrap();
+    let export = disk.join("export.json");
+    assert!(pinpoint(&[
+        "grasps",
+        "export",
+        library.to_str().unwrap(),
+        "--out",
+        export.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let old_export = std::fs::read(&export).unwrap();
+    // Fill the disk to the last byte.
+    let _ = Command::new("dd")
+        .args(["if=/dev/zero", "bs=1k", "count=1000"])
+        .arg(format!("of={}", disk.join("filler").display()))
+        .stderr(Stdio::null())
+        .status();
+    let stderr = failed(&simulate("2"));
+    assert!(
+        stderr.contains("sim.bin") && stderr.contains("No space left"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(&sim).unwrap(),
+        old,
+        "the old recording is intact"
+    );
+    for _ in 0..3 {
+        GraspLibrary::append_locked(&library, 1, 2, entry(1)).unwrap();
+    }
+    let stderr = failed(&pinpoint(&[
+        "grasps",
+        "export",
+        library.to_str().unwrap(),
+        "--out",
+        export.to_str().unwrap(),
+    ]));
+    assert!(stderr.contains("export.json"), "{stderr}");
+    assert_eq!(
+        std::fs::read(&export).unwrap(),
+        old_export,
+        "the old export is intact"
+    );
+    // A store and exported views: refused with the file named, nothing left half-written.
+    let mesh = common::part_obj(&dir, "test-block");
+    let stderr = failed(&pinpoint(&[
+        "precompute",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--model",
+        "analytic",
+        "--views",
+        "3",
+        "--out",
+        disk.join("block.ppc").to_str().unwrap(),
+    ]));
+    assert!(stderr.contains("block.ppc"), "{stderr}");
+    let views = disk.join("views");
+    std::fs::create_dir_all(&views).ok();
+    let stderr = failed(&pinpoint(&[
+        "precompute",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "--model",
+        "analytic",
+        "--views",
+        "3",
+        "--out",
+        dir.join("block.ppc").to_str().unwrap(),
+        "--export-views",
+        views.to_str().unwrap(),
+    ]));
+    assert!(stderr.contains("view_00_depth"), "{stderr}");
+    let mut left = temporaries(&disk);
+    if views.is_dir() {
+        left.extend(temporaries(&views));
+        let empty: Vec<_> = std::fs::read_dir(&views)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.metadata().is_ok_and(|m| m.len() == 0))
+            .map(|e| e.file_name())
+            .collect();
+        assert!(empty.is_empty(), "0-byte files left: {empty:?}");
+    }
+    assert!(left.is_empty(), "temporary files left: {left:?}");
+    assert!(!disk.join("block.ppc").exists());
+    unmount();
+}
+
+/// Processes whose command line holds `--prefix PREFIX`.
+fn processes_with_prefix(prefix: &str) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
+        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+        .filter(|c| c.contains(&format!("--prefix {prefix} ")))
+        .collect()
+}
+
+#[test]
+fn sigterm_to_the_demo_stops_its_children_and_leaves_nothing_behind() {
+    use std::io::BufRead;
+    let prefix = unique_prefix("demoterm");
+    let mut demo = common::Proc {
+        child: Command::new(common::exe())
+            .args(["--prefix", &prefix, "demo", "--seconds", "600", "--json"])
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    };
+    let stderr_lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    let stderr_reader = {
+        let lines = stderr_lines.clone();
+        let stderr = std::io::BufReader::new(demo.child.stderr.take().unwrap());
+        std::thread::spawn(move || {
+            for line in stderr.lines().map_while(Result::ok) {
+                lines.lock().unwrap().push(line);
+            }
+        })
+    };
+    // The watcher (a child) prints previews on the demo's standard output: once one is
+    // there, the whole flow runs. The demo first computes its store (slow in a debug build).
+    let mut previews = std::io::BufReader::new(demo.child.stdout.take().unwrap()).lines();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(previews.next());
+        // Keep reading: a closed pipe would stop the watcher with EPIPE.
+        for _ in previews.by_ref() {}
+    });
+    let started = |lines: &[String]| lines.iter().any(|l| l.contains("services under"));
+    common::wait_for_long("the demo computes its store and starts", || {
+        started(&stderr_lines.lock().unwrap())
+    });
+    rx.recv_timeout(common::EVENT_TIMEOUT)
+        .expect("the demo's watcher prints a preview")
+        .unwrap()
+        .unwrap();
+    assert!(
+        processes_with_prefix(&prefix).len() >= 4,
+        "demo, watcher, selector, driver"
+    );
+    let pid = nix::unistd::Pid::from_raw(demo.pid());
+    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).unwrap();
+    let status = demo.child.wait().unwrap();
+    stderr_reader.join().unwrap();
+    let stderr = stderr_lines.lock().unwrap().join("\n");
+    assert!(status.success(), "{stderr}");
+    let left = processes_with_prefix(&prefix);
+    assert!(left.is_empty(), "left running: {left:?}");
+    let shm: Vec<_> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.contains(&prefix))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(shm.is_empty(), "shared memory left: {shm:?}");
+    let folder = demo_folder(&stderr);
+    assert!(!folder.exists(), "{} left behind", folder.display());
+}
+
+#[test]
+fn a_second_selector_on_a_prefix_is_refused_naming_the_first() {
+    let prefix = unique_prefix("twosel");
+    let dir = temp_dir("twosel");
+    let store = common::bundled_store(&dir);
+    let store_arg = store.to_str().unwrap();
+    let mut first = common::Proc::start(&prefix, &["select", "--candidates", store_arg]);
+    let names = shm_types::ServiceNames::new(&prefix);
+    let node = pinpoint::ipc::node("twosel-test").unwrap();
+    common::wait_for("the first selector runs", || {
+        pinpoint::ipc::publisher_count::<shm_types::GraspPreview>(&node, &names.preview).unwrap()
+            > 0
+    });
+    let second = |extra: &[&str]| {
+        let mut args = vec!["--prefix", &prefix, "select", "--candidates", store_arg];
+        args.extend_from_slice(extra);
+        Command::new(common::exe()).args(&args).output().unwrap()
+    };
+    let stderr = failed(&second(&[]));
+    assert!(
+        stderr.contains("another selector") && stderr.contains(&first.pid().to_string()),
+        "{stderr}"
+    );
+    // A commit before any pen sample is answered at once as refused, with the reason.
+    let stderr = failed(
+        &Command::new(common::exe())
+            .args(["--prefix", &prefix, "commit", "--timeout-ms", "60000"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        stderr.contains("refused the commit: no grasp near the pen yet"),
+        "{stderr}"
+    );
+    // Killed outright, the first leaves no lock behind: a new selector starts.
+    first.kill_hard();
+    let mut again = common::Proc::start(&prefix, &["select", "--candidates", store_arg]);
+    common::wait_for("a selector starts after the first was killed", || {
+        pinpoint::ipc::publisher_count::<shm_types::GraspPreview>(&node, &names.preview).unwrap()
+            > 0
+    });
+    assert!(again.is_running());
+    again.kill_hard();
+    // A cell whose gripper the store has no candidate for is refused at start.
+    let cell = dir.join("jaw.toml");
+    let text = pinpoint::cell::Cell::demo()
+        .to_toml()
+        .replace("gripper = \"suction\"", "gripper = \"parallel-jaw\"");
+    assert!(text.contains("parallel-jaw"));
+    std::fs::write(&cell, text).unwrap();
+    let stderr = failed(&second(&["--cell", cell.to_str().unwrap()]));
+    assert!(
+        stderr.contains("gripper is parallel-jaw") && stderr.contains("suction candidates"),
+        "{stderr}"
+    );
+}
+
+/// Runs `pinpoint ARGS` and returns its exit code and standard error.
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let out = pinpoint(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    (out.status.code(), stderr)
+}
+
+#[test]
+fn numeric_options_outside_their_range_are_refused_by_the_parser() {
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/test_block.obj");
+    let cases: &[&[&str]] = &[
+        &["evaluate", "--guesses", "18446744073709551615"],
+        &["evaluate", "--guesses", "4294967295"],
+        &[
+            "precompute",
+            "--mesh",
+            mesh,
+            "--out",
+            "y.ppc",
+            "--views",
+            "4294967295",
+        ],
+        &[
+            "precompute",
+            "--mesh",
+            mesh,
+            "--out",
+            "y.ppc",
+            "--views",
+            "99999",
+        ],
+        &[
+            "precompute",
+            "--mesh",
+            mesh,
+            "--out",
+            "y.ppc",
+            "--scale",
+            "nan",
+        ],
+        &[
+            "precompute",
+            "--mesh",
+            mesh,
+            "--out",
+            "y.ppc",
+            "--scale",
+            "0",
+        ],
+        &["demo", "--rate", "0"],
+        &["demo", "--rate", "nan"],
+        &["demo", "--rate=-5"],
+        &["demo", "--seconds", "inf"],
+        &["simulate", "--out", "x.bin", "--occlusion", "2"],
+        &["commit", "--timeout-ms", "0"],
+    ];
+    for args in cases {
+        let (code, stderr) = run(args);
+        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("is outside") || stderr.contains("is not a number"),
+            "{args:?}: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn file_reads_are_bounded_and_binary_headers_checked_first() {
+    let readme = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
+    for option in ["--stations", "--pen"] {
+        let (code, stderr) = run(&["track", "--input", readme, option, "/dev/zero"]);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(
+            stderr.contains("more than the 1048576 bytes"),
+            "{option}: {stderr}"
+        );
+    }
+    // A 3 GB file (sparse) given as a store: refused by its first 8 bytes.
+    let dir = temp_dir("bigstore");
+    let big = dir.join("big.ppc");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let (code, stderr) = run(&["inspect", big.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("byte 0: not a Pinpoint candidate store"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn implausible_values_are_refused_where_they_are_read() {
+    let dir = temp_dir("implausible");
+    let readme = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
+    // A pen tip 1e300 m away.
+    let mut pen = drivers::pen::PenProfile::lighthouse_deck();
+    pen.tip_in_pen.z = 1e300;
+    let pen_file = dir.join("pen.toml");
+    std::fs::write(&pen_file, pen.to_toml()).unwrap();
+    let (code, stderr) = run(&[
+        "track",
+        "--input",
+        readme,
+        "--pen",
+        pen_file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("tip_in_pen") && stderr.contains("within 1 m"),
+        "{stderr}"
+    );
+    // A station 1e308 m away.
+    let mut stations = drivers::stations::StationSet::demo();
+    stations.stations[0]
+        .tracker_from_station
+        .translation
+        .vector
+        .x = 1e308;
+    let stations_file = dir.join("stations.yaml");
+    std::fs::write(&stations_file, stations.to_yaml()).unwrap();
+    let (code, stderr) = run(&[
+        "track",
+        "--input",
+        readme,
+        "--stations",
+        stations_file.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(
+        stderr.contains("origin") && stderr.contains("100 m"),
+        "{stderr}"
+    );
+    // A resting pose 1e300 m away.
+    let (code, stderr) = run(&[
+        "calibrate",
+        "stations",
+        "--input",
+        readme,
+        "--out",
+        dir.join("s.yaml").to_str().unwrap(),
+        "--pose",
+        "1e300,0,0",
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(stderr.contains("--pose"), "{stderr}");
+    // A mesh of no size: refused, no store written.
+    let flat = dir.join("point.obj");
+    std::fs::write(&flat, "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n").unwrap();
+    let out = dir.join("point.ppc");
+    let (code, stderr) = run(&[
+        "precompute",
+        "--mesh",
+        flat.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(stderr.contains("mm long"), "{stderr}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn messages_name_what_is_wrong_once_and_safely() {
+    let dir = temp_dir("messages");
+    let folder = dir.to_str().unwrap();
+    // A folder where a file is expected is called a folder.
+    let cases: &[&[&str]] = &[
+        &["track", "--input", folder],
+        &["calibrate", "tracker-robot", "--pairs", folder],
+        &["select", "--candidates", folder],
+        &["grasps", "list", folder],
+    ];
+    for args in cases {
+        let (code, stderr) = run(args);
+        assert_eq!(code, Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("is a folder, not a file"),
+            "{args:?}: {stderr}"
+        );
+    }
+    // An OS error is printed once.
+    let readme = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
+    let (_, stderr) = run(&[
+        "track",
+        "--input",
+        readme,
+        "--stations",
+        "/nonexistent.yaml",
+    ]);
+    assert_eq!(
+        stderr.matches("No such file or directory").count(),
+        1,
+        "{stderr}"
+    );
+    // A CSV saved with a byte-order mark reads like one without.
+    let pairs = dir.join("bom.csv");
+    std::fs::write(
+        &pairs,
+        "\u{feff}0,0,0,1,0,0\n0.1,0,0,1.1,0,0\n0,0.1,0,1,0.1,0\n0,0,0.1,1,0,0.1\n",
+    )
+    .unwrap();
+    let (code, stderr) = run(&[
+        "calibrate",
+        "tracker-robot",
+        "--pairs",
+        pairs.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    // A model name with terminal escapes is printed escaped.
+    let mesh =
+        grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "block", 1.0).unwrap();
+    let mut store =
+        pinpoint::cmd::precompute::compute_store(&mesh, 1, "analytic", 1, false).unwrap();
+    store.meta.model_name = "evil\u{1b}[2J".into();
+    let path = dir.join("evil.ppc");
+    std::fs::write(&path, store.to_bytes()).unwrap();
+    let out = pinpoint(&["inspect", path.to_str().unwrap()]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !stdout.contains('\u{1b}') && stdout.contains("evil\\u{1b}[2J"),
+        "{stdout}"
+    );
+}
