@@ -264,13 +264,7 @@ fn commit_on_a_full_or_read_only_disk_fails_clearly_and_keeps_earlier_grasps() {
     let store = bundled_store(&dir);
     let disk = dir.join("disk");
     std::fs::create_dir_all(&disk).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
-        .arg(&disk)
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !mounted {
+    if !common::mount_small_tmpfs(&disk) {
         common::skip::record(
             TEST,
             "cannot mount a small tmpfs here (needs root): the full-disk case is not exercised",

@@ -184,13 +184,7 @@ fn a_full_disk_keeps_the_old_file_leaves_no_temporary_and_names_the_file() {
     let dir = temp_dir("fulldisk");
     let disk = dir.join("disk");
     std::fs::create_dir_all(&disk).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
-        .arg(&disk)
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
-    if !mounted {
+    if !common::mount_small_tmpfs(&disk) {
         common::skip::record(TEST, "cannot mount a small tmpfs here (needs root)");
         return;
     }
@@ -537,18 +531,12 @@ fn implausible_values_are_refused_where_they_are_read() {
     pen.tip_in_pen.z = 1e300;
     let pen_file = dir.join("pen.toml");
     std::fs::write(&pen_file, pen.to_toml()).unwrap();
-    let (code, stderr) = run(&[
-        "track",
-        "--input",
-        readme,
-        "--pen",
-        pen_file.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(1));
-    assert!(
-        stderr.contains("tip_in_pen") && stderr.contains("within 1 m"),
-        "{stderr}"
-    );
+    let track_refuses = |option: &str, file: &Path, expected: &[&str]| {
+        let (code, stderr) = run(&["track", "--input", readme, option, file.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{stderr}");
+        assert!(expected.iter().all(|e| stderr.contains(e)), "{stderr}");
+    };
+    track_refuses("--pen", &pen_file, &["tip_in_pen", "within 1 m"]);
     // A station 1e308 m away.
     let mut stations = drivers::stations::StationSet::demo();
     stations.stations[0]
@@ -558,18 +546,7 @@ fn implausible_values_are_refused_where_they_are_read() {
         .x = 1e308;
     let stations_file = dir.join("stations.yaml");
     std::fs::write(&stations_file, stations.to_yaml()).unwrap();
-    let (code, stderr) = run(&[
-        "track",
-        "--input",
-        readme,
-        "--stations",
-        stations_file.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(1));
-    assert!(
-        stderr.contains("origin") && stderr.contains("100 m"),
-        "{stderr}"
-    );
+    track_refuses("--stations", &stations_file, &["origin", "100 m"]);
     // A resting pose 1e300 m away.
     let (code, stderr) = run(&[
         "calibrate",

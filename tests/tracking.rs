@@ -327,8 +327,6 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
         cell.robot_from_camera, demo.robot_from_camera,
         "other fields kept"
     );
-    // One robot point 5 m off (line 5 of the file): refused, naming the line; the cell is
-    // left alone. With --force the fit without it is written, as good as the clean one.
     let tracker_robot = |extra: &[&str]| {
         let mut args = vec![
             "calibrate",
@@ -350,6 +348,8 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
         "{stderr}"
     );
     assert_eq!(std::fs::read_to_string(&cell_path).unwrap(), text);
+    // One robot point 5 m off (line 5 of the file): refused, naming the line; the cell is
+    // left alone. With --force the fit without it is written, as good as the clean one.
     let mut lines: Vec<String> = std::fs::read_to_string(&pairs)
         .unwrap()
         .lines()
@@ -394,14 +394,7 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
         "0,0,0,1,0,0\n0.1,0,0,1.1,0,0\n0.2,0,0,1.2,0,0\n0.3,0,0,1.3,0,0\n",
     )
     .unwrap();
-    let out = pinpoint(&[
-        "calibrate",
-        "tracker-robot",
-        "--pairs",
-        pairs.to_str().unwrap(),
-        "--cell",
-        cell_path.to_str().unwrap(),
-    ]);
+    let out = tracker_robot(&[]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(stderr.contains("not on one line"), "{stderr}");

@@ -141,10 +141,13 @@ pub fn positive_mm(value: &str) -> Result<f64, String> {
     }
 }
 
-/// Parses a part density (kg/m³): finite and positive.
+/// Densest material a part can be made of (kg/m³): osmium is 22 590.
+pub const MAX_DENSITY_KG_M3: f64 = 23_000.0;
+
+/// Parses a part density (kg/m³): finite, positive, at most [`MAX_DENSITY_KG_M3`].
 pub fn density(value: &str) -> Result<f64, String> {
     match value.parse::<f64>() {
-        Ok(d) if d.is_finite() && d > 0.0 => Ok(d),
+        Ok(d) if d.is_finite() && d > 0.0 && d <= MAX_DENSITY_KG_M3 => Ok(d),
         _ => Err(format!(
             "`{value}` is not a density in kg/m³ (aluminium 2700, steel 7850, ABS 1050)"
         )),

@@ -165,25 +165,28 @@ impl GraspLibrary {
     pub fn load(path: &Path) -> Result<Self> {
         let text = files::read_text_bounded(path, files::LIBRARY_LIMIT)
             .with_context(|| format!("cannot read grasp library {}", path.display()))?;
-        let library: Self = serde_json::from_str(&text)
-            .with_context(|| format!("{}: not a valid grasp library", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and checks library text; `name` is used in errors.
+    pub fn parse(text: &str, name: &str) -> Result<Self> {
+        let library: Self = serde_json::from_str(text)
+            .with_context(|| format!("{name}: not a valid grasp library"))?;
         if library.format != FORMAT {
             bail!(
-                "{}: format is `{}`, expected `{FORMAT}`",
-                path.display(),
+                "{name}: format is `{}`, expected `{FORMAT}`",
                 library.format
             );
         }
         if library.version != VERSION {
             bail!(
-                "{}: version {} is not one this build reads (version {VERSION})",
-                path.display(),
+                "{name}: version {} is not one this build reads (version {VERSION})",
                 library.version
             );
         }
         for (i, g) in library.grasps.iter().enumerate() {
             g.check()
-                .map_err(|e| anyhow::anyhow!("{}: grasps[{i}]: {e}", path.display()))?;
+                .map_err(|e| anyhow::anyhow!("{name}: grasps[{i}]: {e}"))?;
         }
         Ok(library)
     }
@@ -374,6 +377,28 @@ mod tests {
     }
 
     #[test]
+    fn depth_and_size_limits_end_in_errors() {
+        // Nesting far deeper than serde_json's recursion limit (128), where a value of any
+        // type is skipped and as the whole document: an error naming the file, no overflow.
+        let nest = |n: usize| format!("{}{}", "[".repeat(n), "]".repeat(n));
+        for deep in [nest(100_000), format!("{{\"unknown\": {}}}", nest(100_000))] {
+            let e = GraspLibrary::parse(&deep, "deep.json").unwrap_err();
+            assert!(format!("{e:#}").contains("deep.json"), "{e:#}");
+        }
+        // A file above the library limit is refused before it is read.
+        let dir = std::env::temp_dir().join(format!("pinpoint-lib-big-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let big = dir.join("big.json");
+        std::fs::File::create(&big)
+            .unwrap()
+            .set_len(files::LIBRARY_LIMIT + 1)
+            .unwrap();
+        let e = GraspLibrary::load(&big).unwrap_err();
+        assert!(format!("{e:#}").contains("more than the"), "{e:#}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn a_failed_append_names_the_path() {
         let path = Path::new("/nonexistent-dir-pinpoint/lib.json");
         let e = GraspLibrary::append_locked(path, 1, 1, entry(0)).unwrap_err();
@@ -414,5 +439,39 @@ mod tests {
         let back = GraspLibrary::load(&path).unwrap();
         assert_eq!(back.grasps.len(), 100);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    proptest::proptest! {
+        /// The body of the `library_json` fuzz target, run on damaged copies of a valid
+        /// library: any edit gives an error or a library that passes its checks and
+        /// survives its own JSON; never a panic.
+        #[test]
+        fn damaged_libraries_never_panic_and_what_parses_is_valid(
+            edits in proptest::collection::vec((0usize..4096, 0u8..=255, 0u8..3), 1..8)
+        ) {
+            let library = GraspLibrary {
+                grasps: vec![entry(0), entry(1), entry(2)],
+                ..GraspLibrary::new(1, 2)
+            };
+            let mut bytes = serde_json::to_vec_pretty(&library).unwrap();
+            for (at, byte, op) in edits {
+                let at = at % (bytes.len() + 1);
+                match op {
+                    0 if at < bytes.len() => bytes[at] = byte,
+                    1 => bytes.insert(at, byte),
+                    _ if at < bytes.len() => {
+                        bytes.remove(at);
+                    }
+                    _ => {}
+                }
+            }
+            if let Ok(text) = std::str::from_utf8(&bytes) {
+                if let Ok(parsed) = GraspLibrary::parse(text, "damaged.json") {
+                    proptest::prop_assert!(parsed.grasps.iter().all(|g| g.check().is_ok()));
+                    let again = serde_json::to_string(&parsed).unwrap();
+                    proptest::prop_assert_eq!(GraspLibrary::parse(&again, "again.json").unwrap(), parsed);
+                }
+            }
+        }
     }
 }

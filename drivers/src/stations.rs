@@ -41,6 +41,9 @@ impl Station {
 /// 100 m is surely a typo or a unit error.
 pub const MAX_STATION_DISTANCE_M: f64 = 100.0;
 
+/// Longest line a stations file may have (bytes).
+const MAX_LINE_BYTES: usize = 4096;
+
 /// The base stations of a tracking volume.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StationSet {
@@ -209,6 +212,22 @@ impl StationSet {
 
     /// Parses the YAML text; `name` is used in error messages.
     pub fn parse(text: &str, name: &str) -> Result<Self, StationsError> {
+        // cfclient writes short lines; a very long one (deep flow nesting, `a: a: a: …`)
+        // would only make the YAML scanner work for minutes before failing.
+        if let Some((i, line)) = text
+            .lines()
+            .enumerate()
+            .find(|(_, l)| l.len() > MAX_LINE_BYTES)
+        {
+            return Err(StationsError::Syntax {
+                path: name.to_string(),
+                line: i + 1,
+                message: format!(
+                    "line of {} bytes; a stations file's lines are under {MAX_LINE_BYTES}",
+                    line.len()
+                ),
+            });
+        }
         let file: SystemFile = serde_norway::from_str(text).map_err(|e| StationsError::Syntax {
             path: name.to_string(),
             line: e.location().map_or(0, |l| l.line()),
@@ -471,5 +490,19 @@ version: '1'
             .unwrap_err()
             .to_string();
         assert!(e.contains("finite"), "{e}");
+    }
+
+    #[test]
+    fn deep_nesting_and_huge_text_end_in_errors() {
+        let deep = format!("calibs: {}{}", "[".repeat(10_000), "]".repeat(10_000));
+        assert!(StationSet::parse(&deep, "deep.yaml").is_err());
+        let deep_maps = "a: ".repeat(2_000) + "1";
+        assert!(StationSet::parse(&deep_maps, "maps.yaml").is_err());
+        // A megabyte of it on one line is refused by its length, at once.
+        let long = "a: ".repeat(350_000) + "1";
+        let e = StationSet::parse(&long, "long.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("long.yaml:1") && e.contains("bytes"), "{e}");
     }
 }

@@ -37,15 +37,22 @@ impl Mesh {
     /// The format comes from the extension, else from the content.
     pub fn load(path: &Path, scale: f64) -> Result<Self, MeshError> {
         let name = path.display().to_string();
-        let bytes =
-            files::read_bounded(path, files::DATA_LIMIT).map_err(|source| MeshError::Io {
-                path: name.clone(),
-                source,
-            })?;
+        let io = |source| MeshError::Io {
+            path: name.clone(),
+            source,
+        };
         let extension = path
             .extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
+        // A `.ply` must start with its magic: checked before the file is read whole.
+        if extension.as_deref() == Some("ply") {
+            let head = files::read_prefix(path, 3).map_err(io)?;
+            if head != b"ply" {
+                return Self::parse_ply(&head, &name, scale);
+            }
+        }
+        let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(io)?;
         match extension.as_deref() {
             Some("obj") => Self::parse_obj(&text(&bytes, &name)?, &name, scale),
             Some("stl") => Self::parse_stl(&bytes, &name, scale),

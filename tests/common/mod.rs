@@ -234,6 +234,17 @@ pub fn wait_for_long(what: &str, mut condition: impl FnMut() -> bool) {
     }
 }
 
+/// Mounts a 64 kB tmpfs on the existing folder `at` (a disk that fills up); false where
+/// mounting is refused (no root, or a sandbox).
+pub fn mount_small_tmpfs(at: &std::path::Path) -> bool {
+    Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
+        .arg(at)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
 /// The demo pen played into a pty at 120 Hz from a thread until [`Player::stop`].
 pub struct Player {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
