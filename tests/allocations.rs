@@ -15,7 +15,8 @@ use pinpoint::cell::Cell;
 use pinpoint::cmd::track::pen_sample;
 use pinpoint::ipc::{self, Inbox, Outbox};
 use pinpoint::selector::Selector;
-use shm_types::{GraspPreview, PenSample, ServiceNames};
+use pinpoint_ipc::ServiceNames;
+use shm_types::{GraspPreview, PenSample};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell as StdCell;
 

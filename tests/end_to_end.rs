@@ -10,7 +10,8 @@ use drivers::serial::Pty;
 use pinpoint::cell::Cell;
 use pinpoint::cmd::demo::{demo_path, play_pen, wait_until_connected};
 use pinpoint::ipc::{self, Inbox};
-use shm_types::{GraspPreview, PenSample, PenStatus, ServiceNames};
+use pinpoint_ipc::ServiceNames;
+use shm_types::{GraspPreview, PenSample, PenStatus};
 use std::collections::BTreeMap;
 use std::time::Duration;
 

@@ -379,7 +379,7 @@ fn a_second_selector_on_a_prefix_is_refused_naming_the_first() {
     let store = common::bundled_store(&dir);
     let store_arg = store.to_str().unwrap();
     let mut first = common::Proc::start(&prefix, &["select", "--candidates", store_arg]);
-    let names = shm_types::ServiceNames::new(&prefix);
+    let names = pinpoint_ipc::ServiceNames::new(&prefix);
     let node = pinpoint::ipc::node("twosel-test").unwrap();
     common::wait_for("the first selector runs", || {
         pinpoint::ipc::publisher_count::<shm_types::GraspPreview>(&node, &names.preview).unwrap()

@@ -9,7 +9,8 @@ use drivers::clock::monotonic_ns;
 use drivers::serial::Pty;
 use pinpoint::cmd::demo::wait_until_connected;
 use pinpoint::ipc::{self, Inbox};
-use shm_types::{GraspPreview, ServiceNames};
+use pinpoint_ipc::ServiceNames;
+use shm_types::GraspPreview;
 use std::sync::Arc;
 use std::time::Duration;
 

@@ -4,7 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use drivers::clock::monotonic_ns;
-use pinpoint::ipc::{self, Inbox, Outbox};
+use pinpoint_ipc::{self as ipc, Inbox, Outbox};
 use shm_types::PenSample;
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 #[command(name = "pinpoint", version, about)]
 pub struct Cli {
     /// Prefix of the shared-memory service names (two instances with different prefixes never meet).
-    #[arg(long, global = true, env = "PINPOINT_PREFIX", default_value = shm_types::DEFAULT_PREFIX, value_parser = service_prefix)]
+    #[arg(long, global = true, env = "PINPOINT_PREFIX", default_value = pinpoint_ipc::DEFAULT_PREFIX, value_parser = service_prefix)]
     pub prefix: String,
     /// What to run.
     #[command(subcommand)]

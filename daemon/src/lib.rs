@@ -12,7 +12,7 @@ pub mod cell;
 pub mod cli;
 pub mod cmd;
 pub mod interrupt;
-pub mod ipc;
+pub use pinpoint_ipc as ipc;
 pub mod library;
 pub mod options;
 pub mod output_paths;

@@ -133,4 +133,19 @@ typedef struct pinpoint_taught_grasp {
     pinpoint_grasp grasp;
 } pinpoint_taught_grasp;
 
+/* Quality of service every Pinpoint service is opened with (Rust: `pinpoint_ipc::qos`,
+ * checked against this header by its tests). Each name is a publish-subscribe service with
+ * safe overflow (a full subscriber loses its oldest sample) plus an event service of the
+ * same name; iceoryx2 refuses to open an existing service with larger limits than it was
+ * created with, so a process that comes first must use these values. */
+#define PINPOINT_QOS_SUBSCRIBER_BUFFER 64
+#define PINPOINT_QOS_HISTORY 0
+#define PINPOINT_QOS_SUBSCRIBER_BORROWED 4
+#define PINPOINT_QOS_PUBLISHER_LOANED 2
+#define PINPOINT_QOS_MAX_PUBLISHERS 8
+#define PINPOINT_QOS_MAX_SUBSCRIBERS 16
+#define PINPOINT_QOS_MAX_NODES 48
+#define PINPOINT_QOS_MAX_NOTIFIERS 16
+#define PINPOINT_QOS_MAX_LISTENERS 16
+
 #endif /* PINPOINT_H */

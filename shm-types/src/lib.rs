@@ -16,14 +16,12 @@ mod grasp;
 mod object_pose;
 mod pen_sample;
 mod preview;
-mod services;
 
 pub use command::{Command, CommandKind, CommitStatus, TaughtGrasp};
 pub use grasp::{Grasp, GripperKind};
 pub use object_pose::ObjectPose;
 pub use pen_sample::{PenSample, PenStatus};
 pub use preview::{GraspPreview, PreviewFlags, MAX_ALTERNATIVES};
-pub use services::{ServiceNames, DEFAULT_PREFIX};
 
 /// Version of the message layouts in this crate; bumped on any layout change.
 pub const MESSAGE_VERSION: u32 = 1;

@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use drivers::clock::monotonic_ns;
-use pinpoint::ipc::{self, Inbox, Outbox};
+use pinpoint_ipc::{self as ipc, Inbox, Outbox};
 use shm_types::PenSample;
 use std::time::Duration;
 

@@ -4,8 +4,9 @@ use crate::cmd::watch::grasp_json;
 use crate::ipc::{self, Inbox, Outbox};
 use anyhow::{bail, Result};
 use drivers::clock::monotonic_ns;
+use pinpoint_ipc::ServiceNames;
 use serde_json::json;
-use shm_types::{Command, CommandKind, CommitStatus, ServiceNames, TaughtGrasp, MESSAGE_VERSION};
+use shm_types::{Command, CommandKind, CommitStatus, TaughtGrasp, MESSAGE_VERSION};
 use std::time::Duration;
 
 /// Arguments of `pinpoint commit`.

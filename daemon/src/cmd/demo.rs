@@ -18,7 +18,8 @@ use drivers::sim::{HoverPath, PenSimulator, SimConfig};
 use drivers::stations::StationSet;
 use grasp::mesh::Mesh;
 use nalgebra::Point3;
-use shm_types::{GraspPreview, PenSample, ServiceNames};
+use pinpoint_ipc::ServiceNames;
+use shm_types::{GraspPreview, PenSample};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::Duration;
@@ -254,7 +255,7 @@ fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
 
 /// Runs the demo.
 pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
-    let prefix = if prefix == shm_types::DEFAULT_PREFIX {
+    let prefix = if prefix == pinpoint_ipc::DEFAULT_PREFIX {
         format!("pinpoint-demo-{}", std::process::id())
     } else {
         prefix.to_string()

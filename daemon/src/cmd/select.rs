@@ -10,9 +10,10 @@ use anyhow::{anyhow, Context, Result};
 use drivers::clock::monotonic_ns;
 use grasp::store::CandidateStore;
 use iceoryx2::prelude::*;
+use pinpoint_ipc::ServiceNames;
 use shm_types::{
     Command, CommandKind, CommitStatus, GraspPreview, GripperKind, ObjectPose, PenSample,
-    ServiceNames, TaughtGrasp,
+    TaughtGrasp,
 };
 use std::path::PathBuf;
 use std::time::Duration;

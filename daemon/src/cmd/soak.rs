@@ -14,8 +14,9 @@ use drivers::serial::Pty;
 use drivers::sim::{Faults, PenSimulator, SimConfig};
 use drivers::stations::StationSet;
 use grasp::mesh::Mesh;
+use pinpoint_ipc::ServiceNames;
 use serde_json::json;
-use shm_types::{GraspPreview, PenSample, PenStatus, ServiceNames};
+use shm_types::{GraspPreview, PenSample, PenStatus};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
@@ -74,7 +75,7 @@ fn relink(link: &Path, pty: &Pty) -> Result<()> {
 
 /// Runs the soak test.
 pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
-    let prefix = if prefix == shm_types::DEFAULT_PREFIX {
+    let prefix = if prefix == pinpoint_ipc::DEFAULT_PREFIX {
         format!("pinpoint-soak-{}", std::process::id())
     } else {
         prefix.to_string()

@@ -13,8 +13,9 @@ use drivers::health::{StatusCounts, TrackingHealth};
 use drivers::smoothing::{PoseSmoother, SmootherConfig};
 use drivers::solver::{SolveMethod, SolveStatus, SolverConfig};
 use drivers::tracker::{PenTracker, TrackedSample};
+use pinpoint_ipc::ServiceNames;
 use serde_json::json;
-use shm_types::{PenSample, PenStatus, ServiceNames, MESSAGE_VERSION};
+use shm_types::{PenSample, PenStatus, MESSAGE_VERSION};
 use std::io::Write;
 use std::ops::ControlFlow;
 

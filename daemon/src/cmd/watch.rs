@@ -4,8 +4,9 @@ use crate::ipc::{self, Inbox};
 use anyhow::{anyhow, Result};
 use drivers::clock::monotonic_ns;
 use iceoryx2::prelude::*;
+use pinpoint_ipc::ServiceNames;
 use serde_json::{json, Value};
-use shm_types::{Grasp, GraspPreview, GripperKind, PenSample, PreviewFlags, ServiceNames};
+use shm_types::{Grasp, GraspPreview, GripperKind, PenSample, PreviewFlags};
 use std::io::Write;
 use std::time::Duration;
 
