@@ -17,6 +17,7 @@ pub mod depth_image;
 pub mod evaluation;
 pub mod figures;
 pub mod gqcnn;
+pub mod hash;
 pub mod index;
 pub mod mesh;
 pub mod mesh_formats;

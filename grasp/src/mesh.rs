@@ -189,13 +189,8 @@ impl Mesh {
 
     /// A 64-bit FNV-1a hash of the vertex and triangle data (identifies the part in `.ppc`).
     pub fn content_hash(&self) -> u64 {
-        let mut hash = 0xcbf2_9ce4_8422_2325u64;
-        let mut eat = |bytes: &[u8]| {
-            for &b in bytes {
-                hash ^= u64::from(b);
-                hash = hash.wrapping_mul(0x0100_0000_01b3);
-            }
-        };
+        let mut hash = crate::hash::Fnv1a::default();
+        let mut eat = |bytes: &[u8]| hash.write(bytes);
         for v in &self.vertices {
             for c in v {
                 eat(&c.to_le_bytes());
@@ -206,7 +201,7 @@ impl Mesh {
                 eat(&i.to_le_bytes());
             }
         }
-        hash
+        hash.finish()
     }
 
     /// Enclosed volume (m³, positive when the triangles face outward, negative when they

@@ -11,6 +11,7 @@ use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{bail, Context, Result};
 use grasp::candidates::{Candidate, CandidateConfig, Grippers, Scene};
 use grasp::gqcnn::{Gqcnn, GqcnnGripper};
+use grasp::hash::fnv1a;
 use grasp::mesh::Mesh;
 use grasp::render::{gripper_depths, jaw_candidates, render, suction_candidates};
 use grasp::store::{CandidateStore, Candidates, StoreMeta};
@@ -221,13 +222,6 @@ fn store_of(
         object_from_view: views.iter().map(|v| v.object_from_view).collect(),
     };
     CandidateStore { meta, candidates }
-}
-
-/// FNV-1a of a model's bytes: the model hash written into the store.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(*b)).wrapping_mul(0x100_0000_01b3)
-    })
 }
 
 fn file_hash(path: &Path) -> Result<u64> {
