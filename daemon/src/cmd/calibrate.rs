@@ -46,6 +46,16 @@ pub enum CalibrateCommand {
     TrackerRobot(TrackerRobotArgs),
 }
 
+/// `calibrate pivot --method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PivotMethodArg {
+    /// The tip as the centre of the sphere the pen's poses lie on: robust to orientation
+    /// noise.
+    Sphere,
+    /// DESIGN §4's linear least squares.
+    Linear,
+}
+
 /// Arguments of `pinpoint calibrate pivot`.
 #[derive(Debug, clap::Args)]
 pub struct PivotArgs {
@@ -59,8 +69,8 @@ pub struct PivotArgs {
     #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
     /// `sphere` (robust to orientation noise) or `linear` (DESIGN §4's least squares).
-    #[arg(long, default_value = "sphere", value_parser = ["sphere", "linear"])]
-    pub method: String,
+    #[arg(long, value_enum, default_value_t = PivotMethodArg::Sphere)]
+    pub method: PivotMethodArg,
     /// Print the result as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -157,10 +167,9 @@ fn pivot(args: PivotArgs) -> Result<()> {
         }
         ControlFlow::Continue(())
     });
-    let method = if args.method == "linear" {
-        PivotMethod::Linear
-    } else {
-        PivotMethod::Sphere
+    let method = match args.method {
+        PivotMethodArg::Linear => PivotMethod::Linear,
+        PivotMethodArg::Sphere => PivotMethod::Sphere,
     };
     let fit = fit_pivot(&poses, method).context("pivot calibration failed")?;
     profile.tip_in_pen = fit.tip_in_pen;

@@ -28,7 +28,7 @@ pub fn run(prefix: &str, args: DriverArgs) -> Result<()> {
             all: false,
             publish: true,
             smooth: args.smooth,
-            method: "full".into(),
+            method: track::MethodArg::Full,
         },
     )
 }

@@ -27,9 +27,9 @@ pub struct SimulateArgs {
     /// LH2 rotor turns per second (LH1 always runs at its 120 cycles per second).
     #[arg(long, default_value_t = 120.0, value_parser = crate::options::positive(10_000.0))]
     pub rate: f64,
-    /// Base-station generation: lh1 or lh2.
-    #[arg(long, default_value = "lh2")]
-    pub generation: String,
+    /// Base-station generation.
+    #[arg(long, value_enum, default_value_t = GenerationArg::Lh2)]
+    pub generation: GenerationArg,
     /// Standard deviation of the angle noise (rad).
     #[arg(long, default_value_t = 0.0, value_parser = crate::options::between(0.0, 0.1))]
     pub noise: f64,
@@ -48,8 +48,8 @@ pub struct SimulateArgs {
     /// Pen motion: `hover` (the demo's tip moving over the part), `pivot` (swung about its
     /// resting tip, for `calibrate pivot`) or `origin` (lying flat at the tracker origin for
     /// --still-seconds, then hovering, for `calibrate stations`).
-    #[arg(long, default_value = "hover", value_parser = ["hover", "pivot", "origin"])]
-    pub path: String,
+    #[arg(long, value_enum, default_value_t = PenPath::Hover)]
+    pub path: PenPath,
     /// With `--path origin`: seconds the pen lies still at the origin.
     #[arg(long, default_value_t = 3.0, value_parser = crate::options::between(0.0, 86_400.0))]
     pub still_seconds: f64,
@@ -59,8 +59,8 @@ pub struct SimulateArgs {
     /// LH2 frames as a real deck's FPGA sends them (`real`: channel-less first frames,
     /// frames without offset, rare timestamp disorder, at the rates measured on real
     /// recordings) or every frame complete and in order (`ideal`).
-    #[arg(long, default_value = "real", value_parser = ["real", "ideal"])]
-    pub deck: String,
+    #[arg(long, value_enum, default_value_t = DeckKind::Real)]
+    pub deck: DeckKind,
     /// Override: probability that a block's later frame has no channel (real: 0.19).
     #[arg(long, value_parser = crate::options::probability)]
     pub deck_without_channel: Option<f64>,
@@ -73,11 +73,42 @@ pub struct SimulateArgs {
     pub deck_disorder: Option<f64>,
 }
 
+/// `--generation`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum GenerationArg {
+    /// Lighthouse 1 (sync flashes and sweeps, 120 cycles per second).
+    Lh1,
+    /// Lighthouse 2 (LFSR-coded sweeps on a channel).
+    Lh2,
+}
+
+/// `--path`: how the simulated pen moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PenPath {
+    /// The demo's tip moving over the part.
+    Hover,
+    /// Swung about its resting tip, for `calibrate pivot`.
+    Pivot,
+    /// Lying flat at the tracker origin for `--still-seconds`, then hovering, for
+    /// `calibrate stations`.
+    Origin,
+}
+
+/// `--deck`: how the simulated deck's FPGA sends LH2 frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeckKind {
+    /// As a real deck does: channel-less first frames, frames without offset, rare
+    /// timestamp disorder, at the measured rates.
+    Real,
+    /// Every frame complete and in order.
+    Ideal,
+}
+
 /// The deck effects of the `--deck*` options; probabilities outside 0..=1 are refused.
 fn deck_effects(args: &SimulateArgs) -> Result<DeckEffects> {
-    let mut deck = match args.deck.as_str() {
-        "ideal" => DeckEffects::ideal(),
-        _ => DeckEffects::real(),
+    let mut deck = match args.deck {
+        DeckKind::Ideal => DeckEffects::ideal(),
+        DeckKind::Real => DeckEffects::real(),
     };
     for (name, value, slot) in [
         (
@@ -117,10 +148,9 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     );
     output_paths::check(&inputs, &outputs, &[])?;
     let mut stations = StationSet::demo();
-    stations.generation = match args.generation.as_str() {
-        "lh1" => Generation::Lh1,
-        "lh2" => Generation::Lh2,
-        other => anyhow::bail!("--generation {other}: expected lh1 or lh2"),
+    stations.generation = match args.generation {
+        GenerationArg::Lh1 => Generation::Lh1,
+        GenerationArg::Lh2 => Generation::Lh2,
     };
     let rate = if stations.generation == Generation::Lh1 {
         120.0
@@ -150,10 +180,10 @@ pub fn run(args: SimulateArgs) -> Result<()> {
         circle_hz: 0.25,
         twist_rad_s: 0.7,
     };
-    let pose_at = |t_s: f64| match args.path.as_str() {
-        "pivot" => pivot.tracker_from_pen(t_s, &profile.tip_in_pen),
-        "origin" if t_s < args.still_seconds => drivers::geometry::Pose::identity(),
-        _ => hover.tracker_from_pen(t_s, &profile.tip_in_pen),
+    let pose_at = |t_s: f64| match args.path {
+        PenPath::Pivot => pivot.tracker_from_pen(t_s, &profile.tip_in_pen),
+        PenPath::Origin if t_s < args.still_seconds => drivers::geometry::Pose::identity(),
+        PenPath::Origin | PenPath::Hover => hover.tracker_from_pen(t_s, &profile.tip_in_pen),
     };
     let period_ns = 1e9 / rate;
     let count = (args.seconds * rate) as u64;

@@ -40,8 +40,17 @@ pub struct TrackArgs {
     pub smooth: bool,
     /// Solution: `full` (6-DoF least squares) or `crossing-beams` (the Crazyflie's, for
     /// comparison).
-    #[arg(long, default_value = "full", value_parser = ["full", "crossing-beams"])]
-    pub method: String,
+    #[arg(long, value_enum, default_value_t = MethodArg::Full)]
+    pub method: MethodArg,
+}
+
+/// `--method`: how a pose is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// 6-DoF least squares over every angle.
+    Full,
+    /// The Crazyflie's crossing beams, for comparison.
+    CrossingBeams,
 }
 
 /// Converts a tracked sample into the shared-memory message (without publish time), with
@@ -94,10 +103,9 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
         );
     }
     let config = SolverConfig {
-        method: if args.method == "crossing-beams" {
-            SolveMethod::CrossingBeams
-        } else {
-            SolveMethod::Full
+        method: match args.method {
+            MethodArg::CrossingBeams => SolveMethod::CrossingBeams,
+            MethodArg::Full => SolveMethod::Full,
         },
         ..SolverConfig::default()
     };
