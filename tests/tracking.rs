@@ -305,15 +305,19 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
     let demo = pinpoint::cell::Cell::demo();
     let original = format!("# my cell, commented\n{}", demo.to_toml());
     std::fs::write(&cell_path, &original).unwrap();
-    let stdout = ok(&pinpoint(&[
-        "calibrate",
-        "tracker-robot",
-        "--pairs",
-        pairs.to_str().unwrap(),
-        "--cell",
-        cell_path.to_str().unwrap(),
-        "--json",
-    ]));
+    let tracker_robot = |extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "tracker-robot",
+            "--pairs",
+            pairs.to_str().unwrap(),
+            "--cell",
+            cell_path.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        pinpoint(&args)
+    };
+    let stdout = ok(&tracker_robot(&["--json"]));
     let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(report["points"].as_array().unwrap().len(), 6);
     assert!(report["rms_m"].as_f64().unwrap() < 1e-3);
@@ -327,18 +331,6 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
         cell.robot_from_camera, demo.robot_from_camera,
         "other fields kept"
     );
-    let tracker_robot = |extra: &[&str]| {
-        let mut args = vec![
-            "calibrate",
-            "tracker-robot",
-            "--pairs",
-            pairs.to_str().unwrap(),
-            "--cell",
-            cell_path.to_str().unwrap(),
-        ];
-        args.extend_from_slice(extra);
-        pinpoint(&args)
-    };
     // A fit whose pairs scatter more than --max-rms-mm (here 0.01 mm; the noise is 0.3 mm)
     // is refused too.
     let out = tracker_robot(&["--max-rms-mm", "0.01"]);
