@@ -201,7 +201,18 @@ impl GraspLibrary {
         mesh_hash: u64,
         entry: TaughtEntry,
     ) -> Result<(usize, Self)> {
-        let _lock = lock(path)?;
+        Self::append_locked_within(path, object_id, mesh_hash, entry, LOCK_WAIT)
+    }
+
+    /// [`GraspLibrary::append_locked`], waiting at most `wait` for the lock.
+    fn append_locked_within(
+        path: &Path,
+        object_id: u32,
+        mesh_hash: u64,
+        entry: TaughtEntry,
+        wait: std::time::Duration,
+    ) -> Result<(usize, Self)> {
+        let _lock = lock(path, wait)?;
         let mut library = Self::load_or_new(path, object_id, mesh_hash)?;
         library.grasps.push(entry);
         library.write_atomically(path)?;
@@ -258,12 +269,17 @@ fn lock_path(path: &Path) -> std::path::PathBuf {
     path.with_file_name(name)
 }
 
-/// Takes the exclusive lock of the library at `path`, waiting for another writer's append
-/// to finish; released when the returned guard drops.
-fn lock(path: &Path) -> Result<nix::fcntl::Flock<std::fs::File>> {
+/// Longest wait for another writer's append (an append takes milliseconds; a writer that
+/// holds the lock longer is stopped or hung, and the selector must not hang with it).
+const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Takes the exclusive lock of the library at `path`, waiting up to `wait` for another
+/// writer's append to finish; released when the returned guard drops.
+fn lock(path: &Path, wait: std::time::Duration) -> Result<nix::fcntl::Flock<std::fs::File>> {
+    use nix::fcntl::{Flock, FlockArg};
     use std::os::unix::fs::OpenOptionsExt;
     let lock_path = lock_path(path);
-    let file = std::fs::OpenOptions::new()
+    let mut file = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .write(true)
@@ -271,8 +287,22 @@ fn lock(path: &Path) -> Result<nix::fcntl::Flock<std::fs::File>> {
         .custom_flags(nix::libc::O_NOFOLLOW)
         .open(&lock_path)
         .with_context(|| format!("cannot open the library lock {}", lock_path.display()))?;
-    nix::fcntl::Flock::lock(file, nix::fcntl::FlockArg::LockExclusive)
-        .map_err(|(_, errno)| anyhow::anyhow!("cannot lock {}: {errno}", lock_path.display()))
+    let start = std::time::Instant::now();
+    loop {
+        match Flock::lock(file, FlockArg::LockExclusiveNonblock) {
+            Ok(locked) => return Ok(locked),
+            Err((back, nix::errno::Errno::EWOULDBLOCK)) if start.elapsed() < wait => {
+                file = back;
+                std::thread::sleep(std::time::Duration::from_millis(2));
+            }
+            Err((_, nix::errno::Errno::EWOULDBLOCK)) => bail!(
+                "{}: another writer has held its lock {} for over {wait:?} (a stopped or hung process?); nothing was written",
+                path.display(),
+                lock_path.display()
+            ),
+            Err((_, errno)) => bail!("cannot lock {}: {errno}", lock_path.display()),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -395,6 +425,26 @@ mod tests {
             .unwrap();
         let e = GraspLibrary::load(&big).unwrap_err();
         assert!(format!("{e:#}").contains("more than the"), "{e:#}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_writer_that_holds_the_lock_too_long_fails_the_append_instead_of_hanging_it() {
+        let dir = std::env::temp_dir().join(format!("pinpoint-lib-held-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("held.grasps.json");
+        let held = lock(&path, LOCK_WAIT).unwrap();
+        let wait = std::time::Duration::from_millis(200);
+        let e = GraspLibrary::append_locked_within(&path, 1, 2, entry(0), wait).unwrap_err();
+        assert!(format!("{e:#}").contains("another writer"), "{e:#}");
+        assert!(!path.exists(), "nothing written");
+        drop(held);
+        assert_eq!(
+            GraspLibrary::append_locked(&path, 1, 2, entry(0))
+                .unwrap()
+                .0,
+            0
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
