@@ -14,6 +14,7 @@ pub mod cmd;
 pub mod interrupt;
 pub use pinpoint_ipc as ipc;
 pub mod library;
+pub mod message_json;
 pub mod options;
 pub mod output_paths;
 pub mod pen_input;

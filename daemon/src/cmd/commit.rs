@@ -1,7 +1,7 @@
 //! `pinpoint commit`: publishes a commit command and prints the taught grasp.
 
-use crate::cmd::watch::grasp_json;
 use crate::ipc::{self, Inbox, Outbox};
+use crate::message_json::grasp_json;
 use anyhow::{bail, Result};
 use drivers::clock::monotonic_ns;
 use pinpoint_ipc::ServiceNames;

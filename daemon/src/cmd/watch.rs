@@ -1,12 +1,13 @@
 //! `pinpoint watch`: a viewer process printing the selector's previews.
 
 use crate::ipc::{self, Inbox};
+use crate::message_json::{grasp_json, preview_json};
 use anyhow::{anyhow, Result};
 use drivers::clock::monotonic_ns;
 use iceoryx2::prelude::*;
 use pinpoint_ipc::ServiceNames;
 use serde_json::{json, Value};
-use shm_types::{Grasp, GraspPreview, GripperKind, PenSample, PreviewFlags};
+use shm_types::{GraspPreview, GripperKind, PenSample, PreviewFlags};
 use std::io::Write;
 use std::time::Duration;
 
@@ -25,45 +26,6 @@ pub struct WatchArgs {
     /// Stop after this many seconds.
     #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
-}
-
-/// A grasp as JSON (mm and degrees are for people; JSON keeps SI units).
-pub fn grasp_json(g: &Grasp) -> Value {
-    json!({
-        "gripper": GripperKind::from_u32(g.gripper).map_or("unknown", GripperKind::name),
-        "position_in_object": g.position_in_object,
-        "quaternion_object_from_grasp": g.quaternion_object_from_grasp,
-        "position_in_robot": g.position_in_robot,
-        "quaternion_robot_from_grasp": g.quaternion_robot_from_grasp,
-        "approach_in_object": g.approach_in_object(),
-        "quality": g.quality,
-        "distance_m": g.distance_m,
-        "ugm": g.ugm,
-        "view": g.view,
-        "pixel_uv": g.pixel_uv,
-        "candidate_index": g.candidate_index,
-    })
-}
-
-/// A preview as JSON, with the watcher's receive time and the end-to-end latency.
-pub fn preview_json(p: &GraspPreview, t_watch_ns: u64) -> Value {
-    json!({
-        "seq": p.seq,
-        "pen_seq": p.pen_seq,
-        "stale": p.flags & PreviewFlags::STALE != 0,
-        "none_within_epsilon": p.flags & PreviewFlags::NONE_WITHIN_EPSILON != 0,
-        "t_sample_ns": p.t_sample_ns,
-        "t_pen_publish_ns": p.t_pen_publish_ns,
-        "t_selector_receive_ns": p.t_receive_ns,
-        "t_selector_publish_ns": p.t_publish_ns,
-        "t_watch_ns": t_watch_ns,
-        "latency_us": t_watch_ns.saturating_sub(p.t_sample_ns) as f64 / 1e3,
-        "tip_in_object": p.tip_in_object,
-        "nearest_distance_m": p.nearest_distance_m,
-        "candidates_examined": p.candidates_examined,
-        "best": if p.best.gripper == 0 { Value::Null } else { grasp_json(&p.best) },
-        "alternatives": p.alternatives[..p.alternatives_count as usize].iter().map(grasp_json).collect::<Vec<_>>(),
-    })
 }
 
 fn readable(p: &GraspPreview, latency_us: f64) -> String {
