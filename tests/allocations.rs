@@ -56,7 +56,7 @@ fn turns(n: u64) -> Vec<Vec<u8>> {
         ..SimConfig::clean(StationSet::demo(), profile.clone())
     });
     let cell = Cell::demo();
-    let path = pinpoint::cmd::demo::demo_path(&cell, false);
+    let path = pinpoint::pen_player::demo_path(&cell, false);
     (0..n)
         .map(|i| {
             let t_ns = 100_000_000 + i * 8_333_333;

@@ -181,7 +181,7 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
     // 0.1 s of deck time, the demo hover).
     let stations = drivers::stations::StationSet::load(&yaml).unwrap();
     let profile = drivers::pen::PenProfile::lighthouse_deck();
-    let hover = pinpoint::cmd::demo::demo_path(&pinpoint::cell::Cell::demo(), false);
+    let hover = pinpoint::pen_player::demo_path(&pinpoint::cell::Cell::demo(), false);
     let (mut corrected_errors, mut raw_errors) = (Vec::new(), Vec::new());
     for pair in sweeps.chunks(2) {
         let (a, b) = (&pair[0], &pair[1]);
@@ -313,7 +313,7 @@ fn selector_refuses_a_store_of_another_part() {
 fn precompute_reads_stl_exports_views_and_inspect_validates_the_store() {
     let dir = temp_dir("cli-precompute-stl");
     let mesh =
-        grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "block", 1.0).unwrap();
+        grasp::mesh::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "block", 1.0).unwrap();
     // A binary STL in millimetres.
     let mut stl = vec![0u8; 80];
     stl.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());

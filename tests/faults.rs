@@ -10,7 +10,7 @@ use common::{
     EVENT_TIMEOUT,
 };
 use drivers::serial::Pty;
-use pinpoint::cmd::demo::wait_until_connected;
+use pinpoint::children::wait_until_connected;
 use pinpoint::ipc::{self, Inbox};
 use pinpoint::library::GraspLibrary;
 use pinpoint_ipc::ServiceNames;

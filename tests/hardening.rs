@@ -625,9 +625,8 @@ fn messages_name_what_is_wrong_once_and_safely() {
     assert_eq!(code, Some(0), "{stderr}");
     // A model name with terminal escapes is printed escaped.
     let mesh =
-        grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "block", 1.0).unwrap();
-    let mut store =
-        pinpoint::cmd::precompute::compute_store(&mesh, 1, "analytic", 1, false).unwrap();
+        grasp::mesh::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "block", 1.0).unwrap();
+    let mut store = pinpoint::offline::compute_store(&mesh, 1, "analytic", 1, false).unwrap();
     store.meta.model_name = "evil\u{1b}[2J".into();
     let path = dir.join("evil.ppc");
     std::fs::write(&path, store.to_bytes()).unwrap();

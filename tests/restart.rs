@@ -7,7 +7,7 @@ mod common;
 use common::{bundled_store, collect, collect_until, drain, temp_dir, unique_prefix, Player, Proc};
 use drivers::clock::monotonic_ns;
 use drivers::serial::Pty;
-use pinpoint::cmd::demo::wait_until_connected;
+use pinpoint::children::wait_until_connected;
 use pinpoint::ipc::{self, Inbox};
 use pinpoint_ipc::ServiceNames;
 use shm_types::GraspPreview;

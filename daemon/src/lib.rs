@@ -9,15 +9,19 @@
 
 pub mod atomic_file;
 pub mod cell;
+pub mod children;
 pub mod cli;
 pub mod cmd;
 pub mod interrupt;
 pub use pinpoint_ipc as ipc;
 pub mod library;
 pub mod message_json;
+pub mod offline;
 pub mod options;
 pub mod output_paths;
+pub mod parts;
 pub mod pen_input;
+pub mod pen_player;
 pub mod point_pairs;
 pub mod prefix_lock;
 pub mod private_dir;

@@ -79,10 +79,9 @@ pub fn part_obj(dir: &std::path::Path, name: &str) -> PathBuf {
 
 /// Writes the bundled test block's candidate store into `dir`.
 pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
-    let mesh =
-        grasp::mesh::Mesh::parse_obj(&pinpoint::cmd::part::test_block_obj(), "test block", 1.0)
-            .unwrap();
-    let store = pinpoint::cmd::precompute::compute_store(&mesh, 1, "analytic", 2, false).unwrap();
+    let mesh = grasp::mesh::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "test block", 1.0)
+        .unwrap();
+    let store = pinpoint::offline::compute_store(&mesh, 1, "analytic", 2, false).unwrap();
     let path = dir.join("test_block.ppc");
     pinpoint::atomic_file::write_atomically(&path, &store.to_bytes()).unwrap();
     path
@@ -248,7 +247,7 @@ pub fn mount_small_tmpfs(at: &std::path::Path) -> bool {
 /// The demo pen played into a pty at 120 Hz from a thread until [`Player::stop`].
 pub struct Player {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<pinpoint::cmd::demo::PlayedPen>>,
+    thread: Option<std::thread::JoinHandle<pinpoint::pen_player::PlayedPen>>,
 }
 
 impl Player {
@@ -257,9 +256,9 @@ impl Player {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let thread = {
             let stop = stop.clone();
-            let path = pinpoint::cmd::demo::demo_path(&pinpoint::cell::Cell::demo(), false);
+            let path = pinpoint::pen_player::demo_path(&pinpoint::cell::Cell::demo(), false);
             std::thread::spawn(move || {
-                pinpoint::cmd::demo::play_pen_while(&pty, &path, 120.0, 1e-4, |_| {
+                pinpoint::pen_player::play_pen_while(&pty, &path, 120.0, 1e-4, |_| {
                     !stop.load(std::sync::atomic::Ordering::Relaxed)
                 })
                 .unwrap()
@@ -272,7 +271,7 @@ impl Player {
     }
 
     /// Stops playing; returns what was written.
-    pub fn stop(mut self) -> pinpoint::cmd::demo::PlayedPen {
+    pub fn stop(mut self) -> pinpoint::pen_player::PlayedPen {
         self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
         self.thread.take().unwrap().join().unwrap()
     }

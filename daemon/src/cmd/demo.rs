@@ -5,23 +5,16 @@
 
 use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
-use crate::cmd::part::BUNDLED_TEST_BLOCK_OBJ;
-use crate::cmd::precompute::compute_store;
-use crate::ipc;
+use crate::children::{wait_until_connected, Daemon};
+use crate::offline::compute_store;
+use crate::parts::BUNDLED_TEST_BLOCK_OBJ;
+use crate::pen_player::{demo_path, play_pen_while};
 use crate::private_dir::PrivateDir;
-use anyhow::{bail, Context, Result};
-use drivers::clock::monotonic_ns;
-use drivers::decoder::{DecodedEvent, LighthouseDecoder};
-use drivers::pen::PenProfile;
+use anyhow::Result;
 use drivers::serial::Pty;
-use drivers::sim::{HoverPath, PenSimulator, SimConfig};
 use drivers::stations::StationSet;
 use grasp::mesh::Mesh;
-use nalgebra::Point3;
-use pinpoint_ipc::ServiceNames;
-use shm_types::{GraspPreview, PenSample};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
 use std::time::Duration;
 
 /// Arguments of `pinpoint demo`.
@@ -46,188 +39,6 @@ pub struct DemoArgs {
     /// it ends; without it the folder is removed.
     #[arg(long)]
     pub keep: bool,
-}
-
-/// The demo pen path: the tip hovers 3 mm above the tall part of the test block, tilted 15°,
-/// sweeping ±25 mm along the block and ±12 mm across it.
-pub fn demo_path(cell: &Cell, still: bool) -> HoverPath {
-    let tracker_from_object = cell.tracker_from_object(&cell.default_camera_from_object);
-    HoverPath {
-        centre_in_tracker: tracker_from_object * Point3::new(-0.010, 0.0, 0.043),
-        half_extent_m: if still { [0.0, 0.0] } else { [0.025, 0.012] },
-        frequency_hz: [0.11, 0.29],
-        tilt_rad: 15f64.to_radians(),
-        turn_rate_rad_s: if still { 0.0 } else { 0.4 },
-    }
-}
-
-/// What [`play_pen`] wrote.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PlayedPen {
-    /// Rotor turns simulated (one per call at the rate).
-    pub sweeps: u64,
-    /// Turns a decoder assembles from the bytes written: a real deck's frames lose the
-    /// few blocks in which no frame carries a channel, so this is what a driver can answer.
-    pub decodable: u64,
-}
-
-/// Plays the simulated pen into `pty` at `rate` Hz for `seconds`; returns what it wrote.
-pub fn play_pen(
-    pty: &Pty,
-    path: &HoverPath,
-    rate: f64,
-    seconds: f64,
-    noise: f64,
-) -> Result<PlayedPen> {
-    // One turn per period of the schedule, however late the machine runs.
-    let turns = (seconds * rate).ceil() as u64;
-    play_pen_while(pty, path, rate, noise, |played| played.sweeps < turns)
-}
-
-/// Plays the simulated pen into `pty` at `rate` Hz while `keep_playing` (asked before every
-/// turn with what was written so far) says so; returns what it wrote. Tests stop it on an
-/// event instead of after a fixed time, so a slow machine only makes them slower.
-pub fn play_pen_while(
-    pty: &Pty,
-    path: &HoverPath,
-    rate: f64,
-    noise: f64,
-    mut keep_playing: impl FnMut(&PlayedPen) -> bool,
-) -> Result<PlayedPen> {
-    let profile = PenProfile::lighthouse_deck();
-    let stations = StationSet::demo();
-    let channels: Vec<u8> = stations.stations.iter().map(|s| s.channel()).collect();
-    let mut reference =
-        LighthouseDecoder::new(profile.sensor_mask(), Some(stations.generation), &channels);
-    let mut sim = PenSimulator::new(SimConfig {
-        angle_noise_rad: noise,
-        ..SimConfig::clean(stations, profile.clone())
-    });
-    let period_ns = (1e9 / rate) as u64;
-    let start_ns = monotonic_ns();
-    let mut bytes = Vec::with_capacity(4096);
-    let mut played = PlayedPen {
-        sweeps: 0,
-        decodable: 0,
-    };
-    let mut next_ns = start_ns;
-    while keep_playing(&played) {
-        let now = monotonic_ns();
-        if now < next_ns {
-            std::thread::sleep(Duration::from_nanos(next_ns - now));
-        }
-        let t_ns = monotonic_ns();
-        let t_s = (t_ns - start_ns) as f64 * 1e-9;
-        bytes.clear();
-        sim.emit(
-            t_ns,
-            &path.tracker_from_pen(t_s, &profile.tip_in_pen),
-            &mut bytes,
-        );
-        let written = pty.write_nonblocking(&bytes)?;
-        if written < bytes.len() {
-            tracing::warn!("pty full: {} bytes dropped", bytes.len() - written);
-        }
-        reference.feed(&bytes[..written], |event| {
-            played.decodable += u64::from(matches!(event, DecodedEvent::Lh2(_)));
-        });
-        played.sweeps += 1;
-        next_ns += period_ns;
-    }
-    reference.finish(|event| played.decodable += u64::from(matches!(event, DecodedEvent::Lh2(_))));
-    Ok(played)
-}
-
-/// A child process that gets SIGTERM when dropped.
-pub struct Daemon {
-    name: &'static str,
-    child: Child,
-}
-
-impl Daemon {
-    /// Spawns `pinpoint <args>` with `--prefix`.
-    pub fn spawn(name: &'static str, prefix: &str, args: &[&str]) -> Result<Self> {
-        let exe = std::env::current_exe().context("cannot find the pinpoint executable")?;
-        let child = Command::new(exe)
-            .arg("--prefix")
-            .arg(prefix)
-            .args(args)
-            .spawn()
-            .with_context(|| format!("cannot start {name}"))?;
-        Ok(Self { name, child })
-    }
-
-    /// Spawns `pinpoint <args>` with `--prefix`, its standard output discarded.
-    pub fn spawn_quiet(name: &'static str, prefix: &str, args: &[&str]) -> Result<Self> {
-        let exe = std::env::current_exe().context("cannot find the pinpoint executable")?;
-        let child = Command::new(exe)
-            .arg("--prefix")
-            .arg(prefix)
-            .args(args)
-            .stdout(std::process::Stdio::null())
-            .spawn()
-            .with_context(|| format!("cannot start {name}"))?;
-        Ok(Self { name, child })
-    }
-
-    /// Process id.
-    pub fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
-    /// SIGKILL, as a crash would, and reap it.
-    pub fn kill(mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-
-    /// Sends SIGTERM and waits for the exit.
-    pub fn stop(mut self) -> Result<()> {
-        terminate(&mut self.child);
-        let status = self.child.wait()?;
-        if !status.success() {
-            bail!("{} exited with {status}", self.name);
-        }
-        Ok(())
-    }
-}
-
-fn terminate(child: &mut Child) {
-    let pid = nix::unistd::Pid::from_raw(child.id() as i32);
-    let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM);
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        if let Ok(None) = self.child.try_wait() {
-            terminate(&mut self.child);
-            let _ = self.child.wait();
-        }
-    }
-}
-
-/// Waits until driver, selector and watcher are connected to each other (max 20 s).
-pub fn wait_until_connected(
-    prefix: &str,
-    pen_subscribers: usize,
-    preview_subscribers: usize,
-) -> Result<()> {
-    let names = ServiceNames::new(prefix);
-    let node = ipc::node("pinpoint-demo")?;
-    let start = std::time::Instant::now();
-    loop {
-        let ready = ipc::publisher_count::<PenSample>(&node, &names.pen)? >= 1
-            && ipc::subscriber_count::<PenSample>(&node, &names.pen)? >= pen_subscribers
-            && ipc::publisher_count::<GraspPreview>(&node, &names.preview)? >= 1
-            && ipc::subscriber_count::<GraspPreview>(&node, &names.preview)? >= preview_subscribers;
-        if ready {
-            return Ok(());
-        }
-        if start.elapsed() > Duration::from_secs(20) {
-            bail!("driver, selector and watcher did not connect within 20 s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 fn write_bundled_store(dir: &Path) -> Result<PathBuf> {

@@ -4,9 +4,9 @@
 //! overall the mean and SD of UGM, distance, Q and the analytic robust success of the chosen
 //! grasp, with two-sided Mann–Whitney U tests. Without `--mesh` it runs the bundled parts.
 
-use crate::cmd::part::{generated_obj, test_block_obj, BUNDLED_SEED};
-use crate::cmd::precompute::{load_and_check, QualityModel, RenderOptions};
+use crate::offline::{load_and_check, QualityModel, RenderOptions};
 use crate::output_paths::{self, if_file, PathArg};
+use crate::parts::{generated_obj, test_block_obj, BUNDLED_SEED};
 use anyhow::Result;
 use grasp::candidates::{Grippers, Scene};
 use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
@@ -182,7 +182,7 @@ fn candidates_of(
         threads,
         ..RenderOptions::default()
     };
-    crate::cmd::precompute::candidates(scene, views, model, grippers, &options, false)
+    crate::offline::candidates(scene, views, model, grippers, &options, false)
 }
 
 fn gripper_of(name: &str) -> Result<Grippers> {

@@ -3,8 +3,8 @@
 
 use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
-use crate::cmd::demo::demo_path;
 use crate::output_paths::{self, if_file, PathArg};
+use crate::pen_player::demo_path;
 use anyhow::{Context, Result};
 use drivers::calibration::Generation;
 use drivers::pen::PenProfile;

@@ -4,9 +4,10 @@
 
 use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
-use crate::cmd::demo::{demo_path, wait_until_connected, Daemon};
-use crate::cmd::precompute::compute_store;
+use crate::children::{wait_until_connected, Daemon};
 use crate::ipc::{self, Inbox};
+use crate::offline::compute_store;
+use crate::pen_player::demo_path;
 use anyhow::{Context, Result};
 use drivers::clock::monotonic_ns;
 use drivers::pen::PenProfile;
@@ -83,7 +84,7 @@ pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
     let private = crate::private_dir::PrivateDir::create("pinpoint-soak")?;
     let dir = private.path();
     let mesh = Mesh::parse_obj(
-        crate::cmd::part::BUNDLED_TEST_BLOCK_OBJ,
+        crate::parts::BUNDLED_TEST_BLOCK_OBJ,
         "assets/test_block.obj",
         1.0,
     )?;

@@ -1,0 +1,391 @@
+//! The offline pipeline: a mesh checked and loaded, the virtual views, the candidates of
+//! every view rated by the chosen quality source (analytic, the shipped FC-GQ-CNN or an
+//! ONNX file, run by tract) and the candidate store built from them. `precompute`, `demo`,
+//! `soak` and `evaluate` call it; none of them holds this logic.
+
+use crate::atomic_file::write_atomically;
+use anyhow::{bail, Context, Result};
+use grasp::candidates::{Candidate, CandidateConfig, Grippers, Scene};
+use grasp::gqcnn::{Gqcnn, GqcnnGripper};
+use grasp::hash::fnv1a;
+use grasp::mesh::Mesh;
+use grasp::render::{gripper_depths, jaw_candidates, render, suction_candidates};
+use grasp::store::{CandidateStore, Candidates, StoreMeta};
+use grasp::views::{View, ViewSphere};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The `count` views of the Dex-Net-like view sphere (three rings; `count` a multiple of
+/// 3, at least 3).
+pub fn view_sphere(count: usize) -> Result<Vec<View>> {
+    if count < 3 || !count.is_multiple_of(3) {
+        anyhow::bail!("--views {count}: give a multiple of 3 (three rings), at least 3");
+    }
+    Ok(ViewSphere {
+        azimuths: count / 3,
+        ..ViewSphere::dexnet_default()
+    }
+    .views())
+}
+
+fn show(done: usize, total: usize) {
+    eprint!("\rprecompute: view {done}/{total}");
+    let _ = std::io::stderr().flush();
+}
+
+/// Computes the suction candidate store of a mesh on the default 36 views, rated by the
+/// `model` [`QualityModel::load`] names (`analytic`, `shipped` — what `pinpoint demo`
+/// uses — or a file); prints progress to stderr when `progress` is set.
+pub fn compute_store(
+    mesh: &Mesh,
+    object_id: u32,
+    model: &str,
+    threads: usize,
+    progress: bool,
+) -> Result<CandidateStore> {
+    let views = view_sphere(36)?;
+    let scene = Scene::new(mesh)?;
+    let quality = QualityModel::load(model, &views[0].intrinsics)?;
+    let options = RenderOptions {
+        threads,
+        ..RenderOptions::default()
+    };
+    let network = quality.model.as_ref();
+    let found = candidates(
+        &scene,
+        &views,
+        network,
+        Grippers::Suction,
+        &options,
+        progress,
+    )?;
+    let name = quality_name(
+        network.map(|m| (m, quality.name.as_str())),
+        Grippers::Suction,
+    );
+    Ok(store_of(
+        mesh,
+        object_id,
+        &views,
+        found,
+        quality.hash,
+        &name,
+        scene.density_kg_m3(),
+    ))
+}
+
+/// Which source rates which gripper.
+pub fn split(model: Option<&Gqcnn>, grippers: Grippers) -> (Option<Grippers>, bool) {
+    let rated = model.map(|m| m.contract().gripper);
+    let by_model_suction = grippers.suction() && rated == Some(GqcnnGripper::Suction);
+    let by_model_jaw = grippers.parallel_jaw() && rated == Some(GqcnnGripper::ParallelJaw);
+    let analytic = match (
+        grippers.suction() && !by_model_suction,
+        grippers.parallel_jaw() && !by_model_jaw,
+    ) {
+        (true, true) => Some(Grippers::Both),
+        (true, false) => Some(Grippers::Suction),
+        (false, true) => Some(Grippers::ParallelJaw),
+        (false, false) => None,
+    };
+    (analytic, by_model_suction || by_model_jaw)
+}
+
+/// The name written into the store for the quality sources of `grippers`.
+pub fn quality_name(model: Option<(&Gqcnn, &str)>, grippers: Grippers) -> String {
+    let (analytic, uses_model) = split(model.map(|(m, _)| m), grippers);
+    let analytic_name = analytic.map(|g| match g {
+        Grippers::Suction => "analytic-suction-seal",
+        Grippers::ParallelJaw => "analytic-antipodal-jaw",
+        Grippers::Both => "analytic-seal+antipodal",
+    });
+    match (model.filter(|_| uses_model), analytic_name) {
+        (Some((_, name)), None) => name.to_string(),
+        (Some((_, name)), Some(_)) => {
+            // The store keeps 32 bytes of name: shorten the model's, keep the suffix.
+            let suffix = "+analytic";
+            let stem: String = name.chars().take(32 - suffix.len()).collect();
+            format!("{stem}{suffix}")
+        }
+        (None, Some(a)) => a.to_string(),
+        (None, None) => String::new(),
+    }
+}
+
+/// The candidates of every view for `grippers`: from the network on each rendered view
+/// (see [`model_candidates`]) for the gripper `model` rates, from the analytic score on the
+/// mesh for the others.
+pub fn candidates(
+    scene: &Scene,
+    views: &[View],
+    model: Option<&Gqcnn>,
+    grippers: Grippers,
+    options: &RenderOptions,
+    progress: bool,
+) -> Result<Candidates> {
+    let (analytic, uses_model) = split(model, grippers);
+    let mut list = Vec::new();
+    if let Some(model) = model.filter(|_| uses_model) {
+        list.extend(model_candidates(scene, views, model, options, progress)?);
+    }
+    if let Some(analytic) = analytic {
+        let report = |d: usize, t: usize| {
+            if progress {
+                show(d, t)
+            }
+        };
+        let config = CandidateConfig {
+            grippers: analytic,
+            ..CandidateConfig::default()
+        };
+        list.extend(scene.all_candidates(views, &config, options.threads, &report));
+        if progress {
+            eprintln!();
+        }
+    }
+    let mut candidates = Candidates::default();
+    for c in &list {
+        candidates.push(c);
+    }
+    Ok(candidates)
+}
+
+/// The store of `mesh`'s part `object_id` from the `candidates` found on `views`, with the
+/// model's hash and name and the part's density (kg/m³).
+pub fn store_of(
+    mesh: &Mesh,
+    object_id: u32,
+    views: &[View],
+    candidates: Candidates,
+    model_hash: u64,
+    model_name: &str,
+    density_kg_m3: f64,
+) -> CandidateStore {
+    let meta = StoreMeta {
+        object_id,
+        mesh_hash: mesh.content_hash(),
+        model_hash,
+        model_name: model_name.chars().take(32).collect(),
+        density_kg_m3: density_kg_m3 as f32,
+        intrinsics: views
+            .first()
+            .map(|v| v.intrinsics)
+            .unwrap_or(grasp::views::Intrinsics::PHOXI),
+        object_from_view: views.iter().map(|v| v.object_from_view).collect(),
+    };
+    CandidateStore { meta, candidates }
+}
+
+fn file_hash(path: &Path) -> Result<u64> {
+    let bytes = files::read_bounded(path, files::DATA_LIMIT)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    Ok(fnv1a(&bytes))
+}
+
+/// How views are rendered and where they are exported.
+#[derive(Debug, Clone, Default)]
+pub struct RenderOptions {
+    /// Render threads.
+    pub threads: usize,
+    /// Standard deviation of Gaussian depth noise (m).
+    pub depth_noise_m: f64,
+    /// Folder for each view's depth PNG and `.npy`, if any.
+    pub export_views: Option<PathBuf>,
+    /// Gripper depths per view for a parallel-jaw network (0: 16, as gqcnn).
+    pub depth_bins: usize,
+}
+
+/// The suction FC-GQ-CNN the project ships (`models/fcgqcnn_suction.onnx`, trained by
+/// `tools/train_gqcnn.py` on `pinpoint dataset` output; see `models/MODEL_CARD.md`).
+pub const SHIPPED_MODEL: &[u8] = include_bytes!("../../models/fcgqcnn_suction.onnx");
+
+/// Name of the shipped model in candidate stores.
+pub const SHIPPED_MODEL_NAME: &str = "pinpoint-fcgqcnn-suction";
+
+/// The shipped model prepared for `width × height` views.
+pub fn shipped_model(width: usize, height: usize) -> Result<Gqcnn> {
+    Ok(Gqcnn::from_bytes(
+        SHIPPED_MODEL,
+        "models/fcgqcnn_suction.onnx",
+        width,
+        height,
+    )?)
+}
+
+/// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on
+/// `options.threads` threads, the network runs on each in turn. A seal-only model's
+/// quality is multiplied by the analytic resistance to the part's weight. A
+/// parallel-jaw network runs once per gripper depth ([`gripper_depths`]).
+pub fn model_candidates(
+    scene: &Scene,
+    views: &[View],
+    model: &Gqcnn,
+    options: &RenderOptions,
+    progress: bool,
+) -> Result<Vec<Candidate>> {
+    let threads = options.threads.max(1);
+    let config = CandidateConfig::default();
+    let mut all = Vec::new();
+    for (chunk_index, chunk) in views.chunks(threads).enumerate() {
+        let first = chunk_index * threads;
+        let rendered: Vec<_> = std::thread::scope(|s| {
+            let handles: Vec<_> = chunk
+                .iter()
+                .enumerate()
+                .map(|(i, view)| {
+                    s.spawn(move || render(scene, view, options.depth_noise_m, (first + i) as u64))
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join())
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(|_| anyhow::anyhow!("a render thread panicked"))?;
+        for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
+            let index = first + i;
+            export_view(options.export_views.as_deref(), index, r)?;
+            let candidates = if model.contract().gripper == GqcnnGripper::ParallelJaw {
+                let bins = if options.depth_bins == 0 {
+                    16
+                } else {
+                    options.depth_bins
+                };
+                let maps = gripper_depths(r, bins)
+                    .into_iter()
+                    .map(|depth| Ok((depth, model.run(&r.depth, depth)?)))
+                    .collect::<Result<Vec<_>>>()?;
+                jaw_candidates(scene, view, index as u32, r, &maps, &config.jaw)
+            } else {
+                let map = model.run(&r.depth, 0.0)?;
+                let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
+                if model.contract().seal_only {
+                    for c in &mut candidates {
+                        let p = nalgebra::Point3::from(c.position.map(f64::from));
+                        let outward = -nalgebra::Vector3::from(c.approach.map(f64::from));
+                        c.quality *= scene.wrench_factor(&p, &outward, &config) as f32;
+                    }
+                }
+                candidates
+            };
+            all.extend(candidates);
+            if progress {
+                show(index + 1, views.len());
+            }
+        }
+    }
+    if progress {
+        eprintln!();
+    }
+    Ok(all)
+}
+
+/// Loads a mesh and prints what its checks found.
+pub fn load_and_check(path: &Path, scale: f64) -> Result<Mesh> {
+    let mesh = Mesh::load(path, scale)?;
+    let report = mesh.check();
+    let [x, y, z] = report.extent_m.map(|v| v * 1000.0);
+    eprintln!(
+        "{}: {} triangles, {x:.1} × {y:.1} × {z:.1} mm, {}, {} degenerate triangles",
+        path.display(),
+        mesh.triangles.len(),
+        if report.watertight {
+            "watertight"
+        } else {
+            "NOT watertight"
+        },
+        report.degenerate_triangles
+    );
+    let longest_mm = x.max(y).max(z);
+    if !(MIN_PART_MM..=MAX_PART_MM).contains(&longest_mm) {
+        bail!(
+            "{}: the part is {longest_mm:.3} mm long after --scale {scale}; a part a gripper can hold is {MIN_PART_MM}–{MAX_PART_MM} mm (is the unit right? --scale 0.001 reads millimetres)",
+            path.display()
+        );
+    }
+    if report.implausible_size {
+        eprintln!("warning: {}: a part {x:.1} mm long is implausible; is the unit right (try --scale 0.001 for millimetres)?", path.display());
+    }
+    let (volume_m3, _) = mesh.mass_properties();
+    if !report.watertight {
+        eprintln!(
+            "warning: {}: the mesh is open, so its volume ({:.1} cm³), and with it the part's mass and centre of mass that grasps must hold, are approximate",
+            path.display(),
+            volume_m3.abs() * 1e6
+        );
+    } else if volume_m3 < 0.0 {
+        eprintln!(
+            "warning: {}: the triangles face inward (volume {:.1} cm³); the part's mass uses its magnitude",
+            path.display(),
+            volume_m3 * 1e6
+        );
+    }
+    Ok(mesh)
+}
+
+/// Shortest longest side of a part (mm): below it no cup or jaw fits, and a zero-size mesh
+/// would give a store without candidates.
+const MIN_PART_MM: f64 = 1.0;
+
+/// Longest side of a part (mm) the views are placed for: 10 m.
+const MAX_PART_MM: f64 = 10_000.0;
+
+/// The quality model `--model` names: none for `analytic`, the shipped model, or a file.
+pub struct QualityModel {
+    /// The network, `None` for the analytic score.
+    pub model: Option<Gqcnn>,
+    /// Hash written into the store (0 for analytic).
+    pub hash: u64,
+    /// Name written into the store.
+    pub name: String,
+}
+
+impl QualityModel {
+    /// Loads `analytic`, `shipped` or an ONNX file, prepared for views of intrinsics `k`.
+    pub fn load(spec: &str, k: &grasp::views::Intrinsics) -> Result<Self> {
+        Ok(match spec {
+            "analytic" => Self {
+                model: None,
+                hash: 0,
+                name: String::new(),
+            },
+            "shipped" => Self {
+                model: Some(shipped_model(k.width as usize, k.height as usize)?),
+                hash: fnv1a(SHIPPED_MODEL),
+                name: SHIPPED_MODEL_NAME.to_string(),
+            },
+            file => {
+                let path = PathBuf::from(file);
+                let model = Gqcnn::load(&path, k.width as usize, k.height as usize)
+                    .with_context(|| format!("--model {file}"))?;
+                let name = path
+                    .file_stem()
+                    .map_or("fc-gqcnn".to_string(), |s| s.to_string_lossy().into_owned());
+                Self {
+                    model: Some(model),
+                    hash: file_hash(&path)?,
+                    name,
+                }
+            }
+        })
+    }
+}
+
+/// Writes view `index`'s depth as 16-bit PNG and `.npy` into `dir` (when given).
+pub fn export_view(
+    dir: Option<&Path>,
+    index: usize,
+    r: &grasp::render::RenderedView,
+) -> Result<()> {
+    let Some(dir) = dir else {
+        return Ok(());
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let png = r.depth.to_png16().context("cannot encode PNG")?;
+    write_atomically(&dir.join(format!("view_{index:02}_depth.png")), &png)?;
+    write_atomically(
+        &dir.join(format!("view_{index:02}_depth.npy")),
+        &r.depth.to_npy(),
+    )?;
+    Ok(())
+}
