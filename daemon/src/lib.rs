@@ -4,8 +4,12 @@
 //! process of the data flow (DESIGN §1): [`cmd::driver`] (serial bytes → `PenSample`),
 //! [`cmd::select`] (`PenSample` → `GraspPreview`, commit → `TaughtGrasp`), [`cmd::watch`]
 //! (prints previews), and [`cmd::demo`] which runs them all on the bundled part.
-//! The logic they share is small: [`ipc`] (iceoryx2 endpoints), [`cell`] (work-cell
-//! frames), [`selector`] (the re-scoring loop's state), [`library`] (taught grasps on disk).
+//! The `cmd` modules parse arguments and call what they share, never each other (the
+//! driver is `track --publish`): [`ipc`] (the iceoryx2 contract), [`offline`] (mesh, views,
+//! quality, candidate store), [`pen_player`] (the simulated pen on a pty), [`children`]
+//! (owned child processes), [`parts`] (bundled meshes), [`cell`] (work-cell frames),
+//! [`selector`] (the re-scoring loop's state), [`library`] (taught grasps on disk),
+//! [`options`], [`output_paths`], [`atomic_file`], [`private_dir`], [`prefix_lock`].
 
 pub mod atomic_file;
 pub mod cell;
