@@ -451,7 +451,7 @@ fn shared_memory_is_owner_only() {
         &prefix,
         &["select", "--candidates", store.to_str().unwrap()],
     );
-    wait_until_connected_selector(&prefix);
+    common::wait_for_selector(&prefix);
     let mut checked = 0;
     for root in ["/dev/shm", "/tmp/iceoryx2/services", "/tmp/iceoryx2/nodes"] {
         let Ok(entries) = std::fs::read_dir(root) else {
@@ -472,12 +472,4 @@ fn shared_memory_is_owner_only() {
         }
     }
     assert!(checked > 5, "only {checked} iceoryx2 files found");
-}
-
-fn wait_until_connected_selector(prefix: &str) {
-    let names = ServiceNames::new(prefix);
-    let node = ipc::node("perm-wait").unwrap();
-    wait_for("the selector starts", || {
-        ipc::publisher_count::<GraspPreview>(&node, &names.preview).unwrap() > 0
-    });
 }

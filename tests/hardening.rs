@@ -379,12 +379,7 @@ fn a_second_selector_on_a_prefix_is_refused_naming_the_first() {
     let store = common::bundled_store(&dir);
     let store_arg = store.to_str().unwrap();
     let mut first = common::Proc::start(&prefix, &["select", "--candidates", store_arg]);
-    let names = pinpoint_ipc::ServiceNames::new(&prefix);
-    let node = pinpoint::ipc::node("twosel-test").unwrap();
-    common::wait_for("the first selector runs", || {
-        pinpoint::ipc::publisher_count::<shm_types::GraspPreview>(&node, &names.preview).unwrap()
-            > 0
-    });
+    common::wait_for_selector(&prefix);
     let second = |extra: &[&str]| {
         let mut args = vec!["--prefix", &prefix, "select", "--candidates", store_arg];
         args.extend_from_slice(extra);
@@ -409,10 +404,7 @@ fn a_second_selector_on_a_prefix_is_refused_naming_the_first() {
     // Killed outright, the first leaves no lock behind: a new selector starts.
     first.kill_hard();
     let mut again = common::Proc::start(&prefix, &["select", "--candidates", store_arg]);
-    common::wait_for("a selector starts after the first was killed", || {
-        pinpoint::ipc::publisher_count::<shm_types::GraspPreview>(&node, &names.preview).unwrap()
-            > 0
-    });
+    common::wait_for_selector(&prefix);
     assert!(again.is_running());
     again.kill_hard();
     // A cell whose gripper the store has no candidate for is refused at start.

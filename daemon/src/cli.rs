@@ -133,14 +133,6 @@ pub fn service_prefix(value: &str) -> Result<String, String> {
     }
 }
 
-/// Parses a length in millimetres: finite and positive, at most 1 m.
-pub fn positive_mm(value: &str) -> Result<f64, String> {
-    match value.parse::<f64>() {
-        Ok(mm) if mm.is_finite() && mm > 0.0 && mm <= 1000.0 => Ok(mm),
-        _ => Err(format!("`{value}` is not a length in mm in (0, 1000]")),
-    }
-}
-
 /// Densest material a part can be made of (kg/m³): osmium is 22 590.
 pub const MAX_DENSITY_KG_M3: f64 = 23_000.0;
 

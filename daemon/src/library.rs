@@ -277,16 +277,8 @@ const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
 /// writer's append to finish; released when the returned guard drops.
 fn lock(path: &Path, wait: std::time::Duration) -> Result<nix::fcntl::Flock<std::fs::File>> {
     use nix::fcntl::{Flock, FlockArg};
-    use std::os::unix::fs::OpenOptionsExt;
     let lock_path = lock_path(path);
-    let mut file = std::fs::OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .mode(0o600)
-        .custom_flags(nix::libc::O_NOFOLLOW)
-        .open(&lock_path)
-        .with_context(|| format!("cannot open the library lock {}", lock_path.display()))?;
+    let mut file = crate::prefix_lock::open_lock_file(&lock_path)?;
     let start = std::time::Instant::now();
     loop {
         match Flock::lock(file, FlockArg::LockExclusiveNonblock) {

@@ -43,9 +43,14 @@ pub fn play_pen(
     seconds: f64,
     noise: f64,
 ) -> Result<PlayedPen> {
-    // One turn per period of the schedule, however late the machine runs.
-    let turns = (seconds * rate).ceil() as u64;
+    let turns = turns(seconds, rate);
     play_pen_while(pty, path, rate, noise, |played| played.sweeps < turns)
+}
+
+/// Rotor turns in `seconds` at `rate` Hz: one per period of the schedule, however late the
+/// machine runs.
+pub fn turns(seconds: f64, rate: f64) -> u64 {
+    (seconds * rate).ceil() as u64
 }
 
 /// Plays the simulated pen into `pty` at `rate` Hz while `keep_playing` (asked before every

@@ -6,7 +6,7 @@
 
 use anyhow::{bail, Context, Result};
 use std::io::{Read, Seek, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Held while the process runs.
 #[derive(Debug)]
@@ -35,20 +35,26 @@ fn lock_folder() -> Result<PathBuf> {
     Ok(folder)
 }
 
+/// Opens (creating, mode 0600, never through a link) the lock file at `path` for `flock`;
+/// its content is left as it is. Shared by the prefix lock and the grasp library's lock.
+pub fn open_lock_file(path: &Path) -> Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .mode(0o600)
+        .custom_flags(nix::libc::O_NOFOLLOW)
+        .open(path)
+        .with_context(|| format!("cannot open the lock file {}", path.display()))
+}
+
 impl PrefixLock {
     /// Takes the lock of `role` on `prefix`, or says which process holds it.
     pub fn acquire(role: &str, prefix: &str) -> Result<Self> {
-        use std::os::unix::fs::OpenOptionsExt;
         let path = lock_folder()?.join(format!("{role}-{prefix}.lock"));
-        let file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .mode(0o600)
-            .custom_flags(nix::libc::O_NOFOLLOW)
-            .open(&path)
-            .with_context(|| format!("cannot open {}", path.display()))?;
+        let file = open_lock_file(&path)?;
         match nix::fcntl::Flock::lock(file, nix::fcntl::FlockArg::LockExclusiveNonblock) {
             Ok(mut file) => {
                 file.set_len(0)?;

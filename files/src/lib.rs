@@ -62,12 +62,22 @@ pub fn read_text_bounded(path: &Path, limit: u64) -> std::io::Result<String> {
     Ok(text)
 }
 
-/// Reads at most the first `n` bytes of `path` (fewer if the file is shorter), to check a
-/// binary format's header before reading the rest.
-pub fn read_prefix(path: &Path, n: usize) -> std::io::Result<Vec<u8>> {
+/// Reads at most the first `n` bytes of `path` (fewer if the file is shorter).
+fn read_prefix(path: &Path, n: usize) -> std::io::Result<Vec<u8>> {
     let mut bytes = Vec::with_capacity(n);
     open(path)?.take(n as u64).read_to_end(&mut bytes)?;
     Ok(bytes)
+}
+
+/// Reads a binary format's file whose first bytes must be `magic`: the whole file, like
+/// [`read_bounded`], when it starts with them; otherwise only those first bytes, so that
+/// the format's parser reports the wrong magic without the rest being read.
+pub fn read_bounded_if_magic(path: &Path, magic: &[u8], limit: u64) -> std::io::Result<Vec<u8>> {
+    let head = read_prefix(path, magic.len())?;
+    if head != magic {
+        return Ok(head);
+    }
+    read_bounded(path, limit)
 }
 
 fn too_large(limit: u64, size: Option<u64>) -> Error {
@@ -103,6 +113,12 @@ mod tests {
         assert_eq!(e.to_string(), "is a folder, not a file");
         assert_eq!(read_prefix(&path, 4).unwrap(), b"0123");
         assert_eq!(read_prefix(&path, 40).unwrap().len(), 10);
+        assert_eq!(
+            read_bounded_if_magic(&path, b"0123", 10).unwrap(),
+            b"0123456789"
+        );
+        assert_eq!(read_bounded_if_magic(&path, b"PLY!", 10).unwrap(), b"0123");
+        assert!(read_bounded_if_magic(&path, b"0123", 9).is_err());
         std::fs::remove_dir_all(&d).unwrap();
     }
 

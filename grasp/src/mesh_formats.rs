@@ -46,13 +46,12 @@ impl Mesh {
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase);
         // A `.ply` must start with its magic: checked before the file is read whole.
-        if extension.as_deref() == Some("ply") {
-            let head = files::read_prefix(path, 3).map_err(io)?;
-            if head != b"ply" {
-                return Self::parse_ply(&head, &name, scale);
-            }
+        let bytes = if extension.as_deref() == Some("ply") {
+            files::read_bounded_if_magic(path, b"ply", files::DATA_LIMIT)
+        } else {
+            files::read_bounded(path, files::DATA_LIMIT)
         }
-        let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(io)?;
+        .map_err(io)?;
         match extension.as_deref() {
             Some("obj") => Self::parse_obj(&text(&bytes, &name)?, &name, scale),
             Some("stl") => Self::parse_stl(&bytes, &name, scale),

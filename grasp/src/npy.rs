@@ -44,16 +44,13 @@ pub struct NpyArray {
 /// Reads a `.npy` file of `<f4` or `<f8` values.
 pub fn read(path: &Path) -> Result<NpyArray, NpyError> {
     let name = path.display().to_string();
-    let io = |source| NpyError::Io {
-        path: name.clone(),
-        source,
-    };
     // The magic first: a file that is no `.npy` is refused before it is read whole.
-    let head = files::read_prefix(path, 6).map_err(io)?;
-    if head != MAGIC {
-        return parse(&head, &name);
-    }
-    let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(io)?;
+    let bytes = files::read_bounded_if_magic(path, MAGIC, files::DATA_LIMIT).map_err(|source| {
+        NpyError::Io {
+            path: name.clone(),
+            source,
+        }
+    })?;
     parse(&bytes, &name)
 }
 

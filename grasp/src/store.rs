@@ -249,16 +249,14 @@ impl CandidateStore {
     /// Reads and validates a store file.
     pub fn read(path: &Path) -> Result<Self, StoreError> {
         let name = path.display().to_string();
-        let io = |source| StoreError::Io {
-            path: name.clone(),
-            source,
-        };
         // The magic first: a file that is no store is refused before it is read whole.
-        let head = files::read_prefix(path, MAGIC.len()).map_err(io)?;
-        if head[..] != MAGIC {
-            return Self::from_bytes(&head, &name);
-        }
-        let bytes = files::read_bounded(path, files::DATA_LIMIT).map_err(io)?;
+        let bytes =
+            files::read_bounded_if_magic(path, &MAGIC, files::DATA_LIMIT).map_err(|source| {
+                StoreError::Io {
+                    path: name.clone(),
+                    source,
+                }
+            })?;
         Self::from_bytes(&bytes, &name)
     }
 

@@ -208,29 +208,32 @@ fn receive_until<T: Copy + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
 
 /// Waits until `condition` holds, checking every 10 ms; panics naming `what` after
 /// [`EVENT_TIMEOUT`].
-pub fn wait_for(what: &str, mut condition: impl FnMut() -> bool) {
-    let start = std::time::Instant::now();
-    while !condition() {
-        assert!(
-            start.elapsed() < EVENT_TIMEOUT,
-            "{what}: not within {EVENT_TIMEOUT:?}"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(10));
-    }
+pub fn wait_for(what: &str, condition: impl FnMut() -> bool) {
+    wait_within(what, EVENT_TIMEOUT, condition);
 }
 
 /// Like [`wait_for`] with five times the limit, for a wait that includes a computation a
 /// debug build runs slowly (the demo's candidate store).
-pub fn wait_for_long(what: &str, mut condition: impl FnMut() -> bool) {
+pub fn wait_for_long(what: &str, condition: impl FnMut() -> bool) {
+    wait_within(what, 5 * EVENT_TIMEOUT, condition);
+}
+
+fn wait_within(what: &str, limit: std::time::Duration, mut condition: impl FnMut() -> bool) {
     let start = std::time::Instant::now();
     while !condition() {
-        assert!(
-            start.elapsed() < 5 * EVENT_TIMEOUT,
-            "{what}: not within {:?}",
-            5 * EVENT_TIMEOUT
-        );
+        assert!(start.elapsed() < limit, "{what}: not within {limit:?}");
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
+}
+
+/// Waits until a selector on `prefix` publishes previews (its services are open).
+pub fn wait_for_selector(prefix: &str) {
+    let names = pinpoint_ipc::ServiceNames::new(prefix);
+    let node = pinpoint::ipc::node("selector-wait").unwrap();
+    wait_for("a selector runs", || {
+        pinpoint::ipc::publisher_count::<shm_types::GraspPreview>(&node, &names.preview).unwrap()
+            > 0
+    });
 }
 
 /// Mounts a 64 kB tmpfs on the existing folder `at` (a disk that fills up); false where

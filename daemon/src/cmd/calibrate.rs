@@ -114,10 +114,10 @@ pub struct TrackerRobotArgs {
     #[arg(long, value_parser = crate::cli::existing_file)]
     pub cell: Option<PathBuf>,
     /// A pair farther than this from the fit of the others is an outlier (mm).
-    #[arg(long, default_value_t = 10.0, value_parser = crate::cli::positive_mm)]
+    #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(1000.0))]
     pub outlier_mm: f64,
     /// The cell is not written when the fit's rms over its inliers exceeds this (mm).
-    #[arg(long, default_value_t = 5.0, value_parser = crate::cli::positive_mm)]
+    #[arg(long, default_value_t = 5.0, value_parser = crate::options::positive(1000.0))]
     pub max_rms_mm: f64,
     /// Write the cell even with outliers (the fit without them) or above --max-rms-mm.
     #[arg(long)]

@@ -118,7 +118,7 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     wait_until_connected(&prefix, 2, 1)?;
 
     let path = demo_path(&Cell::demo(), args.still);
-    let turns = (args.seconds * args.rate).ceil() as u64;
+    let turns = crate::pen_player::turns(args.seconds, args.rate);
     let played = play_pen_while(&pty, &path, args.rate, args.noise, |played| {
         played.sweeps < turns && !crate::interrupt::requested()
     })?;

@@ -149,7 +149,6 @@ fn handle_command(
             let Some(mut taught) = selector.commit(monotonic_ns()) else {
                 tracing::warn!("commit refused: no grasp near the pen yet");
                 let refusal = TaughtGrasp {
-                    version: shm_types::MESSAGE_VERSION,
                     t_commit_ns: monotonic_ns(),
                     status: CommitStatus::NoGrasp as u32,
                     ..TaughtGrasp::default()
