@@ -677,3 +677,52 @@ fn messages_name_what_is_wrong_once_and_safely() {
         "{stdout}"
     );
 }
+
+/// `decode … | head` stops when the pipe closes: the reader thread, blocked on its full
+/// channel, is woken instead of waited for forever (it was, before).
+#[test]
+fn decode_exits_when_its_output_pipe_closes() {
+    use std::io::{BufRead, BufReader};
+    let dir = common::temp_dir("decode_pipe");
+    let stream = dir.join("stream.bin");
+    // 30 s of two stations: more bytes than the reader's channel holds (256 chunks of
+    // 480 bytes), so the reader is still sending when the pipe closes.
+    let out = pinpoint(&[
+        "simulate",
+        "--out",
+        stream.to_str().unwrap(),
+        "--seconds",
+        "30",
+    ]);
+    let bytes = std::fs::metadata(&stream).unwrap().len();
+    assert!(bytes > 2 * 256 * 480, "{bytes} bytes");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut child = Command::new(common::exe())
+        .args(["decode", "--input", stream.to_str().unwrap(), "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.contains("\"station\""), "{first}");
+    // The reader is dropped here: the pipe is closed after one line.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("decode still running 60 s after its output pipe closed");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status}");
+}

@@ -211,18 +211,31 @@ fn position(v: &Value) -> Point3<f64> {
     Point3::new(p[0], p[1], p[2])
 }
 
-#[test]
-fn track_matches_motion_capture_on_the_five_recordings() {
-    let Some(data) = data("track_matches_motion_capture_on_the_five_recordings") else {
-        return;
+/// What `track` gives on the five recordings with one stations file.
+struct Tracked {
+    /// Mean position per recording, raw and `--smooth` (m).
+    ours: Vec<Point3<f64>>,
+    smooth: Vec<Point3<f64>>,
+    /// Jitter per recording, raw and `--smooth` (m).
+    raw_jitter: Vec<f64>,
+    smooth_jitter: Vec<f64>,
+    /// Sweeps in which both stations saw all four sensors, and of those solved `ok`.
+    full: usize,
+    solved: usize,
+}
+
+/// Runs `track --pen crazyflie` (raw and smoothed) on every recording with `stations`.
+fn track_all(data: &Path, stations: &Path) -> Tracked {
+    let mut t = Tracked {
+        ours: vec![],
+        smooth: vec![],
+        raw_jitter: vec![],
+        smooth_jitter: vec![],
+        full: 0,
+        solved: 0,
     };
-    let stations = data.join("system-config.yaml");
-    let (mut ours, mut smooth, mut crazyflie, mut truth) = (vec![], vec![], vec![], vec![]);
-    let (mut raw_jitter, mut smooth_jitter) = (vec![], vec![]);
-    let (mut all_full, mut all_solved) = (0, 0);
     for k in 0..RECORDINGS {
-        let dir = recording(&data, k);
-        let stream = dir.join("stream.bin");
+        let stream = recording(data, k).join("stream.bin");
         let track = |extra: &[&str]| {
             let mut args = vec![
                 "track",
@@ -246,7 +259,8 @@ fn track_matches_motion_capture_on_the_five_recordings() {
         let full: Vec<&&Value> = samples.iter().filter(|v| v["angle_pairs"] == 8).collect();
         let solved = full.iter().filter(|v| v["status"] == "ok").count();
         eprintln!(
-            "recording {k}: {solved} of {} sweeps with both stations and four sensors ok, {} of {} samples ok in all",
+            "{}, recording {k}: {solved} of {} sweeps with both stations and four sensors ok, {} of {} samples ok in all",
+            stations.display(),
             full.len(),
             samples.iter().filter(|v| v["status"] == "ok").count(),
             samples.len()
@@ -254,7 +268,8 @@ fn track_matches_motion_capture_on_the_five_recordings() {
         if full.len() >= 100 {
             assert!(solved as f64 >= 0.95 * full.len() as f64, "recording {k}");
         }
-        (all_full, all_solved) = (all_full + full.len(), all_solved + solved);
+        t.full += full.len();
+        t.solved += solved;
         let positions: Vec<Point3<f64>> = samples
             .iter()
             .filter(|v| v["status"] == "ok")
@@ -265,11 +280,27 @@ fn track_matches_motion_capture_on_the_five_recordings() {
             .filter(|v| v["status"] == "ok")
             .map(position)
             .collect();
-        raw_jitter.push(jitter(&positions));
-        smooth_jitter.push(jitter(&smoothed));
-        ours.push(mean(&positions));
-        smooth.push(mean(&smoothed));
-        // The Crazyflie's Kalman positions after its first 3 s (it needs them to settle).
+        t.raw_jitter.push(jitter(&positions));
+        t.smooth_jitter.push(jitter(&smoothed));
+        t.ours.push(mean(&positions));
+        t.smooth.push(mean(&smoothed));
+    }
+    assert!(t.full > 3000, "{}", t.full);
+    assert!(
+        t.solved as f64 >= 0.95 * t.full as f64,
+        "{} of {}",
+        t.solved,
+        t.full
+    );
+    t
+}
+
+/// The mean motion-capture position and the Crazyflie's mean Kalman position (after its
+/// first 3 s, which it needs to settle) per recording.
+fn references(data: &Path) -> (Vec<Point3<f64>>, Vec<Point3<f64>>) {
+    let (mut truth, mut crazyflie) = (vec![], vec![]);
+    for k in 0..RECORDINGS {
+        let dir = recording(data, k);
         let kalman = json_lines(&std::fs::read_to_string(dir.join("cf_kalman.jsonl")).unwrap());
         let t_first = kalman[0]["t_s"].as_f64().unwrap();
         let settled: Vec<Point3<f64>> = kalman
@@ -280,21 +311,26 @@ fn track_matches_motion_capture_on_the_five_recordings() {
         crazyflie.push(mean(&settled));
         truth.push(mocap_mean(&dir.join("mocap.npy")));
     }
-    assert!(all_full > 3000, "{all_full}");
-    assert!(
-        all_solved as f64 >= 0.95 * all_full as f64,
-        "{all_solved} of {all_full}"
-    );
-    let (error, per_place) = absolute_error(&ours, &truth);
-    let (error_smooth, _) = absolute_error(&smooth, &truth);
-    let (error_crazyflie, per_place_crazyflie) = absolute_error(&crazyflie, &truth);
-    let mm = |v: &[f64]| {
-        v.iter()
-            .map(|x| format!("{:.2}", x * 1e3))
-            .collect::<Vec<_>>()
-    };
+    (truth, crazyflie)
+}
+
+fn mm(v: &[f64]) -> Vec<String> {
+    v.iter().map(|x| format!("{:.2}", x * 1e3)).collect()
+}
+
+/// Prints and returns the absolute errors (m) of `t`, raw and smoothed, and checks the
+/// smoothed jitter against the Crazyflie's on each recording.
+fn report(
+    label: &str,
+    t: &Tracked,
+    truth: &[Point3<f64>],
+    crazyflie: &[Point3<f64>],
+) -> (f64, f64, f64) {
+    let (error, per_place) = absolute_error(&t.ours, truth);
+    let (error_smooth, _) = absolute_error(&t.smooth, truth);
+    let (error_crazyflie, per_place_crazyflie) = absolute_error(crazyflie, truth);
     eprintln!(
-        "absolute error: ours {:.2} mm (smoothed {:.2}) per place {:?}; Crazyflie Kalman {:.2} mm per place {:?}",
+        "{label}: absolute error ours {:.2} mm (smoothed {:.2}) per place {:?}; Crazyflie Kalman {:.2} mm per place {:?}",
         error * 1e3,
         error_smooth * 1e3,
         mm(&per_place),
@@ -302,23 +338,98 @@ fn track_matches_motion_capture_on_the_five_recordings() {
         mm(&per_place_crazyflie)
     );
     eprintln!(
-        "jitter: raw {:?} mm, smoothed {:?} mm, Crazyflie {CRAZYFLIE_JITTER_MM:?} mm",
-        mm(&raw_jitter),
-        mm(&smooth_jitter)
+        "{label}: jitter raw {:?} mm, smoothed {:?} mm, Crazyflie {CRAZYFLIE_JITTER_MM:?} mm",
+        mm(&t.raw_jitter),
+        mm(&t.smooth_jitter)
     );
+    for (k, (jitter, crazyflie_mm)) in t.smooth_jitter.iter().zip(CRAZYFLIE_JITTER_MM).enumerate() {
+        assert!(
+            jitter * 1e3 <= crazyflie_mm,
+            "{label}, recording {k}: smoothed jitter {} mm",
+            jitter * 1e3
+        );
+    }
+    (error, error_smooth, error_crazyflie)
+}
+
+#[test]
+fn track_matches_motion_capture_on_the_five_recordings() {
+    let Some(data) = data("track_matches_motion_capture_on_the_five_recordings") else {
+        return;
+    };
+    let tracked = track_all(&data, &data.join("system-config.yaml"));
+    let (truth, crazyflie) = references(&data);
+    let (error, error_smooth, _) = report("stations file as given", &tracked, &truth, &crazyflie);
     // Measured 11.2 mm against the Crazyflie's 10.1 mm (BENCHMARKS.md): the stations
     // file's own inconsistency (rays of the two stations miss each other by up to 16 mm at
-    // place 3) bounds both; see TESTING.md.
+    // place 3) bounds both; `calibrate geometry` removes it (the next test).
     assert!(error <= 0.012, "absolute error {error} m");
     assert!(
         error_smooth <= 0.012,
         "absolute error smoothed {error_smooth} m"
     );
-    for k in 0..RECORDINGS {
-        assert!(
-            smooth_jitter[k] * 1e3 <= CRAZYFLIE_JITTER_MM[k],
-            "recording {k}: smoothed jitter {} mm",
-            smooth_jitter[k] * 1e3
-        );
+}
+
+/// Runs `calibrate geometry` on the recordings `places` into `out`; its JSON summary.
+fn calibrate_geometry(data: &Path, places: &[usize], out: &Path) -> Value {
+    let streams: Vec<String> = places
+        .iter()
+        .map(|&k| recording(data, k).join("stream.bin").display().to_string())
+        .collect();
+    let stations = data.join("system-config.yaml");
+    let mut args = vec![
+        "calibrate",
+        "geometry",
+        "--stations",
+        stations.to_str().unwrap(),
+        "--pen",
+        "crazyflie",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    for s in &streams {
+        args.extend_from_slice(&["--place", s]);
     }
+    serde_json::from_str(&run(&args)).unwrap()
+}
+
+/// The stations file's geometry refined from the recordings themselves (no motion capture
+/// is used): below the Crazyflie's own Kalman error, also when the recording held out of
+/// the refinement is the one that refines it most.
+#[test]
+fn refined_geometry_beats_the_crazyflies_kalman_error() {
+    let Some(data) = data("refined_geometry_beats_the_crazyflies_kalman_error") else {
+        return;
+    };
+    let dir = common::temp_dir("refined_geometry");
+    let (truth, crazyflie) = references(&data);
+    let all = dir.join("all.yaml");
+    let summary = calibrate_geometry(&data, &[0, 1, 2, 3, 4], &all);
+    eprintln!("calibrate geometry on all five: {summary}");
+    let (before, after) = (
+        summary["rms_before_rad"].as_f64().unwrap(),
+        summary["rms_after_rad"].as_f64().unwrap(),
+    );
+    // Measured 713 → 43 µrad.
+    assert!(after < 0.1 * before, "{before} → {after} rad");
+    let (error, error_smooth, error_crazyflie) = report(
+        "refined on all five",
+        &track_all(&data, &all),
+        &truth,
+        &crazyflie,
+    );
+    // Measured 3.1 mm against the Crazyflie's 10.15 mm.
+    assert!(error <= error_crazyflie, "{error} m > {error_crazyflie} m");
+    assert!(error_smooth <= error_crazyflie, "{error_smooth} m");
+    // Without recording 4 (the largest error of the five leave-one-out refinements, 7.8 mm).
+    let four = dir.join("without_4.yaml");
+    calibrate_geometry(&data, &[0, 1, 2, 3], &four);
+    let (error, _, _) = report(
+        "refined without recording 4",
+        &track_all(&data, &four),
+        &truth,
+        &crazyflie,
+    );
+    assert!(error <= error_crazyflie, "{error} m > {error_crazyflie} m");
 }

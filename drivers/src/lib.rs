@@ -29,6 +29,7 @@ pub mod sim;
 pub mod single_view;
 pub mod smoothing;
 pub mod solver;
+pub mod station_bundle;
 pub mod station_survey;
 pub mod stations;
 pub mod tracker;

@@ -110,6 +110,17 @@ impl StationSurvey {
         }
     }
 
+    /// Mean `[azimuth, elevation]` (rad) of `sensor` as station `id` saw it, when it was
+    /// seen in at least `min_sweeps` sweeps (at least one).
+    pub fn mean(&self, id: u8, sensor: usize, min_sweeps: u32) -> Option<[f64; 2]> {
+        let k = id as usize;
+        let count = *self.counts.get(k)?.get(sensor)?;
+        (count >= min_sweeps.max(1)).then(|| {
+            let c = f64::from(count);
+            [self.sums[k][sensor][0] / c, self.sums[k][sensor][1] / c]
+        })
+    }
+
     /// Station ids seen at all.
     pub fn stations_seen(&self) -> impl Iterator<Item = u8> + '_ {
         (0..CHANNELS)
@@ -138,10 +149,7 @@ impl StationSurvey {
                 min_sweeps,
             });
         }
-        let mean = |i: usize| {
-            let c = f64::from(self.counts[k][i]);
-            [self.sums[k][i][0] / c, self.sums[k][i][1] / c]
-        };
+        let mean = |i: usize| self.mean(id, i, 1).unwrap_or_default();
         let views = used
             .iter()
             .map(|&i| (profile.sensors_in_pen[i].coords, mean(i)));

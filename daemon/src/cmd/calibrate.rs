@@ -1,4 +1,4 @@
-//! `pinpoint calibrate`: the three calibrations of a teaching cell.
+//! `pinpoint calibrate`: the calibrations of a teaching cell.
 //!
 //! - `pivot`: the pen's tip offset, from poses taken while its tip rests in a divot and the
 //!   pen is swung about it; writes the pen profile.
@@ -7,6 +7,8 @@
 //!   by the pen moving afterwards; writes the cfclient stations YAML.
 //! - `tracker-robot`: `robot_from_tracker` from points measured by both the pen and the
 //!   robot (Kabsch); writes it into the cell file.
+//! - `geometry`: the stations' poses refined together from recordings of the pen resting
+//!   at several places ([`crate::cmd::calibrate_geometry`]).
 //!
 //! Every file is written atomically; an earlier calibration is never half overwritten.
 
@@ -44,6 +46,8 @@ pub enum CalibrateCommand {
     Stations(StationsArgs),
     /// `robot_from_tracker` from points measured by the pen and by the robot.
     TrackerRobot(TrackerRobotArgs),
+    /// Base-station poses refined from recordings of the pen resting at several places.
+    Geometry(crate::cmd::calibrate_geometry::GeometryArgs),
 }
 
 /// `calibrate pivot --method`.
@@ -134,6 +138,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         CalibrateCommand::Pivot(a) => pivot(a),
         CalibrateCommand::Stations(a) => stations(a),
         CalibrateCommand::TrackerRobot(a) => tracker_robot(a),
+        CalibrateCommand::Geometry(a) => crate::cmd::calibrate_geometry::run(a),
     }
 }
 

@@ -289,6 +289,8 @@ pub fn run(args: DecodeArgs) -> Result<()> {
         });
     }
     stop.store(true, Ordering::Relaxed);
+    // A file reader may be blocked on the full channel: dropping the receiver wakes it.
+    drop(rx);
     let _ = reader.join();
     if let Some(e) = failure {
         // A closed pipe (`| head`) is a normal way to stop reading.

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod calibrate;
+pub mod calibrate_geometry;
 pub mod commit;
 pub mod dataset;
 pub mod decode;

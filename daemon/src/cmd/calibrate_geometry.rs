@@ -1,0 +1,238 @@
+//! `pinpoint calibrate geometry`: the stations' poses refined from recordings of the pen
+//! resting at several places (cfclient's "geometry estimation"), written as a new stations
+//! YAML. One station stays as the file has it, so the tracker frame does not move.
+
+use crate::atomic_file::write_atomically;
+use crate::output_paths::{self, PathArg};
+use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
+use anyhow::{bail, Context, Result};
+use drivers::geometry::pose_to_parts;
+use drivers::pen::PenProfile;
+use drivers::serial::DECK_BAUD;
+use drivers::solver::{SolveStatus, SolverConfig};
+use drivers::station_bundle::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
+use drivers::station_survey::StationSurvey;
+use drivers::stations::StationSet;
+use drivers::tracker::PenTracker;
+use nalgebra::{Point3, Vector3};
+use serde_json::json;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+/// Arguments of `pinpoint calibrate geometry`.
+#[derive(Debug, clap::Args)]
+pub struct GeometryArgs {
+    /// A byte file recorded from the deck while the pen rested at one place; give one per
+    /// place (at least two, better four or more spread over the volume and in height).
+    #[arg(long = "place", required = true, value_parser = crate::cli::existing_file)]
+    pub places: Vec<PathBuf>,
+    /// The stations to refine: a cfclient system configuration YAML, or `demo`.
+    #[arg(long)]
+    pub stations: String,
+    /// Pen profile: `lighthouse-deck`, `crazyflie` or a TOML file.
+    #[arg(long, default_value = "lighthouse-deck")]
+    pub pen: String,
+    /// Stations YAML to write (calibrations as given, poses refined).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The station kept as given (it fixes the tracker frame); default: the lowest id of
+    /// those seen at the most places.
+    #[arg(long)]
+    pub fixed_station: Option<u8>,
+    /// Fewest sweeps of a sensor at a place to use it.
+    #[arg(long, default_value_t = 50, value_parser = crate::options::count32(1, 1_000_000))]
+    pub min_sweeps: u32,
+    /// A place whose tracked positions spread further than this (RMS about their mean, mm)
+    /// is refused: the pen moved while it was recorded.
+    #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(1000.0))]
+    pub max_spread_mm: f64,
+    /// Print the result as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What one place's recording gave.
+struct Place {
+    survey: StationSurvey,
+    sweeps: u64,
+    solved: u64,
+    spread_m: f64,
+}
+
+/// Runs the subcommand.
+pub fn run(args: GeometryArgs) -> Result<()> {
+    let mut inputs: Vec<PathArg> = args
+        .places
+        .iter()
+        .map(|p| PathArg::new("--place", p))
+        .collect();
+    if let Some(p) = output_paths::if_file(&args.stations) {
+        inputs.push(PathArg::new("--stations", p));
+    }
+    output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &[])?;
+    if args.places.len() < MIN_PLACES_PER_STATION {
+        bail!(
+            "--place: {} given; the stations' poses need the pen at {MIN_PLACES_PER_STATION} or more places",
+            args.places.len()
+        );
+    }
+    let mut base = crate::pen_input::load_stations(&args.stations)?;
+    let input = |path: Option<&PathBuf>| PenInputArgs {
+        serial: None,
+        input: path.cloned(),
+        pace: false,
+        baud: DECK_BAUD,
+        pen: args.pen.clone(),
+        stations: args.stations.clone(),
+    };
+    let profile = input(None).profile()?;
+    let mut places = Vec::new();
+    for path in &args.places {
+        let place = survey(&input(Some(path)), &profile, &mut base)
+            .with_context(|| format!("--place {}", path.display()))?;
+        if place.spread_m * 1e3 > args.max_spread_mm {
+            bail!(
+                "--place {}: the pen's positions spread {:.1} mm RMS (over --max-spread-mm {}): it moved while recorded",
+                path.display(),
+                place.spread_m * 1e3,
+                args.max_spread_mm
+            );
+        }
+        places.push(place);
+    }
+    let surveys: Vec<StationSurvey> = places.iter().map(|p| p.survey.clone()).collect();
+    let config = BundleConfig {
+        min_sweeps: args.min_sweeps,
+        fixed_station: args.fixed_station,
+        ..BundleConfig::default()
+    };
+    let refined = refine_geometry(&base, &profile, &surveys, &config)
+        .context("cannot refine the station geometry")?;
+    write_atomically(&args.out, refined.stations.to_yaml().as_bytes())?;
+    let stations: Vec<_> = refined
+        .shifts
+        .iter()
+        .filter_map(|shift| {
+            let station = refined.stations.by_id(shift.id)?;
+            let (position, quaternion) = pose_to_parts(&station.tracker_from_station);
+            Some(json!({
+                "id": shift.id,
+                "position": position,
+                "quaternion": quaternion,
+                "moved_mm": shift.moved_m * 1e3,
+                "turned_mrad": shift.turned_rad * 1e3,
+                "position_sigma_mm": shift.position_sigma_m * 1e3,
+                "orientation_sigma_mrad": shift.orientation_sigma_rad * 1e3,
+            }))
+        })
+        .collect();
+    if args.json {
+        let rows: Vec<_> = args
+            .places
+            .iter()
+            .zip(&places)
+            .zip(&refined.tracker_from_pen)
+            .map(|((path, place), pose)| {
+                json!({
+                    "file": path.display().to_string(),
+                    "sweeps": place.sweeps,
+                    "solved": place.solved,
+                    "spread_mm": place.spread_m * 1e3,
+                    "position": pose_to_parts(pose).0,
+                })
+            })
+            .collect();
+        println!(
+            "{}",
+            json!({
+                "places": rows,
+                "fixed_station": refined.fixed_station,
+                "stations": stations,
+                "kept": refined.kept,
+                "rms_before_rad": refined.rms_before_rad,
+                "rms_after_rad": refined.rms_after_rad,
+                "angles": refined.angles,
+                "parameters": refined.parameters,
+                "iterations": refined.iterations,
+                "out": args.out.display().to_string(),
+            })
+        );
+        return Ok(());
+    }
+    for (path, place) in args.places.iter().zip(&places) {
+        println!(
+            "place {}: {} sweeps, {} solved, spread {:.2} mm",
+            path.display(),
+            place.sweeps,
+            place.solved,
+            place.spread_m * 1e3
+        );
+    }
+    println!(
+        "station {} kept as given; angle residual {:.1} µrad before, {:.1} µrad after ({} angles, {} parameters)",
+        refined.fixed_station,
+        refined.rms_before_rad * 1e6,
+        refined.rms_after_rad * 1e6,
+        refined.angles,
+        refined.parameters
+    );
+    for shift in &refined.shifts {
+        println!(
+            "station {}: moved {:.1} mm, turned {:.2} mrad (± {:.1} mm, ± {:.2} mrad)",
+            shift.id,
+            shift.moved_m * 1e3,
+            shift.turned_rad * 1e3,
+            shift.position_sigma_m * 1e3,
+            shift.orientation_sigma_rad * 1e3
+        );
+    }
+    for id in &refined.kept {
+        println!("station {id}: seen at fewer than {MIN_PLACES_PER_STATION} places, kept as given");
+    }
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
+
+/// Tracks one place's recording: the averaged angles of its corrected sweeps, and how far
+/// its solved positions spread. A station calibration `base` lacks that the recording
+/// broadcasts (OOTX) is added to it.
+fn survey(input: &PenInputArgs, profile: &PenProfile, base: &mut StationSet) -> Result<Place> {
+    let mut tracker = PenTracker::new(profile.clone(), base, SolverConfig::default());
+    let mut stream = PenStream::open(input)?;
+    let mut survey = StationSurvey::new();
+    let (mut sweeps, mut positions) = (0u64, Vec::new());
+    stream.run(&mut tracker, crate::interrupt::requested, |event| {
+        if let PenEvent::Sample(s) = event {
+            if s.corrected {
+                sweeps += 1;
+                survey.add(&s.observation);
+                if s.solution.status == SolveStatus::Ok {
+                    positions.push(Point3::from(s.solution.tracker_from_pen.translation.vector));
+                }
+            }
+        }
+        ControlFlow::Continue(())
+    });
+    for report in tracker.station_reports() {
+        if let Some(station) = base.stations.iter_mut().find(|s| s.id == report.station) {
+            station.calibration.get_or_insert(report.broadcast);
+        }
+    }
+    if positions.is_empty() {
+        bail!("no sweep was solved ({sweeps} corrected sweeps)");
+    }
+    let n = positions.len() as f64;
+    let mean: Vector3<f64> = positions.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
+    let spread_m = (positions
+        .iter()
+        .map(|p| (p.coords - mean).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    Ok(Place {
+        survey,
+        sweeps,
+        solved: positions.len() as u64,
+        spread_m,
+    })
+}
