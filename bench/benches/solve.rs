@@ -5,9 +5,10 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use drivers::pen::PenProfile;
 use drivers::sim::HoverPath;
-use drivers::solver::{Observation, PenSolver, SolveMethod, SolveStatus, SolverConfig};
+use drivers::solver::{Observation, PenSolver, SolveMethod, SolverConfig};
 use drivers::stations::StationSet;
 use nalgebra::{Point3, Vector3};
+use shm_types::PenStatus;
 use std::hint::black_box;
 
 fn eight_sensor_pen() -> PenProfile {
@@ -63,7 +64,7 @@ fn bench_case(
     let mut solver = PenSolver::new(profile, &stations, config);
     let ok = observations
         .iter()
-        .filter(|o| solver.solve(o).status == SolveStatus::Ok)
+        .filter(|o| solver.solve(o).status == PenStatus::Ok)
         .count();
     assert!(ok > 1900, "{name}: only {ok} of 2000 solved");
     let mut next = 0;

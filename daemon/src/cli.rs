@@ -22,7 +22,7 @@ pub enum Command {
     /// Run the whole pipeline on the bundled test block with a simulated pen.
     Demo(cmd::demo::DemoArgs),
     /// Driver daemon: read the pen's serial stream, solve poses, publish `PenSample`s.
-    Driver(cmd::driver::DriverArgs),
+    Driver(cmd::track::DriverArgs),
     /// Solve the pen's poses from its byte stream; print them (--json) or publish them.
     Track(cmd::track::TrackArgs),
     /// Calibrate the pen tip (pivot), the base stations, or the tracker-to-robot transform.
@@ -67,7 +67,7 @@ pub fn main() -> std::process::ExitCode {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     let result = match cli.command {
         Command::Demo(args) => cmd::demo::run(&cli.prefix, args),
-        Command::Driver(args) => cmd::driver::run(&cli.prefix, args),
+        Command::Driver(args) => cmd::track::run_driver(&cli.prefix, args),
         Command::Track(args) => cmd::track::run(&cli.prefix, args),
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Select(args) => cmd::select::run(&cli.prefix, args),

@@ -1,7 +1,7 @@
 //! The Pinpoint daemon's processes, wired from the library crates.
 //!
 //! `pinpoint` is one binary with subcommands ([`cli`]); each long-running subcommand is a
-//! process of the data flow (DESIGN §1): [`cmd::driver`] (serial bytes → `PenSample`),
+//! process of the data flow (DESIGN §1): `driver` in [`cmd::track`] (serial bytes → `PenSample`),
 //! [`cmd::select`] (`PenSample` → `GraspPreview`, commit → `TaughtGrasp`), [`cmd::watch`]
 //! (prints previews), and [`cmd::demo`] which runs them all on the bundled part.
 //! The `cmd` modules parse arguments and call what they share, never each other (the

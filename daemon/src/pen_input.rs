@@ -1,18 +1,21 @@
 //! The pen's byte source and tracker, shared by every command that reads the pen
 //! (`track`, `driver`, `calibrate pivot`, `calibrate stations`): the options that choose the
 //! source, the pen profile and the stations, and the loop that hands each tracked sample
-//! to the command. A reader thread takes the bytes (serial port or file) and passes them
-//! over a bounded channel; the caller's thread decodes and solves.
+//! to the command, and the conversion of a tracked sample into its `PenSample` message. A
+//! reader thread takes the bytes (serial port or file) and passes them over a bounded
+//! channel; the caller's thread decodes and solves.
 
 use crate::output_paths::{if_file, PathArg};
 use anyhow::{Context, Result};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
+use drivers::geometry::{pose_to_parts, Pose};
 use drivers::pen::PenProfile;
 use drivers::serial::{
     spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
 };
 use drivers::stations::StationSet;
 use drivers::tracker::{PenTracker, TrackedSample};
+use shm_types::{PenSample, MESSAGE_VERSION};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -196,5 +199,28 @@ impl Drop for PenStream {
             }
             let _ = reader.join();
         }
+    }
+}
+
+/// Converts a tracked sample into the shared-memory message (without publish time), with
+/// `pose` (raw or smoothed) as the pen pose.
+pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3]) -> PenSample {
+    let s = &tracked.solution;
+    let (position, quaternion) = pose_to_parts(pose);
+    PenSample {
+        version: MESSAGE_VERSION,
+        status: s.status as u32,
+        seq,
+        t_sample_ns: tracked.t_sample_ns,
+        t_receive_ns: tracked.t_receive_ns,
+        t_publish_ns: 0,
+        position_in_tracker: position,
+        quaternion_tracker_from_pen: quaternion,
+        tip_in_tracker: tip,
+        rms_residual_rad: s.rms_residual_rad,
+        sensor_mask: s.sensor_mask,
+        station_mask: s.station_mask,
+        sweeps_used: s.sweeps_used,
+        buttons: 0,
     }
 }

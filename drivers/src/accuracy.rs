@@ -10,10 +10,11 @@ use crate::calibration::Generation;
 use crate::geometry::Pose;
 use crate::pen::PenProfile;
 use crate::sim::{PenSimulator, SimConfig, SplitMix64};
-use crate::solver::{SolveStatus, SolverConfig};
+use crate::solver::SolverConfig;
 use crate::stations::StationSet;
 use crate::tracker::PenTracker;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
+use shm_types::PenStatus;
 
 /// Interval between simulator calls (ns): 120 Hz.
 const CALL_INTERVAL_NS: u64 = 8_333_333;
@@ -140,7 +141,7 @@ pub fn run(study: &AccuracyStudy) -> AccuracyReport {
                     return;
                 }
                 scored += 1;
-                if sample.solution.status != SolveStatus::Ok {
+                if sample.solution.status != PenStatus::Ok {
                     return;
                 }
                 let s = &sample.solution;

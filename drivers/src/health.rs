@@ -4,8 +4,8 @@
 
 use crate::clock::TIMESTAMP_HZ;
 use crate::lh2::CHANNELS;
-use crate::solver::SolveStatus;
 use crate::tracker::TrackedSample;
+use shm_types::PenStatus;
 
 /// Samples counted by solve status (every status has its own counter).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -20,24 +20,32 @@ pub struct StatusCounts {
     pub diverged: u64,
     /// Ambiguous geometry.
     pub degenerate: u64,
+    /// The byte source was gone.
+    pub disconnected: u64,
 }
 
 impl StatusCounts {
     /// Counts one sample of `status`.
-    pub fn add(&mut self, status: SolveStatus) {
+    pub fn add(&mut self, status: PenStatus) {
         let counter = match status {
-            SolveStatus::Ok => &mut self.ok,
-            SolveStatus::Occluded => &mut self.occluded,
-            SolveStatus::TooFewSensors => &mut self.too_few_sensors,
-            SolveStatus::Diverged => &mut self.diverged,
-            SolveStatus::Degenerate => &mut self.degenerate,
+            PenStatus::Ok => &mut self.ok,
+            PenStatus::Occluded => &mut self.occluded,
+            PenStatus::TooFewSensors => &mut self.too_few_sensors,
+            PenStatus::Diverged => &mut self.diverged,
+            PenStatus::Degenerate => &mut self.degenerate,
+            PenStatus::Disconnected => &mut self.disconnected,
         };
         *counter += 1;
     }
 
     /// All samples counted.
     pub fn total(&self) -> u64 {
-        self.ok + self.occluded + self.too_few_sensors + self.diverged + self.degenerate
+        self.ok
+            + self.occluded
+            + self.too_few_sensors
+            + self.diverged
+            + self.degenerate
+            + self.disconnected
     }
 }
 
@@ -140,7 +148,7 @@ impl TrackingHealth {
         let Some(s) = self.stations.get_mut(observation.station as usize) else {
             return;
         };
-        if sample.solution.status == SolveStatus::Ok {
+        if sample.solution.status == PenStatus::Ok {
             s.solved += 1;
             s.rms_histogram[rms_bin(sample.solution.rms_residual_rad)] += 1;
         }
@@ -207,11 +215,12 @@ mod tests {
     fn every_status_has_its_own_count() {
         let mut counts = StatusCounts::default();
         let statuses = [
-            (SolveStatus::Ok, 1),
-            (SolveStatus::Occluded, 2),
-            (SolveStatus::TooFewSensors, 3),
-            (SolveStatus::Diverged, 4),
-            (SolveStatus::Degenerate, 5),
+            (PenStatus::Ok, 1),
+            (PenStatus::Occluded, 2),
+            (PenStatus::TooFewSensors, 3),
+            (PenStatus::Diverged, 4),
+            (PenStatus::Degenerate, 5),
+            (PenStatus::Disconnected, 6),
         ];
         for (status, n) in statuses {
             for _ in 0..n {
@@ -225,10 +234,11 @@ mod tests {
                 occluded: 2,
                 too_few_sensors: 3,
                 diverged: 4,
-                degenerate: 5
+                degenerate: 5,
+                disconnected: 6,
             }
         );
-        assert_eq!(counts.total(), 15);
+        assert_eq!(counts.total(), 21);
     }
 
     #[test]

@@ -21,6 +21,7 @@ use crate::rigid_fit::fit_rigid;
 use crate::single_view::{coplanar, station_from_pen_dlt, station_from_pen_planar};
 use crate::stations::StationSet;
 use nalgebra::{Matrix3, Point3, Vector3};
+use shm_types::PenStatus;
 
 /// Most sensors a pen profile may have (the deck's UART addresses four of them).
 pub const MAX_PEN_SENSORS: usize = 8;
@@ -54,35 +55,6 @@ impl Observation {
     }
 }
 
-/// Outcome of one solve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolveStatus {
-    /// Pose and tip are valid.
-    Ok,
-    /// No sensor was seen by any station.
-    Occluded,
-    /// Too few sensors or angles to fix six degrees of freedom (or no way to start cold).
-    TooFewSensors,
-    /// The fit did not converge or its residual exceeds the configured limit.
-    Diverged,
-    /// The sensors seen cannot fix the pose unambiguously: coplanar sensors seen by a
-    /// single station, or a fit whose uncertainty exceeds the configured limits.
-    Degenerate,
-}
-
-impl SolveStatus {
-    /// Lower-case name used in JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Ok => "ok",
-            Self::Occluded => "occluded",
-            Self::TooFewSensors => "too_few_sensors",
-            Self::Diverged => "diverged",
-            Self::Degenerate => "degenerate",
-        }
-    }
-}
-
 /// Which solution the solver computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SolveMethod {
@@ -98,7 +70,7 @@ pub enum SolveMethod {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PenSolution {
     /// Whether the pose can be used.
-    pub status: SolveStatus,
+    pub status: PenStatus,
     /// Unwrapped 24 MHz timestamp of the sweep that triggered the solve.
     pub t_ticks: u64,
     /// Pose of the pen in the tracker frame.
@@ -132,7 +104,7 @@ impl PenSolution {
     /// A solution that saw nothing, at `t_ticks`.
     fn empty(t_ticks: u64) -> Self {
         Self {
-            status: SolveStatus::Occluded,
+            status: PenStatus::Occluded,
             t_ticks,
             tracker_from_pen: Pose::identity(),
             tip_in_tracker: Point3::origin(),
@@ -319,11 +291,11 @@ impl PenSolver {
         }
         let stations = solution.station_mask.count_ones();
         if solution.sensor_mask.count_ones() < 3 || m.len < 4 {
-            solution.status = SolveStatus::TooFewSensors;
+            solution.status = PenStatus::TooFewSensors;
             return solution;
         }
         if stations == 1 && self.coplanar_by_mask[solution.sensor_mask as usize] {
-            solution.status = SolveStatus::Degenerate;
+            solution.status = PenStatus::Degenerate;
             return solution;
         }
         // The previous pose is a start only if it is recent and still roughly fits (the pen
@@ -338,7 +310,7 @@ impl PenSolver {
         if !refined.is_some_and(|r| r.rms_rad <= self.config.max_rms_rad) {
             let starts = self.cold_starts(&m);
             if starts.iter().all(Option::is_none) && refined.is_none() {
-                solution.status = SolveStatus::TooFewSensors;
+                solution.status = PenStatus::TooFewSensors;
                 return solution;
             }
             // Every closed-form start; the lowest residual wins. (A far previous pose is no
@@ -370,17 +342,17 @@ impl PenSolver {
                 if other.rms_rad <= self.config.max_rms_rad
                     && other.rms_rad < self.config.min_ambiguity_ratio * best.rms_rad
                 {
-                    solution.status = SolveStatus::Degenerate;
+                    solution.status = PenStatus::Degenerate;
                     return solution;
                 }
             }
         }
         let Some(refined) = refined else {
-            solution.status = SolveStatus::Diverged;
+            solution.status = PenStatus::Diverged;
             return solution;
         };
         let solution = self.finish(solution, Some(refined.tracker_from_pen), Some(&refined), &m);
-        if solution.status == SolveStatus::Ok {
+        if solution.status == PenStatus::Ok {
             self.previous = Some((sweep.t_ticks, solution.tracker_from_pen));
         }
         solution
@@ -395,7 +367,7 @@ impl PenSolver {
         m: &Measurements,
     ) -> PenSolution {
         let Some(pose) = pose else {
-            solution.status = SolveStatus::TooFewSensors;
+            solution.status = PenStatus::TooFewSensors;
             return solution;
         };
         solution.tracker_from_pen = pose;
@@ -418,11 +390,11 @@ impl PenSolver {
             && solution.tip_sigma_m <= self.config.max_tip_sigma_m
             && solution.orientation_sigma_rad <= self.config.max_orientation_sigma_rad;
         solution.status = if !fits {
-            SolveStatus::Diverged
+            PenStatus::Diverged
         } else if !determined {
-            SolveStatus::Degenerate
+            PenStatus::Degenerate
         } else {
-            SolveStatus::Ok
+            PenStatus::Ok
         };
         solution
     }

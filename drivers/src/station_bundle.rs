@@ -16,10 +16,11 @@
 
 use crate::geometry::Pose;
 use crate::pen::PenProfile;
-use crate::solver::{Observation, PenSolver, SolveStatus, SolverConfig, MAX_PEN_SENSORS};
+use crate::solver::{Observation, PenSolver, SolverConfig, MAX_PEN_SENSORS};
 use crate::station_survey::StationSurvey;
 use crate::stations::StationSet;
 use nalgebra::{DMatrix, DVector, Point3, UnitQuaternion, Vector3};
+use shm_types::PenStatus;
 
 /// Fewest places a station must be seen at (with at least four sensors) for its pose to be
 /// refined; a station seen at fewer keeps the file's pose.
@@ -325,14 +326,14 @@ fn initial_places(
                 }
             }
             match last {
-                Some(s) if s.status == SolveStatus::Ok => Ok(s.tracker_from_pen),
+                Some(s) if s.status == PenStatus::Ok => Ok(s.tracker_from_pen),
                 Some(s) => Err(BundleError::PlaceUnsolved {
                     place,
                     status: s.status.name(),
                 }),
                 None => Err(BundleError::PlaceUnsolved {
                     place,
-                    status: SolveStatus::Occluded.name(),
+                    status: PenStatus::Occluded.name(),
                 }),
             }
         })

@@ -16,10 +16,9 @@ use crate::lh2::CHANNELS;
 use crate::pen::PenProfile;
 use crate::pose_refine::{refine, AngleMeasurement, RefineConfig};
 use crate::single_view::{mirrored, plane_of, station_from_pen_dlt, station_from_pen_planar};
-use crate::solver::{
-    rms_residual, Observation, PenSolver, SolveStatus, SolverConfig, MAX_PEN_SENSORS,
-};
+use crate::solver::{rms_residual, Observation, PenSolver, SolverConfig, MAX_PEN_SENSORS};
 use crate::stations::StationSet;
+use shm_types::PenStatus;
 
 /// Residual ratio above which the better-fitting of two mirrored poses is taken without
 /// motion data.
@@ -277,7 +276,7 @@ pub fn resolve_with_motion(
         let mut rms: Vec<f64> = motion
             .iter()
             .map(|o| solver.solve(o))
-            .filter(|s| s.status == SolveStatus::Ok)
+            .filter(|s| s.status == PenStatus::Ok)
             .map(|s| s.rms_residual_rad)
             .collect();
         rms.sort_by(f64::total_cmp);

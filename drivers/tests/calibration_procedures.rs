@@ -5,11 +5,12 @@ use drivers::geometry::Pose;
 use drivers::pen::PenProfile;
 use drivers::pivot::{fit_pivot, PivotMethod};
 use drivers::sim::{HoverPath, PenSimulator, PivotPath, SimConfig};
-use drivers::solver::{SolveStatus, SolverConfig};
+use drivers::solver::SolverConfig;
 use drivers::station_survey::{resolve_with_motion, StationSurvey};
 use drivers::stations::StationSet;
 use drivers::tracker::{PenTracker, TrackedSample};
 use nalgebra::Point3;
+use shm_types::PenStatus;
 
 const TURN_NS: u64 = 8_333_333;
 
@@ -67,7 +68,7 @@ fn pivot_calibration_recovers_the_tip_from_noisy_poses() {
             seconds * 120,
             |t| path.tracker_from_pen(t, &true_tip),
             |s, _| {
-                if s.solution.status == SolveStatus::Ok {
+                if s.solution.status == PenStatus::Ok {
                     poses.push(s.solution.tracker_from_pen);
                 }
             },
@@ -207,9 +208,7 @@ fn stations_estimated_at_the_origin_track_like_the_true_ones() {
             let mut tracker = PenTracker::new(pen.clone(), stations, SolverConfig::default());
             let mut tips = Vec::new();
             tracker.feed(&bytes, 0, |s| {
-                tips.push(
-                    (s.solution.status == SolveStatus::Ok).then_some(s.solution.tip_in_tracker),
-                )
+                tips.push((s.solution.status == PenStatus::Ok).then_some(s.solution.tip_in_tracker))
             });
             tips
         };

@@ -11,13 +11,14 @@ use drivers::lh2::StationSweep;
 use drivers::ootx::BaseStationInfo;
 use drivers::pen::PenProfile;
 use drivers::sim::{DeckEffects, Faults, HoverPath, PenSimulator, SimConfig};
-use drivers::solver::{SolveStatus, SolverConfig};
+use drivers::solver::SolverConfig;
 use drivers::stations::StationSet;
 use drivers::tracker::PenTracker;
 use drivers::uart::PulseFrame;
 use drivers::uart::{UartDecoder, FRAME_LEN};
 use nalgebra::Point3;
 use proptest::prelude::*;
+use shm_types::PenStatus;
 
 fn lh1_stations() -> StationSet {
     let mut set = StationSet::demo();
@@ -180,7 +181,7 @@ fn tip_errors(stations: StationSet, noise_rad: f64, n: u64) -> Vec<f64> {
     let mut errors = Vec::new();
     for chunk in bytes.chunks(97) {
         tracker.feed(chunk, 0, |sample| {
-            if sample.solution.status != SolveStatus::Ok {
+            if sample.solution.status != PenStatus::Ok {
                 return;
             }
             let t_ns = sample.solution.t_ticks * 125 / 3;
@@ -237,7 +238,7 @@ fn uncorrected_angles_would_be_far_off() {
     );
     let mut errors = Vec::new();
     tracker.feed(&bytes, 0, |s| {
-        if s.solution.status == SolveStatus::Ok {
+        if s.solution.status == PenStatus::Ok {
             let t_ns = s.solution.t_ticks * 125 / 3;
             let (_, pose) = poses
                 .iter()
@@ -332,7 +333,7 @@ fn faults_injected_by_the_simulator_are_counted_and_survived() {
     let mut tracker = PenTracker::new(profile, &stations, SolverConfig::default());
     let mut ok = 0;
     tracker.feed(&bytes, 0, |s| {
-        ok += usize::from(s.solution.status == SolveStatus::Ok)
+        ok += usize::from(s.solution.status == PenStatus::Ok)
     });
     let c = tracker.counters();
     assert!(c.uart.resyncs > 0 && c.uart.bytes_dropped > 0, "{c:?}");

@@ -6,9 +6,10 @@ use drivers::calibration::Generation;
 use drivers::geometry::Pose;
 use drivers::lh2::azimuth_elevation;
 use drivers::pen::PenProfile;
-use drivers::solver::{Observation, PenSolver, SolveMethod, SolveStatus, SolverConfig};
+use drivers::solver::{Observation, PenSolver, SolveMethod, SolverConfig};
 use drivers::stations::StationSet;
 use nalgebra::{Point3, Vector3};
+use shm_types::PenStatus;
 
 fn mm(v: [f64; 3]) -> [f64; 3] {
     v.map(|x| x * 1e3)
@@ -173,7 +174,7 @@ fn one_station_solves_a_non_coplanar_pen_cold_and_flags_the_deck() {
     };
     let mut solver = PenSolver::new(pen.clone(), &one, SolverConfig::default());
     let solution = solver.solve(&observe(&stations, 0, &points, &mut noise));
-    assert_eq!(solution.status, SolveStatus::Ok, "{solution:?}");
+    assert_eq!(solution.status, PenStatus::Ok, "{solution:?}");
     assert!(!solution.warm_start);
     let error = (solution.tracker_from_pen.translation.vector - truth.translation.vector).norm();
     assert!(error < 2e-3, "cold one-station error {error}");
@@ -184,12 +185,12 @@ fn one_station_solves_a_non_coplanar_pen_cold_and_flags_the_deck() {
     let points: Vec<_> = deck.sensors_in_pen.iter().map(|s| truth * s).collect();
     let mut solver = PenSolver::new(deck.clone(), &one, SolverConfig::default());
     let solution = solver.solve(&observe(&stations, 0, &points, &mut noise));
-    assert_eq!(solution.status, SolveStatus::Degenerate);
+    assert_eq!(solution.status, PenStatus::Degenerate);
     // Two stations: solved.
     let mut solver = PenSolver::new(deck, &stations, SolverConfig::default());
     solver.solve(&observe(&stations, 0, &points, &mut noise));
     let solution = solver.solve(&observe(&stations, 1, &points, &mut noise));
-    assert_eq!(solution.status, SolveStatus::Ok);
+    assert_eq!(solution.status, PenStatus::Ok);
     // Three sensors of one station, two of another: solved from all angles, no crossing.
     let mut partial = observe(&stations, 1, &points, &mut noise);
     partial.sensors[2] = None;
@@ -200,10 +201,10 @@ fn one_station_solves_a_non_coplanar_pen_cold_and_flags_the_deck() {
         SolverConfig::default(),
     );
     let warm = solver.solve(&observe(&stations, 0, &points, &mut noise));
-    assert_eq!(warm.status, SolveStatus::Degenerate);
+    assert_eq!(warm.status, PenStatus::Degenerate);
     let solution = solver.solve(&partial);
     assert_eq!(solution.sweeps_used, 6);
-    assert_eq!(solution.status, SolveStatus::Ok, "{solution:?}");
+    assert_eq!(solution.status, PenStatus::Ok, "{solution:?}");
 }
 
 #[test]
@@ -223,10 +224,7 @@ fn stations_that_disagree_give_no_pose() {
     solver.solve(&observe(&stations, 0, &at(&here), &mut noise));
     let solution = solver.solve(&observe(&stations, 1, &at(&there), &mut noise));
     assert!(
-        matches!(
-            solution.status,
-            SolveStatus::Diverged | SolveStatus::Degenerate
-        ),
+        matches!(solution.status, PenStatus::Diverged | PenStatus::Degenerate),
         "{solution:?}"
     );
 }

@@ -1,12 +1,10 @@
 //! One module per subcommand.
 
 pub mod calibrate;
-pub mod calibrate_geometry;
 pub mod commit;
 pub mod dataset;
 pub mod decode;
 pub mod demo;
-pub mod driver;
 pub mod evaluate;
 pub mod grasps;
 pub mod inspect;

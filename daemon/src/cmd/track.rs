@@ -1,21 +1,25 @@
 //! `pinpoint track`: solves the pen's pose from its byte stream and prints it (one JSON
-//! object per solved sample with `--json`) and/or publishes it as `PenSample` (`--publish`:
-//! this is the driver daemon). Runs a file from start to end and exits 0; runs a serial
-//! device until SIGINT/SIGTERM.
+//! object per solved sample with `--json`) and/or publishes it as `PenSample` (`--publish`).
+//! Runs a file from start to end and exits 0; runs a serial device until SIGINT/SIGTERM.
+//!
+//! `pinpoint driver` is the driver process: `track --publish` under its own name. A reader
+//! thread takes bytes from the serial port (or a file) and hands them over a bounded
+//! channel; this thread decodes, solves and publishes one `PenSample` per completed sweep.
+//! Neither waits for a consumer.
 
 use crate::ipc::{self, Outbox};
-use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
+use crate::pen_input::{pen_sample, PenEvent, PenInputArgs, PenStream};
 use crate::tracking_report::{counters_json, station_json, status_json};
 use anyhow::{Context, Result};
 use drivers::clock::monotonic_ns;
 use drivers::geometry::{pose_to_parts, Pose};
 use drivers::health::{StatusCounts, TrackingHealth};
 use drivers::smoothing::{PoseSmoother, SmootherConfig};
-use drivers::solver::{SolveMethod, SolveStatus, SolverConfig};
+use drivers::solver::{SolveMethod, SolverConfig};
 use drivers::tracker::{PenTracker, TrackedSample};
 use pinpoint_ipc::ServiceNames;
 use serde_json::json;
-use shm_types::{PenSample, PenStatus, MESSAGE_VERSION};
+use shm_types::{PenSample, PenStatus};
 use std::io::Write;
 use std::ops::ControlFlow;
 
@@ -44,6 +48,32 @@ pub struct TrackArgs {
     pub method: MethodArg,
 }
 
+/// Arguments of `pinpoint driver`.
+#[derive(Debug, clap::Args)]
+pub struct DriverArgs {
+    /// The pen's byte source, profile and stations.
+    #[command(flatten)]
+    pub input: PenInputArgs,
+    /// Smooth poses with a constant-velocity Kalman filter before publishing.
+    #[arg(long)]
+    pub smooth: bool,
+}
+
+/// Runs the driver until SIGINT/SIGTERM (or the end of an input file).
+pub fn run_driver(prefix: &str, args: DriverArgs) -> Result<()> {
+    run(
+        prefix,
+        TrackArgs {
+            input: args.input,
+            json: false,
+            all: false,
+            publish: true,
+            smooth: args.smooth,
+            method: MethodArg::Full,
+        },
+    )
+}
+
 /// `--method`: how a pose is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
@@ -51,39 +81,6 @@ pub enum MethodArg {
     Full,
     /// The Crazyflie's crossing beams, for comparison.
     CrossingBeams,
-}
-
-/// Converts a tracked sample into the shared-memory message (without publish time), with
-/// `pose` (raw or smoothed) as the pen pose.
-pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3]) -> PenSample {
-    let s = &tracked.solution;
-    let (position, quaternion) = pose_to_parts(pose);
-    PenSample {
-        version: MESSAGE_VERSION,
-        status: pen_status(s.status) as u32,
-        seq,
-        t_sample_ns: tracked.t_sample_ns,
-        t_receive_ns: tracked.t_receive_ns,
-        t_publish_ns: 0,
-        position_in_tracker: position,
-        quaternion_tracker_from_pen: quaternion,
-        tip_in_tracker: tip,
-        rms_residual_rad: s.rms_residual_rad,
-        sensor_mask: s.sensor_mask,
-        station_mask: s.station_mask,
-        sweeps_used: s.sweeps_used,
-        buttons: 0,
-    }
-}
-
-fn pen_status(status: SolveStatus) -> PenStatus {
-    match status {
-        SolveStatus::Ok => PenStatus::Ok,
-        SolveStatus::Occluded => PenStatus::Occluded,
-        SolveStatus::TooFewSensors => PenStatus::TooFewSensors,
-        SolveStatus::Diverged => PenStatus::Diverged,
-        SolveStatus::Degenerate => PenStatus::Degenerate,
-    }
 }
 
 fn triple(p: &nalgebra::Point3<f64>) -> [f64; 3] {
@@ -152,7 +149,7 @@ pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
                     statuses.add(s.status);
                     health.add_sample(tracked);
                     let t_s = s.t_ticks as f64 / 24e6;
-                    let ok = s.status == SolveStatus::Ok;
+                    let ok = s.status == PenStatus::Ok;
                     let pose = match smoother.as_mut() {
                         Some(f) if ok => f.update(
                             t_s,
@@ -285,7 +282,7 @@ fn print_sample(
 ) -> Result<()> {
     let s = &tracked.solution;
     let t_s = s.t_ticks as f64 / 24e6;
-    let ok = s.status == SolveStatus::Ok;
+    let ok = s.status == PenStatus::Ok;
     let (position, quaternion) = pose_to_parts(pose);
     if json {
         let mut line = if ok {

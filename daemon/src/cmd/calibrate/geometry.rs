@@ -9,13 +9,14 @@ use anyhow::{bail, Context, Result};
 use drivers::geometry::pose_to_parts;
 use drivers::pen::PenProfile;
 use drivers::serial::DECK_BAUD;
-use drivers::solver::{SolveStatus, SolverConfig};
+use drivers::solver::SolverConfig;
 use drivers::station_bundle::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
 use drivers::station_survey::StationSurvey;
 use drivers::stations::StationSet;
 use drivers::tracker::PenTracker;
 use nalgebra::{Point3, Vector3};
 use serde_json::json;
+use shm_types::PenStatus;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 
@@ -206,7 +207,7 @@ fn survey(input: &PenInputArgs, profile: &PenProfile, base: &mut StationSet) -> 
             if s.corrected {
                 sweeps += 1;
                 survey.add(&s.observation);
-                if s.solution.status == SolveStatus::Ok {
+                if s.solution.status == PenStatus::Ok {
                     positions.push(Point3::from(s.solution.tracker_from_pen.translation.vector));
                 }
             }

@@ -8,9 +8,11 @@
 //! - `tracker-robot`: `robot_from_tracker` from points measured by both the pen and the
 //!   robot (Kabsch); writes it into the cell file.
 //! - `geometry`: the stations' poses refined together from recordings of the pen resting
-//!   at several places ([`crate::cmd::calibrate_geometry`]).
+//!   at several places ([`geometry`]).
 //!
 //! Every file is written atomically; an earlier calibration is never half overwritten.
+
+pub mod geometry;
 
 use crate::atomic_file::write_atomically;
 use crate::cell::Cell;
@@ -21,11 +23,12 @@ use anyhow::{bail, Context, Result};
 use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
 use drivers::pivot::{fit_pivot, PivotMethod};
 use drivers::rigid_fit::fit_rigid_robust;
-use drivers::solver::{Observation, SolveStatus, SolverConfig};
+use drivers::solver::{Observation, SolverConfig};
 use drivers::station_survey::{resolve_with_motion, StationSurvey, CLEAR_RATIO};
 use drivers::stations::MAX_STATION_DISTANCE_M;
 use drivers::tracker::PenTracker;
 use serde_json::json;
+use shm_types::PenStatus;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 
@@ -47,7 +50,7 @@ pub enum CalibrateCommand {
     /// `robot_from_tracker` from points measured by the pen and by the robot.
     TrackerRobot(TrackerRobotArgs),
     /// Base-station poses refined from recordings of the pen resting at several places.
-    Geometry(crate::cmd::calibrate_geometry::GeometryArgs),
+    Geometry(geometry::GeometryArgs),
 }
 
 /// `calibrate pivot --method`.
@@ -138,7 +141,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         CalibrateCommand::Pivot(a) => pivot(a),
         CalibrateCommand::Stations(a) => stations(a),
         CalibrateCommand::TrackerRobot(a) => tracker_robot(a),
-        CalibrateCommand::Geometry(a) => crate::cmd::calibrate_geometry::run(a),
+        CalibrateCommand::Geometry(a) => geometry::run(a),
     }
 }
 
@@ -167,7 +170,7 @@ fn pivot(args: PivotArgs) -> Result<()> {
         if args.seconds.is_some_and(|limit| t - t0 > limit) {
             return ControlFlow::Break(());
         }
-        if s.solution.status == SolveStatus::Ok {
+        if s.solution.status == PenStatus::Ok {
             poses.push(s.solution.tracker_from_pen);
         }
         ControlFlow::Continue(())
