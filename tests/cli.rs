@@ -510,7 +510,10 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     let store = grasp::store::CandidateStore::read(&pj_ppc).unwrap();
     let c = &store.candidates;
     assert_eq!(store.meta.model_name, "pj");
-    assert!(c.gripper.iter().all(|g| *g == 2));
+    assert!(c
+        .gripper
+        .iter()
+        .all(|g| *g == shm_types::Gripper::ParallelJaw));
     let mut order: Vec<usize> = (0..c.len()).collect();
     order.sort_by(|&a, &b| c.quality[b].total_cmp(&c.quality[a]));
     for &i in &order[..10] {
@@ -593,7 +596,9 @@ fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
     );
     let store = grasp::store::CandidateStore::read(&ppc).unwrap();
     let c = &store.candidates;
-    let jaw: Vec<usize> = (0..c.len()).filter(|&i| c.gripper[i] == 2).collect();
+    let jaw: Vec<usize> = (0..c.len())
+        .filter(|&i| c.gripper[i] == shm_types::Gripper::ParallelJaw)
+        .collect();
     let suction = c.len() - jaw.len();
     assert!(
         suction > 300 && jaw.len() > 100,

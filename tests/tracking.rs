@@ -402,3 +402,53 @@ fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("pairs.csv:2: column 3"), "{stderr}");
 }
+
+/// `calibrate geometry` refuses what cannot refine stations, and writes nothing then: a
+/// single place, and a place where the pen moved (the simulator's default hovering path).
+/// (Its accuracy is checked on the real recordings, `real_recordings.rs`, and on exact
+/// angles in `drivers::station_bundle`.)
+#[test]
+fn geometry_calibration_refuses_one_place_and_a_moving_pen() {
+    let dir = temp_dir("geometry_refusals");
+    let (still, moving) = (dir.join("still.bin"), dir.join("moving.bin"));
+    let stations = dir.join("stations.yaml");
+    let out = dir.join("refined.yaml");
+    simulate(
+        &still,
+        &[
+            "--path",
+            "origin",
+            "--still-seconds",
+            "3",
+            "--seconds",
+            "3",
+            "--stations-out",
+            stations.to_str().unwrap(),
+        ],
+    );
+    simulate(&moving, &["--seconds", "3"]);
+    let geometry = |places: &[&Path]| {
+        let mut args = vec![
+            "calibrate",
+            "geometry",
+            "--stations",
+            stations.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        for p in places {
+            args.extend_from_slice(&["--place", p.to_str().unwrap()]);
+        }
+        let result = pinpoint(&args);
+        assert_eq!(result.status.code(), Some(1), "{places:?}");
+        String::from_utf8_lossy(&result.stderr).into_owned()
+    };
+    let stderr = geometry(&[&still]);
+    assert!(stderr.contains("2 or more places"), "{stderr}");
+    let stderr = geometry(&[&still, &moving]);
+    assert!(
+        stderr.contains("moving.bin") && stderr.contains("it moved"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing is written when refused");
+}

@@ -5,11 +5,12 @@
 //! model converted by `tools/dexnet_to_onnx.py`); without it only rendering is measured.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use grasp::candidates::{CandidateConfig, Grippers, Scene};
+use grasp::candidates::{CandidateConfig, Scene};
 use grasp::gqcnn::Gqcnn;
 use grasp::part::TestBlock;
 use grasp::render::render;
 use grasp::views::ViewSphere;
+use shm_types::Grippers;
 use std::hint::black_box;
 
 fn views(c: &mut Criterion) {

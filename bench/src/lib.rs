@@ -28,7 +28,7 @@ pub fn synthetic_candidates(n: usize, seed: u64) -> Candidates {
             width: 0.0,
             view: 0,
             pixel: [0.0; 2],
-            gripper: 1,
+            gripper: shm_types::Gripper::Suction,
         });
     }
     c

@@ -31,13 +31,8 @@ use grasp::ugm::DEFAULT_EPSILON_M;
 use grasp::views::Intrinsics;
 use nalgebra::{Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
-use shm_types::MAX_ALTERNATIVES;
+use shm_types::{Gripper, Grippers, MAX_ALTERNATIVES};
 use std::path::Path;
-
-/// Gripper code bits for `gripper_mask`: bit 1 suction.
-pub const GRIPPER_MASK_SUCTION: u32 = 1 << 1;
-/// Gripper code bits for `gripper_mask`: bit 2 parallel jaw.
-pub const GRIPPER_MASK_PARALLEL_JAW: u32 = 1 << 2;
 
 /// A work cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -56,8 +51,8 @@ pub struct Cell {
     pub camera: Intrinsics,
     /// ε (m): radius of the largest graspable size.
     pub epsilon_m: f64,
-    /// Allowed grippers (bit g for gripper code g).
-    pub gripper_mask: u32,
+    /// Allowed grippers.
+    pub grippers: Grippers,
     /// Alternatives published besides the best grasp (≤ `MAX_ALTERNATIVES`).
     pub alternatives: usize,
 }
@@ -177,7 +172,7 @@ impl Cell {
             default_camera_from_object: tracker_from_camera.inverse() * tracker_from_object,
             camera: Intrinsics::PHOXI,
             epsilon_m: DEFAULT_EPSILON_M,
-            gripper_mask: GRIPPER_MASK_SUCTION,
+            grippers: Grippers::Suction,
             alternatives: MAX_ALTERNATIVES,
         }
     }
@@ -237,17 +232,15 @@ impl Cell {
                 format!("is {}; it must lie in (0, 1] m", file.epsilon_m),
             ));
         }
-        let gripper_mask = match file.gripper.as_str() {
-            "suction" => GRIPPER_MASK_SUCTION,
-            "parallel-jaw" => GRIPPER_MASK_PARALLEL_JAW,
-            "both" => GRIPPER_MASK_SUCTION | GRIPPER_MASK_PARALLEL_JAW,
-            other => {
-                return Err(invalid(
-                    "gripper",
-                    format!("is `{other}`; expected suction, parallel-jaw or both"),
-                ))
-            }
-        };
+        let grippers = Grippers::parse(&file.gripper).ok_or_else(|| {
+            invalid(
+                "gripper",
+                format!(
+                    "is `{}`; expected suction, parallel-jaw or both",
+                    file.gripper
+                ),
+            )
+        })?;
         if file.alternatives > MAX_ALTERNATIVES {
             return Err(invalid(
                 "alternatives",
@@ -291,24 +284,19 @@ impl Cell {
             )?,
             camera,
             epsilon_m: file.epsilon_m,
-            gripper_mask,
+            grippers,
             alternatives: file.alternatives,
         })
     }
 
     /// The cell as TOML.
     pub fn to_toml(&self) -> String {
-        let gripper = match self.gripper_mask {
-            GRIPPER_MASK_PARALLEL_JAW => "parallel-jaw",
-            m if m == GRIPPER_MASK_SUCTION | GRIPPER_MASK_PARALLEL_JAW => "both",
-            _ => "suction",
-        };
         let k = &self.camera;
         let file = CellFile {
             object_id: self.object_id,
             mesh_hash: self.mesh_hash.map(|h| format!("{h:016x}")),
             epsilon_m: self.epsilon_m,
-            gripper: gripper.into(),
+            gripper: self.grippers.name().into(),
             alternatives: self.alternatives,
             robot_from_tracker: pose_entry(&self.robot_from_tracker),
             robot_from_camera: pose_entry(&self.robot_from_camera),
@@ -382,21 +370,20 @@ impl Cell {
         Ok(())
     }
 
-    /// Checks that candidates of the store's `grippers` (gripper codes, one per candidate)
-    /// include one the cell allows; else every preview would be empty.
-    pub fn check_grippers(&self, grippers: &[u8]) -> Result<(), String> {
-        let held = grippers.iter().fold(0u32, |mask, &g| mask | (1 << g));
-        if held & self.gripper_mask == 0 {
-            let name = |mask: u32| match mask & (GRIPPER_MASK_SUCTION | GRIPPER_MASK_PARALLEL_JAW) {
-                GRIPPER_MASK_SUCTION => "suction",
-                GRIPPER_MASK_PARALLEL_JAW => "parallel-jaw",
-                0 => "no",
-                _ => "suction and parallel-jaw",
+    /// Checks that the store's candidates (their grippers, one per candidate) include one
+    /// the cell allows; else every preview would be empty.
+    pub fn check_grippers(&self, grippers: &[Gripper]) -> Result<(), String> {
+        let held = grippers.iter().fold(0u32, |mask, g| mask | (1 << g.code()));
+        if held & self.grippers.mask() == 0 {
+            let name = |set: Option<Grippers>| match set {
+                None => "no",
+                Some(Grippers::Both) => "suction and parallel-jaw",
+                Some(set) => set.name(),
             };
             return Err(format!(
                 "the cell's gripper is {} but the store holds {} candidates: no preview could ever have a grasp; precompute with `--gripper` for it, or change the cell",
-                name(self.gripper_mask),
-                name(held)
+                name(Some(self.grippers)),
+                name(Grippers::from_mask(held))
             ));
         }
         Ok(())
@@ -428,7 +415,7 @@ mod tests {
         assert_eq!(back.object_id, cell.object_id);
         assert_eq!(back.mesh_hash, cell.mesh_hash);
         assert_eq!(back.alternatives, 2);
-        assert_eq!(back.gripper_mask, cell.gripper_mask);
+        assert_eq!(back.grippers, cell.grippers);
         for (a, b) in [
             (&back.robot_from_camera, &cell.robot_from_camera),
             (&back.robot_from_tracker, &cell.robot_from_tracker),

@@ -12,6 +12,7 @@
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
+use shm_types::Gripper;
 use std::path::Path;
 
 /// Format tag of the library file.
@@ -19,9 +20,6 @@ pub const FORMAT: &str = "pinpoint-grasp-library";
 
 /// Format version this build writes and reads.
 pub const VERSION: u32 = 1;
-
-/// Gripper names a library entry may hold.
-pub const GRIPPERS: [&str; 2] = ["suction", "parallel_jaw"];
 
 /// Farthest a taught position may be from the part's or the robot's origin (m).
 const MAX_POSITION_M: f64 = 100.0;
@@ -33,7 +31,7 @@ pub struct TaughtEntry {
     pub t_commit_ns: u64,
     /// Wall-clock time of the commit (s since the Unix epoch).
     pub unix_time_s: f64,
-    /// Gripper name.
+    /// Gripper, as [`Gripper::name`] spells it (`suction`, `parallel_jaw`).
     pub gripper: String,
     /// Contact point (m, object frame).
     pub position_in_object: [f64; 3],
@@ -63,11 +61,12 @@ impl TaughtEntry {
     /// Checks that the entry is physically plausible: a known gripper, finite positions
     /// within 100 m, unit quaternions, quality and UGM in 0..1, a width in 0..1 m.
     pub fn check(&self) -> std::result::Result<(), String> {
-        if !GRIPPERS.contains(&self.gripper.as_str()) {
+        if Gripper::from_name(&self.gripper).is_none() {
+            let names: Vec<&str> = Gripper::ALL.iter().map(|g| g.name()).collect();
             return Err(format!(
                 "gripper `{}` is not one of {}",
                 self.gripper.escape_default(),
-                GRIPPERS.join(", ")
+                names.join(", ")
             ));
         }
         for (field, p) in [

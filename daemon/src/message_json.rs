@@ -2,12 +2,12 @@
 //! SI units and the object and robot frames as the messages carry them.
 
 use serde_json::{json, Value};
-use shm_types::{Grasp, GraspPreview, GripperKind, PreviewFlags};
+use shm_types::{Grasp, GraspPreview, Gripper, PreviewFlags};
 
 /// A grasp as JSON (mm and degrees are for people; JSON keeps SI units).
 pub fn grasp_json(g: &Grasp) -> Value {
     json!({
-        "gripper": GripperKind::from_u32(g.gripper).map_or("unknown", GripperKind::name),
+        "gripper": Gripper::from_code(g.gripper).map_or("unknown", Gripper::name),
         "position_in_object": g.position_in_object,
         "quaternion_object_from_grasp": g.quaternion_object_from_grasp,
         "position_in_robot": g.position_in_robot,

@@ -5,13 +5,14 @@
 
 use crate::atomic_file::write_atomically;
 use anyhow::{bail, Context, Result};
-use grasp::candidates::{Candidate, CandidateConfig, Grippers, Scene};
-use grasp::gqcnn::{Gqcnn, GqcnnGripper};
+use grasp::candidates::{Candidate, CandidateConfig, Scene};
+use grasp::gqcnn::Gqcnn;
 use grasp::hash::fnv1a;
 use grasp::mesh::Mesh;
 use grasp::render::{gripper_depths, jaw_candidates, render, suction_candidates};
 use grasp::store::{CandidateStore, Candidates, StoreMeta};
 use grasp::views::{View, ViewSphere};
+use shm_types::{Gripper, Grippers};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -77,8 +78,8 @@ pub fn compute_store(
 /// Which source rates which gripper.
 pub fn split(model: Option<&Gqcnn>, grippers: Grippers) -> (Option<Grippers>, bool) {
     let rated = model.map(|m| m.contract().gripper);
-    let by_model_suction = grippers.suction() && rated == Some(GqcnnGripper::Suction);
-    let by_model_jaw = grippers.parallel_jaw() && rated == Some(GqcnnGripper::ParallelJaw);
+    let by_model_suction = grippers.suction() && rated == Some(Gripper::Suction);
+    let by_model_jaw = grippers.parallel_jaw() && rated == Some(Gripper::ParallelJaw);
     let analytic = match (
         grippers.suction() && !by_model_suction,
         grippers.parallel_jaw() && !by_model_jaw,
@@ -245,7 +246,7 @@ pub fn model_candidates(
         for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
             let index = first + i;
             export_view(options.export_views.as_deref(), index, r)?;
-            let candidates = if model.contract().gripper == GqcnnGripper::ParallelJaw {
+            let candidates = if model.contract().gripper == Gripper::ParallelJaw {
                 let bins = if options.depth_bins == 0 {
                     16
                 } else {

@@ -61,17 +61,16 @@ pub fn count32(lo: u32, hi: u32) -> impl Fn(&str) -> Result<u32, String> + Clone
 }
 
 /// `--gripper`: `suction`, `parallel-jaw`, or (with `both_allowed`) `both`, parsed once by
-/// clap into [`grasp::candidates::Grippers`]; any other name is refused with the list.
+/// clap into [`shm_types::Grippers`]; any other name is refused with the list.
 pub fn grippers(
     both_allowed: bool,
-) -> impl clap::builder::TypedValueParser<Value = grasp::candidates::Grippers> {
+) -> impl clap::builder::TypedValueParser<Value = shm_types::Grippers> {
     use clap::builder::TypedValueParser;
-    use grasp::candidates::Grippers;
-    let choices: &[Grippers] = if both_allowed {
-        &[Grippers::Suction, Grippers::ParallelJaw, Grippers::Both]
-    } else {
-        &[Grippers::Suction, Grippers::ParallelJaw]
-    };
+    use shm_types::Grippers;
+    let choices: Vec<Grippers> = Grippers::ALL
+        .into_iter()
+        .filter(|&g| both_allowed || g != Grippers::Both)
+        .collect();
     clap::builder::PossibleValuesParser::new(choices.iter().map(|g| g.name()))
         .map(|name: String| Grippers::parse(&name).unwrap_or_default())
 }

@@ -88,7 +88,7 @@ impl Selector {
             let stats = self.index.top_k(
                 &tip,
                 self.cell.epsilon_m,
-                self.cell.gripper_mask,
+                self.cell.grippers.mask(),
                 &mut self.top,
             );
             let mut preview = GraspPreview {
@@ -196,7 +196,7 @@ impl Selector {
         let (_, q_object) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
         let (_, q_robot) = pose_to_parts(&Pose::from_parts(Default::default(), robot_from_grasp));
         Grasp {
-            gripper: u32::from(c.gripper[i]),
+            gripper: c.gripper[i].wire(),
             view: c.view[i],
             pixel_uv: c.pixel[i],
             candidate_index: hit.index,
@@ -252,7 +252,7 @@ mod tests {
                 width: 0.0,
                 view: 0,
                 pixel: [100.0, 80.0],
-                gripper: 1,
+                gripper: shm_types::Gripper::Suction,
             });
         }
         let meta = StoreMeta {
@@ -360,7 +360,7 @@ mod tests {
             width: 0.03,
             view: 0,
             pixel: [100.0, 80.0],
-            gripper: 2,
+            gripper: shm_types::Gripper::ParallelJaw,
         });
         let tip_at = |cell: &Cell| {
             let tip = cell.tracker_from_object(&cell.default_camera_from_object)
@@ -377,8 +377,7 @@ mod tests {
         );
         assert_eq!(preview.best.gripper, 1);
         let cell = Cell {
-            gripper_mask: crate::cell::GRIPPER_MASK_SUCTION
-                | crate::cell::GRIPPER_MASK_PARALLEL_JAW,
+            grippers: shm_types::Grippers::Both,
             ..Cell::demo()
         };
         let mut selector = Selector::new(store, cell.clone());

@@ -3,14 +3,68 @@
 //! analytic robust seal of a cup at its point and approach ([`Scene::robust_seal`]), and
 //! the area under the ROC curve says how well the analytic score ranks the cells the
 //! network rates positive. With the Dex-Net 4.0 network, validated on a physical robot,
-//! as the reference, this checks the success model on parts no model has seen.
+//! as the reference, this checks the success model on parts no model has seen. On a real
+//! camera image the image's own surface ([`crate::depth_mesh`]) stands in for the mesh.
 
-use crate::candidates::{CandidateConfig, Scene};
+use crate::candidates::{CandidateConfig, Scene, SceneError};
 use crate::dataset::roc_auc;
-use crate::gqcnn::{Gqcnn, GqcnnError};
-use crate::render::{render, suction_candidates};
-use crate::views::View;
-use nalgebra::{Point3, Vector3};
+use crate::depth_image::{DepthImage, Mask};
+use crate::depth_mesh::{depth_surface, MAX_DEPTH_STEP_M};
+use crate::gqcnn::{Gqcnn, GqcnnError, QualityMap};
+use crate::render::{render, suction_candidates, RenderedView};
+use crate::views::{Intrinsics, View};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+
+/// Why cells could not be scored.
+#[derive(Debug, thiserror::Error)]
+pub enum AgreementError {
+    /// The network failed.
+    #[error(transparent)]
+    Model(#[from] GqcnnError),
+    /// The image's surface could not be ray cast.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The mask and the depth image differ in size.
+    #[error("the mask is {mask:?} px but the depth image {depth:?} px")]
+    MaskSize {
+        /// Mask width and height (px).
+        mask: (usize, usize),
+        /// Depth image width and height (px).
+        depth: (usize, usize),
+    },
+}
+
+/// How the analytic robust seal is sampled: the cup, the pose error (tangent shift m, tilt
+/// rad) and the perturbations per cell.
+struct SealSampling<'a> {
+    config: &'a CandidateConfig,
+    perturbation: (f64, f64),
+    samples: usize,
+}
+
+/// The analytic robust seal and the network's Q of every suction cell of one view.
+fn score_view(
+    scene: &Scene,
+    view: &View,
+    rendered: &RenderedView,
+    map: &QualityMap,
+    seal: &SealSampling,
+    out: &mut CellScores,
+) {
+    for c in suction_candidates(scene, view, 0, rendered, map) {
+        let p = Point3::from(c.position.map(f64::from));
+        let outward = -Vector3::from(c.approach.map(f64::from));
+        out.analytic.push(scene.robust_seal(
+            &p,
+            &outward,
+            seal.config,
+            seal.perturbation,
+            seal.samples,
+            0,
+        ));
+        out.network.push(f64::from(c.quality));
+    }
+}
 
 /// Paired scores of the cells of some views: the analytic robust seal and the network's Q.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -59,18 +113,61 @@ pub fn suction_cell_scores(
     perturbation: (f64, f64),
     samples: usize,
 ) -> Result<CellScores, GqcnnError> {
+    let seal = SealSampling {
+        config,
+        perturbation,
+        samples,
+    };
     let mut out = CellScores::default();
     for (index, view) in views.iter().enumerate() {
         let rendered = render(scene, view, 0.0, index as u64);
         let map = model.run(&rendered.depth, 0.0)?;
-        for c in suction_candidates(scene, view, index as u32, &rendered, &map) {
-            let p = Point3::from(c.position.map(f64::from));
-            let outward = -Vector3::from(c.approach.map(f64::from));
-            out.analytic
-                .push(scene.robust_seal(&p, &outward, config, perturbation, samples, 0));
-            out.network.push(f64::from(c.quality));
-        }
+        score_view(scene, view, &rendered, &map, &seal, &mut out);
     }
+    Ok(out)
+}
+
+/// Scores every suction cell of `model` that lies on `objects` in a real depth image (m,
+/// holes already filled) from a camera of `intrinsics`: the image's surface, meshed with
+/// [`MAX_DEPTH_STEP_M`] and seen from that camera, is the scene whose robust seal each
+/// cell gets. The scene's frame has z towards the camera, so its table lies beneath.
+pub fn suction_cell_scores_on_image(
+    depth: &DepthImage,
+    objects: &Mask,
+    intrinsics: Intrinsics,
+    model: &Gqcnn,
+    config: &CandidateConfig,
+    perturbation: (f64, f64),
+    samples: usize,
+) -> Result<CellScores, AgreementError> {
+    if (objects.width, objects.height) != (depth.width, depth.height) {
+        return Err(AgreementError::MaskSize {
+            mask: (objects.width, objects.height),
+            depth: (depth.width, depth.height),
+        });
+    }
+    let object_from_camera = Isometry3::from_parts(
+        Default::default(),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    );
+    let surface = depth_surface(depth, &intrinsics, &object_from_camera, MAX_DEPTH_STEP_M);
+    let scene = Scene::new(&surface)?;
+    let view = View {
+        object_from_view: object_from_camera,
+        intrinsics,
+    };
+    let rendered = RenderedView {
+        depth: depth.clone(),
+        part_mask: objects.inside.clone(),
+    };
+    let map = model.run(depth, 0.0)?;
+    let seal = SealSampling {
+        config,
+        perturbation,
+        samples,
+    };
+    let mut out = CellScores::default();
+    score_view(&scene, &view, &rendered, &map, &seal, &mut out);
     Ok(out)
 }
 

@@ -15,53 +15,8 @@ use nalgebra::{Point3, Vector3};
 use parry3d::math::Vector as ParryVector;
 use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::TriMesh;
+use shm_types::{Gripper, Grippers};
 use std::sync::atomic::{AtomicUsize, Ordering};
-
-/// Gripper code of a suction candidate (same value as `shm_types::GripperKind::Suction`).
-pub const GRIPPER_SUCTION: u8 = 1;
-
-/// Which grippers get candidates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Grippers {
-    /// Suction cup only.
-    #[default]
-    Suction,
-    /// Parallel jaw only.
-    ParallelJaw,
-    /// Both; each candidate says which it is for.
-    Both,
-}
-
-impl Grippers {
-    /// Parses `suction`, `parallel-jaw` or `both`.
-    pub fn parse(name: &str) -> Option<Self> {
-        Some(match name {
-            "suction" => Self::Suction,
-            "parallel-jaw" => Self::ParallelJaw,
-            "both" => Self::Both,
-            _ => return None,
-        })
-    }
-
-    /// The name [`Grippers::parse`] reads.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Suction => "suction",
-            Self::ParallelJaw => "parallel-jaw",
-            Self::Both => "both",
-        }
-    }
-
-    /// Whether suction candidates are wanted.
-    pub fn suction(self) -> bool {
-        self != Self::ParallelJaw
-    }
-
-    /// Whether parallel-jaw candidates are wanted.
-    pub fn parallel_jaw(self) -> bool {
-        self != Self::Suction
-    }
-}
 
 /// Settings of candidate generation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -120,8 +75,8 @@ pub struct Candidate {
     pub view: u32,
     /// Pixel (u, v) in that view.
     pub pixel: [f32; 2],
-    /// Gripper code ([`GRIPPER_SUCTION`] or [`crate::parallel_jaw::GRIPPER_PARALLEL_JAW`]).
-    pub gripper: u8,
+    /// The gripper the candidate is for.
+    pub gripper: Gripper,
 }
 
 /// An output-grid pixel of a view whose ray meets the part (object frame unless named).
@@ -369,7 +324,7 @@ impl Scene {
                     width: 0.0,
                     view: view_index,
                     pixel: hit.pixel,
-                    gripper: GRIPPER_SUCTION,
+                    gripper: Gripper::Suction,
                 });
             }
         }

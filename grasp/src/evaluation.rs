@@ -9,13 +9,14 @@
 use crate::candidates::{CandidateConfig, Scene};
 use crate::index::{CandidateIndex, TopK};
 use crate::mesh::Mesh;
-use crate::parallel_jaw::{JawGrasp, GRIPPER_PARALLEL_JAW};
+use crate::parallel_jaw::JawGrasp;
 use crate::stats::{mann_whitney_u, MannWhitney};
 use crate::store::Candidates;
 use crate::surface_sampler::SurfaceSampler;
 use crate::ugm::ugm;
 use crate::views::View;
 use nalgebra::{Point3, Vector3};
+use shm_types::Gripper;
 
 /// Settings of the experiment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -113,7 +114,7 @@ fn success(
     let p = Point3::from(candidates.position[i].map(f64::from));
     let approach = Vector3::from(candidates.approach[i].map(f64::from));
     let c = CandidateConfig::default();
-    if candidates.gripper[i] == GRIPPER_PARALLEL_JAW {
+    if candidates.gripper[i] == Gripper::ParallelJaw {
         let grasp = JawGrasp {
             centre: p,
             axis: Vector3::from(candidates.axis[i].map(f64::from)),
@@ -464,7 +465,7 @@ mod tests {
         let scene = Scene::new(&mesh).unwrap();
         let views = ViewSphere::dexnet_default().views();
         let config = CandidateConfig {
-            grippers: crate::candidates::Grippers::ParallelJaw,
+            grippers: shm_types::Grippers::ParallelJaw,
             ..CandidateConfig::default()
         };
         let list = scene.all_candidates(&views[..3], &config, 2, &|_, _| {});
@@ -475,7 +476,7 @@ mod tests {
         assert!(candidates
             .gripper
             .iter()
-            .all(|g| *g == GRIPPER_PARALLEL_JAW));
+            .all(|g| *g == Gripper::ParallelJaw));
         let eval = EvaluationConfig {
             guesses: 20,
             ..EvaluationConfig::default()

@@ -10,26 +10,18 @@
 //! 96-pixel patch runs past the image exist only through padding and are set to 0.
 
 use crate::depth_image::DepthImage;
+use shm_types::Gripper;
 use std::path::Path;
 use tract_onnx::prelude::*;
 
 /// The contract version this code reads.
 pub const CONTRACT: &str = "fc-gqcnn-1";
 
-/// The gripper a model rates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GqcnnGripper {
-    /// Suction cup: one map; approach along −normal.
-    Suction,
-    /// Parallel jaw: one map per angle bin, evaluated per gripper depth.
-    ParallelJaw,
-}
-
 /// What a model file promises.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Contract {
     /// Gripper rated.
-    pub gripper: GqcnnGripper,
+    pub gripper: Gripper,
     /// Mean subtracted from the (gripper-relative) depth (m).
     pub im_mean: f64,
     /// Standard deviation the depth is divided by (m).
@@ -179,16 +171,13 @@ impl Contract {
                 format!("`{version}`; this build reads `{CONTRACT}`"),
             ));
         }
-        let gripper = match metadata(proto, path, "pinpoint.gripper")?.as_str() {
-            "suction" => GqcnnGripper::Suction,
-            "parallel-jaw" => GqcnnGripper::ParallelJaw,
-            other => {
-                return Err(bad(
-                    "pinpoint.gripper",
-                    format!("`{other}` is not suction or parallel-jaw"),
-                ))
-            }
-        };
+        let name = metadata(proto, path, "pinpoint.gripper")?;
+        let gripper = Gripper::from_option_name(&name).ok_or_else(|| {
+            bad(
+                "pinpoint.gripper",
+                format!("`{name}` is not suction or parallel-jaw"),
+            )
+        })?;
         let contract = Self {
             gripper,
             im_mean: number(proto, path, "pinpoint.im_mean")?,
@@ -214,7 +203,7 @@ impl Contract {
                 "stride, receptive field and bins must be positive".into(),
             ));
         }
-        if contract.gripper == GqcnnGripper::Suction && contract.angle_bins != 1 {
+        if contract.gripper == Gripper::Suction && contract.angle_bins != 1 {
             return Err(bad(
                 "pinpoint.angle_bins",
                 format!("{} for a suction model; expected 1", contract.angle_bins),
@@ -312,8 +301,8 @@ impl Gqcnn {
         }
         let c = &self.contract;
         let reference = match c.gripper {
-            GqcnnGripper::Suction => 0.0,
-            GqcnnGripper::ParallelJaw => gripper_depth_m,
+            Gripper::Suction => 0.0,
+            Gripper::ParallelJaw => gripper_depth_m,
         };
         let (mean, std) = (c.im_mean, c.im_std);
         let input: Vec<f32> = depth

@@ -9,6 +9,7 @@
 
 use crate::store::Candidates;
 use crate::ugm::ugm;
+use shm_types::Gripper;
 
 /// One re-scored candidate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,7 +118,7 @@ pub fn brute_force_top_k<const K: usize>(
         nearest_distance_m: f64::INFINITY,
     };
     for i in 0..candidates.len() {
-        if gripper_mask & (1 << candidates.gripper[i]) == 0 {
+        if gripper_mask & (1 << candidates.gripper[i].code()) == 0 {
             continue;
         }
         let d = distance(tip_in_object, &candidates.position[i]);
@@ -150,7 +151,7 @@ pub struct CandidateIndex {
     index: Vec<u32>,
     position: Vec<[f32; 3]>,
     quality: Vec<f32>,
-    gripper: Vec<u8>,
+    gripper: Vec<Gripper>,
 }
 
 impl CandidateIndex {
@@ -340,7 +341,7 @@ impl CandidateIndex {
             if (q * falloff).sqrt() < top.threshold() {
                 break;
             }
-            if gripper_mask & (1 << self.gripper[e]) == 0 {
+            if gripper_mask & (1 << self.gripper[e].code()) == 0 {
                 continue;
             }
             let d = distance(tip, &self.position[e]);
@@ -383,7 +384,7 @@ impl CandidateIndex {
                             }
                             let c = (z * self.dims[1] + y) * self.dims[0] + x;
                             for e in self.cell_start[c] as usize..self.cell_start[c + 1] as usize {
-                                if gripper_mask & (1 << self.gripper[e]) != 0 {
+                                if gripper_mask & (1 << self.gripper[e].code()) != 0 {
                                     best = best.min(distance(tip, &self.position[e]));
                                 }
                             }
@@ -421,7 +422,11 @@ mod tests {
             let position = [0.08 * next() - 0.04, 0.03 * next() - 0.015, 0.04 * next()];
             // Quantised quality makes exact UGM ties common, exercising the tie-break.
             let quality = (next() * 8.0).floor() / 8.0;
-            let gripper = if next() < 0.8 { 1 } else { 2 };
+            let gripper = if next() < 0.8 {
+                Gripper::Suction
+            } else {
+                Gripper::ParallelJaw
+            };
             c.push(&Candidate {
                 position,
                 approach: [0.0, 0.0, -1.0],

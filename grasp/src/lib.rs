@@ -19,6 +19,7 @@ pub mod assemblies;
 pub mod candidates;
 pub mod dataset;
 pub mod depth_image;
+pub mod depth_mesh;
 pub mod evaluation;
 pub mod figures;
 pub mod gqcnn;

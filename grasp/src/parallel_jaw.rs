@@ -18,10 +18,7 @@ use crate::candidates::{Candidate, GridHit, Scene};
 use crate::views::View;
 use crate::weight::{jaw_load_ratio, safety_score, JawLimits};
 use nalgebra::{Point3, Vector3};
-
-/// Gripper code of a parallel-jaw candidate (same value as
-/// `shm_types::GripperKind::ParallelJaw`).
-pub const GRIPPER_PARALLEL_JAW: u8 = 2;
+use shm_types::Gripper;
 
 /// Angle bins over half a turn of the jaw axis about the approach, as the Dex-Net 4.0
 /// parallel-jaw FC-GQ-CNN ([`jaw_angle_rad`]).
@@ -354,7 +351,7 @@ pub fn jaw_candidate(
         width: width_m as f32,
         view,
         pixel,
-        gripper: GRIPPER_PARALLEL_JAW,
+        gripper: Gripper::ParallelJaw,
     }
 }
 
@@ -495,7 +492,7 @@ mod tests {
         let candidates = scene.jaw_view_candidates(&view, 0, &hits, &config);
         assert!(candidates.len() > 30, "{} candidates", candidates.len());
         for c in &candidates {
-            assert_eq!(c.gripper, GRIPPER_PARALLEL_JAW);
+            assert_eq!(c.gripper, Gripper::ParallelJaw);
             assert!(c.width <= 0.05 && c.width >= 0.002);
             let axis = Vector3::from(c.axis.map(f64::from));
             let approach = Vector3::from(c.approach.map(f64::from));

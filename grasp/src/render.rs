@@ -2,12 +2,13 @@
 //! parry3d, with the part's mask, optional Gaussian depth noise, and candidates read off an
 //! FC-GQ-CNN quality map of the rendered image.
 
-use crate::candidates::{Candidate, Scene, GRIPPER_SUCTION};
+use crate::candidates::{Candidate, Scene};
 use crate::depth_image::DepthImage;
 use crate::gqcnn::QualityMap;
 use crate::parallel_jaw::{jaw_angle_rad, jaw_candidate, JawConfig, JawGrasp};
 use crate::views::View;
 use nalgebra::{Point3, Vector3};
+use shm_types::Gripper;
 
 /// A rendered view: depth (m, camera z) and which pixels see the part (not the table).
 #[derive(Debug, Clone, PartialEq)]
@@ -112,7 +113,7 @@ pub fn suction_candidates(
                 width: 0.0,
                 view: view_index,
                 pixel: [u as f32, v as f32],
-                gripper: GRIPPER_SUCTION,
+                gripper: Gripper::Suction,
             });
         }
     }

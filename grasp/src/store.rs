@@ -18,6 +18,7 @@
 use crate::candidates::Candidate;
 use crate::views::Intrinsics;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use shm_types::Gripper;
 use std::path::Path;
 
 /// File magic, which also names the format generation.
@@ -75,7 +76,7 @@ pub struct Candidates {
     /// View index.
     pub view: Vec<u32>,
     /// Gripper code (1 suction, 2 parallel jaw).
-    pub gripper: Vec<u8>,
+    pub gripper: Vec<Gripper>,
 }
 
 impl Candidates {
@@ -240,7 +241,7 @@ impl CandidateStore {
         for &v in &c.view {
             out.extend_from_slice(&v.to_le_bytes());
         }
-        out.extend_from_slice(&c.gripper);
+        out.extend(c.gripper.iter().map(|g| g.code()));
         let crc = crc32fast::hash(&out);
         out.extend_from_slice(&crc.to_le_bytes());
         out
@@ -465,17 +466,17 @@ impl CandidateStore {
                 ));
             }
             let gripper_offset = arrays + n * (F32_COLUMNS * 4 + 4) + i;
-            let gripper = bytes[gripper_offset];
-            if !(1..=2).contains(&gripper) {
+            let code = bytes[gripper_offset];
+            let Some(gripper) = Gripper::from_code(u32::from(code)) else {
                 return Err(invalid(
                     gripper_offset,
                     "gripper",
                     i,
-                    gripper.to_string(),
+                    code.to_string(),
                     "must be 1 (suction) or 2 (parallel jaw)",
                 ));
-            }
-            if gripper == 2 {
+            };
+            if gripper == Gripper::ParallelJaw {
                 let axis_norm = (f[6] * f[6] + f[7] * f[7] + f[8] * f[8]).sqrt();
                 let across = (f[3] * f[6] + f[4] * f[7] + f[5] * f[8]).abs();
                 if (axis_norm - 1.0).abs() > 1e-3 || across > 1e-3 {
@@ -525,7 +526,7 @@ mod tests {
                 width: 0.0,
                 view: i % 2,
                 pixel: [48.0 + 4.0 * i as f32, 60.0],
-                gripper: 1,
+                gripper: Gripper::Suction,
             });
         }
         candidates.push(&Candidate {
@@ -536,7 +537,7 @@ mod tests {
             width: 0.03,
             view: 1,
             pixel: [100.0, 80.0],
-            gripper: 2,
+            gripper: Gripper::ParallelJaw,
         });
         let meta = StoreMeta {
             object_id: 7,

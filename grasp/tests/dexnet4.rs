@@ -10,7 +10,8 @@
 mod skip;
 
 use grasp::depth_image::{DepthImage, Mask};
-use grasp::gqcnn::{Gqcnn, GqcnnError, GqcnnGripper};
+use grasp::gqcnn::{Gqcnn, GqcnnError};
+use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -97,7 +98,7 @@ fn converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects
     let mask = Mask::read_png(&data.join("depth/phoxi_clutter_segmask_0.png")).unwrap();
     assert_eq!((depth.width, depth.height), (516, 386));
     let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
-    assert_eq!(model.contract().gripper, GqcnnGripper::Suction);
+    assert_eq!(model.contract().gripper, Gripper::Suction);
     assert_eq!(model.contract().stride_px, 4);
 
     // On the raw image: TensorFlow's map, to 1e-4.
@@ -174,7 +175,7 @@ fn converted_parallel_jaw_model_reproduces_tensorflow() {
     let data = shared();
     let depth = DepthImage::read_npy(&data.join("depth/phoxi_clutter_depth_0.npy")).unwrap();
     let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
-    assert_eq!(model.contract().gripper, GqcnnGripper::ParallelJaw);
+    assert_eq!(model.contract().gripper, Gripper::ParallelJaw);
     assert_eq!(model.contract().angle_bins, 16);
     let depths = grasp::npy::read(&data.join("dexnet4/reference/pj_depths_0.npy")).unwrap();
     for bin in [0usize, 8, 15] {
@@ -285,5 +286,82 @@ fn analytic_suction_quality_ranks_cells_like_dexnet_on_the_shared_meshes() {
         all.network_positives(0.5) >= 15,
         "too few positives to rank"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A number of gqcnn's `.intr` JSON (`"_fx": 552.5`).
+fn intr_field(text: &str, key: &str) -> f64 {
+    let at = text.find(&format!("\"{key}\":")).unwrap() + key.len() + 3;
+    let rest = text[at..].trim_start();
+    let end = rest.find([',', '}']).unwrap();
+    rest[..end].trim().parse().unwrap()
+}
+
+#[test]
+fn analytic_suction_quality_ranks_cells_like_dexnet_on_the_real_phoxi_image() {
+    // The real PhoXi image of a clutter of objects (holes filled): the analytic robust seal
+    // is computed on the image's own surface, the cells are those on the objects' mask.
+    let test = "analytic_suction_quality_ranks_cells_like_dexnet_on_the_real_phoxi_image";
+    let dir = temp_dir("agreement-phoxi");
+    let Some(onnx) = convert(test, "FC-GQCNN-4.0-SUCTION", &dir) else {
+        return;
+    };
+    let data = shared().join("depth");
+    let depth = DepthImage::read_npy(&data.join("phoxi_clutter_depth_0.npy")).unwrap();
+    let mask = Mask::read_png(&data.join("phoxi_clutter_segmask_0.png")).unwrap();
+    let intr = std::fs::read_to_string(data.join("phoxi.intr")).unwrap();
+    let k = grasp::views::Intrinsics {
+        fx: intr_field(&intr, "_fx"),
+        fy: intr_field(&intr, "_fy"),
+        cx: intr_field(&intr, "_cx"),
+        cy: intr_field(&intr, "_cy"),
+        width: intr_field(&intr, "_width") as u32,
+        height: intr_field(&intr, "_height") as u32,
+    };
+    assert_eq!((k.width, k.height), (516, 386));
+    let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
+    let filled = depth.inpainted();
+    let score = |cup_radius_m: f64| {
+        let config = grasp::candidates::CandidateConfig {
+            cup_radius_m,
+            ..grasp::candidates::CandidateConfig::default()
+        };
+        let scores = grasp::agreement::suction_cell_scores_on_image(
+            &filled,
+            &mask,
+            k,
+            &model,
+            &config,
+            (0.002, 2f64.to_radians()),
+            16,
+        )
+        .unwrap();
+        let analytic = scores.analytic_auc(0.5).unwrap();
+        let network = scores.network_auc(0.5).unwrap();
+        println!(
+            "PhoXi image, cup radius {:.1} mm: {} cells on the objects, {} Dex-Net positive, {} analytic positive; analytic AUC {analytic:.3}, Dex-Net AUC {network:.3}",
+            cup_radius_m * 1e3,
+            scores.analytic.len(),
+            scores.network_positives(0.5),
+            scores.analytic.iter().filter(|s| **s >= 0.5).count(),
+        );
+        (scores, analytic)
+    };
+    // A measurement, pinned (EVALUATION.md): on this real clutter the analytic seal does
+    // not rank cells like Dex-Net (the goal is 0.85). Measured 948 cells, 63
+    // positives, AUC 0.524 with the default 10 mm cup and 0.688 with a 5 mm cup.
+    let (scores, default_cup) = score(0.010);
+    assert!(
+        (930..=966).contains(&scores.analytic.len()),
+        "{} cells",
+        scores.analytic.len()
+    );
+    assert!(
+        (58..=68).contains(&scores.network_positives(0.5)),
+        "too few positives to rank"
+    );
+    assert!((default_cup - 0.524).abs() < 0.05, "AUC {default_cup}");
+    let (_, small_cup) = score(0.005);
+    assert!((small_cup - 0.688).abs() < 0.05, "AUC {small_cup}");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -6,10 +6,11 @@
 use grasp::candidates::Scene;
 use grasp::dataset::{generate, roc_auc, DatasetConfig, PATCH_PX};
 use grasp::depth_image::DepthImage;
-use grasp::gqcnn::{Gqcnn, GqcnnGripper};
+use grasp::gqcnn::Gqcnn;
 use grasp::part::TestBlock;
 use grasp::render::render;
 use grasp::views::ViewSphere;
+use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 
 fn model_path() -> PathBuf {
@@ -45,7 +46,7 @@ fn held_out_auc(model: &Gqcnn, config: &DatasetConfig) -> (f64, usize, usize) {
 fn shipped_model_predicts_the_robust_seal_of_unseen_parts() {
     let model = Gqcnn::load(&model_path(), PATCH_PX, PATCH_PX).unwrap();
     let c = model.contract();
-    assert_eq!(c.gripper, GqcnnGripper::Suction);
+    assert_eq!(c.gripper, Gripper::Suction);
     assert_eq!(
         (c.receptive_field_px, c.stride_px, c.offset_px),
         (32, 4, 16)

@@ -1,39 +1,9 @@
 //! `Grasp`: one grasp candidate as published in previews and taught grasps.
 
+#[cfg(doc)]
+use crate::gripper::Gripper;
+use crate::gripper::NO_GRIPPER;
 use iceoryx2::prelude::ZeroCopySend;
-
-/// Which gripper a grasp is for (`Grasp::gripper`).
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GripperKind {
-    /// No grasp (empty slot).
-    None = 0,
-    /// Suction cup; approach along `approach_in_object`.
-    Suction = 1,
-    /// Parallel-jaw gripper; jaw axis is the x axis of the grasp orientation.
-    ParallelJaw = 2,
-}
-
-impl GripperKind {
-    /// Decodes the wire value; `None` for an unknown code.
-    pub fn from_u32(value: u32) -> Option<Self> {
-        Some(match value {
-            0 => Self::None,
-            1 => Self::Suction,
-            2 => Self::ParallelJaw,
-            _ => return None,
-        })
-    }
-
-    /// Lower-case name used in logs and JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::None => "none",
-            Self::Suction => "suction",
-            Self::ParallelJaw => "parallel_jaw",
-        }
-    }
-}
 
 /// A grasp re-scored for one pen tip, in the object and in the robot frame.
 ///
@@ -43,7 +13,7 @@ impl GripperKind {
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("pinpoint::Grasp")]
 pub struct Grasp {
-    /// [`GripperKind`] as `u32`.
+    /// [`Gripper`] code ([`NO_GRIPPER`] in an empty slot).
     pub gripper: u32,
     /// Index of the synthetic view (`view_k`) the candidate came from.
     pub view: u32,
@@ -86,7 +56,7 @@ impl Grasp {
 impl Default for Grasp {
     fn default() -> Self {
         Self {
-            gripper: GripperKind::None as u32,
+            gripper: NO_GRIPPER,
             view: 0,
             pixel_uv: [0.0; 2],
             candidate_index: 0,

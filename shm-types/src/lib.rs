@@ -13,12 +13,14 @@
 
 mod command;
 mod grasp;
+mod gripper;
 mod object_pose;
 mod pen_sample;
 mod preview;
 
 pub use command::{Command, CommandKind, CommitStatus, TaughtGrasp};
-pub use grasp::{Grasp, GripperKind};
+pub use grasp::Grasp;
+pub use gripper::{Gripper, Grippers, NO_GRIPPER};
 pub use object_pose::ObjectPose;
 pub use pen_sample::{PenSample, PenStatus};
 pub use preview::{GraspPreview, PreviewFlags, MAX_ALTERNATIVES};

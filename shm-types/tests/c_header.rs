@@ -173,3 +173,87 @@ fn c_header_matches_rust_layout() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Every enumerated wire value the header names, with the Rust value it must equal: the
+/// vocabulary (pen status, gripper, command, flags) is pinned, not only the layout.
+#[test]
+fn c_header_constants_match_rust_values() {
+    use shm_types::{CommandKind, Gripper, PenStatus, PreviewFlags, NO_GRIPPER};
+    let rows: Vec<(&str, u32)> = vec![
+        ("PINPOINT_PEN_OK", PenStatus::Ok as u32),
+        ("PINPOINT_PEN_OCCLUDED", PenStatus::Occluded as u32),
+        (
+            "PINPOINT_PEN_TOO_FEW_SENSORS",
+            PenStatus::TooFewSensors as u32,
+        ),
+        ("PINPOINT_PEN_DIVERGED", PenStatus::Diverged as u32),
+        ("PINPOINT_PEN_DISCONNECTED", PenStatus::Disconnected as u32),
+        ("PINPOINT_PEN_DEGENERATE", PenStatus::Degenerate as u32),
+        ("PINPOINT_GRIPPER_NONE", NO_GRIPPER),
+        ("PINPOINT_GRIPPER_SUCTION", Gripper::Suction.wire()),
+        ("PINPOINT_GRIPPER_PARALLEL_JAW", Gripper::ParallelJaw.wire()),
+        ("PINPOINT_PREVIEW_STALE", PreviewFlags::STALE),
+        (
+            "PINPOINT_PREVIEW_NONE_WITHIN_EPSILON",
+            PreviewFlags::NONE_WITHIN_EPSILON,
+        ),
+        (
+            "PINPOINT_PREVIEW_DEFAULT_OBJECT_POSE",
+            PreviewFlags::DEFAULT_OBJECT_POSE,
+        ),
+        ("PINPOINT_COMMAND_COMMIT", CommandKind::Commit as u32),
+        ("PINPOINT_COMMAND_CLEAR", CommandKind::Clear as u32),
+        (
+            "PINPOINT_COMMAND_SELECT_ALTERNATIVE",
+            CommandKind::SelectAlternative as u32,
+        ),
+    ];
+    // Every status and gripper of the Rust side is in the list.
+    for code in 0..16 {
+        if let Some(s) = PenStatus::from_u32(code) {
+            assert!(
+                rows.iter()
+                    .any(|r| r.1 == code && r.0.starts_with("PINPOINT_PEN_")),
+                "{s:?}"
+            );
+        }
+        if let Some(g) = Gripper::from_code(code) {
+            assert!(
+                rows.iter()
+                    .any(|r| r.1 == code && r.0.starts_with("PINPOINT_GRIPPER_")),
+                "{g:?}"
+            );
+        }
+    }
+    let mut body = String::from("#include <stdio.h>\n#include \"pinpoint.h\"\nint main(void) {\n");
+    for (name, _) in &rows {
+        body.push_str(&format!("  printf(\"%u\\n\", (unsigned)({name}));\n"));
+    }
+    body.push_str("  return 0;\n}\n");
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
+    let include = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include");
+    let dir = std::env::temp_dir().join(format!("pinpoint-c-constants-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (source, exe) = (dir.join("constants.c"), dir.join("constants"));
+    std::fs::write(&source, body).unwrap();
+    let status = Process::new(&compiler)
+        .args(["-std=c11", "-Wall", "-Werror", "-I"])
+        .arg(&include)
+        .arg(&source)
+        .arg("-o")
+        .arg(&exe)
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run the C compiler `{compiler}`: {e}"));
+    assert!(status.success(), "{compiler} failed on pinpoint.h");
+    let output = Process::new(&exe).output().unwrap();
+    let values: Vec<u32> = String::from_utf8(output.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    assert_eq!(values.len(), rows.len());
+    for ((name, rust), c) in rows.iter().zip(&values) {
+        assert_eq!(c, rust, "{name}: C {c}, Rust {rust}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

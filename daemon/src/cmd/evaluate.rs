@@ -8,13 +8,14 @@ use crate::offline::{load_and_check, QualityModel, RenderOptions};
 use crate::output_paths::{self, if_file, PathArg};
 use crate::parts::{generated_obj, test_block_obj, BUNDLED_SEED};
 use anyhow::Result;
-use grasp::candidates::{Grippers, Scene};
+use grasp::candidates::Scene;
 use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
 use grasp::mesh::Mesh;
 use grasp::procedural::FAMILIES;
 use grasp::store::Candidates;
 use grasp::views::ViewSphere;
 use serde_json::{json, Value};
+use shm_types::{Gripper, Grippers};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -93,9 +94,8 @@ pub fn guess_panel(
     let view = &views[view_index.min(views.len() - 1)];
     let rendered = grasp::render::render(scene, view, 0.0, view_index as u64);
     let k = view.intrinsics;
-    let suction_model =
-        model.filter(|m| m.contract().gripper == grasp::gqcnn::GqcnnGripper::Suction);
-    let suction_pick = candidates.gripper.get(pick) == Some(&grasp::candidates::GRIPPER_SUCTION);
+    let suction_model = model.filter(|m| m.contract().gripper == Gripper::Suction);
+    let suction_pick = candidates.gripper.get(pick) == Some(&Gripper::Suction);
     let map = match suction_model.filter(|_| suction_pick) {
         Some(model) => model.run(&rendered.depth, 0.0)?,
         None => {
@@ -134,8 +134,7 @@ pub fn guess_panel(
     };
     // A parallel-jaw grasp is drawn as its jaws: centre ± half the width along the axis.
     let jaws = |i: Option<usize>| {
-        let i =
-            i.filter(|&i| candidates.gripper[i] == grasp::parallel_jaw::GRIPPER_PARALLEL_JAW)?;
+        let i = i.filter(|&i| candidates.gripper[i] == Gripper::ParallelJaw)?;
         let centre = nalgebra::Point3::from(candidates.position[i].map(f64::from));
         let half = nalgebra::Vector3::from(candidates.axis[i].map(f64::from))
             * (f64::from(candidates.width[i]) / 2.0);

@@ -5,7 +5,7 @@ use anyhow::Result;
 use drivers::geometry::pose_from_parts;
 use nalgebra::Vector3;
 use serde_json::json;
-use shm_types::GripperKind;
+use shm_types::Gripper;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint grasps`.
@@ -47,7 +47,7 @@ pub fn export_json(library: &GraspLibrary) -> serde_json::Value {
             let approach = rotation * Vector3::z();
             let jaw = rotation * Vector3::x();
             let closing_axis =
-                (g.gripper == GripperKind::ParallelJaw.name()).then_some([jaw.x, jaw.y, jaw.z]);
+                (g.gripper == Gripper::ParallelJaw.name()).then_some([jaw.x, jaw.y, jaw.z]);
             json!({
                 "id": i,
                 "gripper": g.gripper,

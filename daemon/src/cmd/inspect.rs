@@ -3,6 +3,7 @@
 use anyhow::Result;
 use grasp::store::CandidateStore;
 use serde_json::json;
+use shm_types::Gripper;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint inspect`.
@@ -40,9 +41,9 @@ pub fn run(args: InspectArgs) -> Result<()> {
     let per_view: Vec<usize> = (0..m.object_from_view.len())
         .map(|k| c.view.iter().filter(|v| **v as usize == k).count())
         .collect();
-    let suction = c.gripper.iter().filter(|g| **g == 1).count();
+    let suction = c.gripper.iter().filter(|g| **g == Gripper::Suction).count();
     let jaw_widths: Vec<f32> = (0..n)
-        .filter(|&i| c.gripper[i] == 2)
+        .filter(|&i| c.gripper[i] == Gripper::ParallelJaw)
         .map(|i| c.width[i])
         .collect();
     let (width_low, width_high) = jaw_widths

@@ -13,10 +13,10 @@ use crate::offline::{
 };
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{bail, Context, Result};
-use grasp::candidates::{Grippers, Scene};
-use grasp::gqcnn::GqcnnGripper;
+use grasp::candidates::Scene;
 use grasp::render::render;
 use grasp::store::Candidates;
+use shm_types::Grippers;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `pinpoint precompute`.
@@ -80,7 +80,11 @@ fn export_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
         (
             "gripper.npy",
             vec![n],
-            candidates.gripper.iter().map(|&g| f32::from(g)).collect(),
+            candidates
+                .gripper
+                .iter()
+                .map(|g| f32::from(g.code()))
+                .collect(),
         ),
         (
             "view.npy",
@@ -130,10 +134,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
     if let Some(m) = &model {
         let (analytic, uses_model) = split(Some(m), grippers);
         if !uses_model {
-            let rated = match m.contract().gripper {
-                GqcnnGripper::Suction => "suction",
-                GqcnnGripper::ParallelJaw => "parallel-jaw",
-            };
+            let rated = m.contract().gripper.option_name();
             anyhow::bail!(
                 "--model {}: a {rated} model; --gripper {} does not use it (give --gripper {rated} or both)",
                 args.model,

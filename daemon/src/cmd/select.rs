@@ -12,8 +12,7 @@ use grasp::store::CandidateStore;
 use iceoryx2::prelude::*;
 use pinpoint_ipc::ServiceNames;
 use shm_types::{
-    Command, CommandKind, CommitStatus, GraspPreview, GripperKind, ObjectPose, PenSample,
-    TaughtGrasp,
+    Command, CommandKind, CommitStatus, GraspPreview, Gripper, ObjectPose, PenSample, TaughtGrasp,
 };
 use std::path::PathBuf;
 use std::time::Duration;
@@ -165,8 +164,8 @@ fn handle_command(
                     .duration_since(std::time::UNIX_EPOCH)
                     .map(|d| d.as_secs_f64())
                     .unwrap_or(0.0),
-                gripper: GripperKind::from_u32(g.gripper)
-                    .map_or("unknown", GripperKind::name)
+                gripper: Gripper::from_code(g.gripper)
+                    .map_or("unknown", Gripper::name)
                     .to_string(),
                 position_in_object: g.position_in_object,
                 quaternion_object_from_grasp: g.quaternion_object_from_grasp,

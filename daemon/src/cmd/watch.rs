@@ -7,7 +7,7 @@ use drivers::clock::monotonic_ns;
 use iceoryx2::prelude::*;
 use pinpoint_ipc::ServiceNames;
 use serde_json::{json, Value};
-use shm_types::{GraspPreview, GripperKind, PenSample, PreviewFlags};
+use shm_types::{GraspPreview, Gripper, PenSample, PreviewFlags};
 use std::io::Write;
 use std::time::Duration;
 
@@ -44,7 +44,7 @@ fn readable(p: &GraspPreview, latency_us: f64) -> String {
         let q = g.position_in_object.map(|v| v * 1e3);
         line.push_str(&format!(
             "best {} at [{:6.1} {:6.1} {:6.1}] mm Q {:.2} d {:4.1} mm UGM {:.3} (view {}, px {:.0},{:.0})",
-            GripperKind::from_u32(g.gripper).map_or("?", GripperKind::name),
+            Gripper::from_code(g.gripper).map_or("?", Gripper::name),
             q[0], q[1], q[2], g.quality, g.distance_m * 1e3, g.ugm, g.view, g.pixel_uv[0], g.pixel_uv[1]
         ));
     }
