@@ -113,6 +113,30 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
     rows
 }
 
+/// Compiles `source` against `include/pinpoint.h` with the system C compiler (`$CC` or
+/// `cc`, C11, warnings as errors), runs it and returns what it printed.
+fn compile_and_run(name: &str, source: &str) -> String {
+    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
+    let include = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include");
+    let dir = std::env::temp_dir().join(format!("pinpoint-c-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (file, exe) = (dir.join(format!("{name}.c")), dir.join(name));
+    std::fs::write(&file, source).unwrap();
+    let status = Process::new(&compiler)
+        .args(["-std=c11", "-Wall", "-Werror", "-I"])
+        .arg(&include)
+        .arg(&file)
+        .arg("-o")
+        .arg(&exe)
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run the C compiler `{compiler}`: {e}"));
+    assert!(status.success(), "{compiler} failed on pinpoint.h");
+    let output = Process::new(&exe).output().unwrap();
+    assert!(output.status.success());
+    std::fs::remove_dir_all(&dir).ok();
+    String::from_utf8(output.stdout).unwrap()
+}
+
 fn c_program(rows: &[(&'static str, String, usize)]) -> String {
     let mut body = String::from(
         "#include <stddef.h>\n#include <stdio.h>\n#include \"pinpoint.h\"\nint main(void) {\n",
@@ -133,26 +157,8 @@ fn c_program(rows: &[(&'static str, String, usize)]) -> String {
 
 #[test]
 fn c_header_matches_rust_layout() {
-    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
-    let include = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include");
-    let dir = std::env::temp_dir().join(format!("pinpoint-c-header-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let rows = rust_layout();
-    let source = dir.join("layout.c");
-    std::fs::write(&source, c_program(&rows)).unwrap();
-    let exe = dir.join("layout");
-    let status = Process::new(&compiler)
-        .args(["-std=c11", "-Wall", "-Werror", "-I"])
-        .arg(&include)
-        .arg(&source)
-        .arg("-o")
-        .arg(&exe)
-        .status()
-        .unwrap_or_else(|e| panic!("cannot run the C compiler `{compiler}`: {e}"));
-    assert!(status.success(), "{compiler} failed on pinpoint.h");
-    let output = Process::new(&exe).output().unwrap();
-    assert!(output.status.success());
-    let stdout = String::from_utf8(output.stdout).unwrap();
+    let stdout = compile_and_run("layout", &c_program(&rows));
     let c_values: BTreeMap<(String, String), usize> = stdout
         .lines()
         .map(|line| {
@@ -171,7 +177,6 @@ fn c_header_matches_rust_layout() {
             "{ty}.{field}: C {c_value}, Rust {rust_value}"
         );
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Every enumerated wire value the header names, with the Rust value it must equal: the
@@ -230,30 +235,10 @@ fn c_header_constants_match_rust_values() {
         body.push_str(&format!("  printf(\"%u\\n\", (unsigned)({name}));\n"));
     }
     body.push_str("  return 0;\n}\n");
-    let compiler = std::env::var("CC").unwrap_or_else(|_| "cc".to_string());
-    let include = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("include");
-    let dir = std::env::temp_dir().join(format!("pinpoint-c-constants-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let (source, exe) = (dir.join("constants.c"), dir.join("constants"));
-    std::fs::write(&source, body).unwrap();
-    let status = Process::new(&compiler)
-        .args(["-std=c11", "-Wall", "-Werror", "-I"])
-        .arg(&include)
-        .arg(&source)
-        .arg("-o")
-        .arg(&exe)
-        .status()
-        .unwrap_or_else(|e| panic!("cannot run the C compiler `{compiler}`: {e}"));
-    assert!(status.success(), "{compiler} failed on pinpoint.h");
-    let output = Process::new(&exe).output().unwrap();
-    let values: Vec<u32> = String::from_utf8(output.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| l.parse().unwrap())
-        .collect();
+    let stdout = compile_and_run("constants", &body);
+    let values: Vec<u32> = stdout.lines().map(|l| l.parse().unwrap()).collect();
     assert_eq!(values.len(), rows.len());
     for ((name, rust), c) in rows.iter().zip(&values) {
         assert_eq!(c, rust, "{name}: C {c}, Rust {rust}");
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
