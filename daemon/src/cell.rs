@@ -373,7 +373,7 @@ impl Cell {
     /// Checks that the store's candidates (their grippers, one per candidate) include one
     /// the cell allows; else every preview would be empty.
     pub fn check_grippers(&self, grippers: &[Gripper]) -> Result<(), String> {
-        let held = grippers.iter().fold(0u32, |mask, g| mask | (1 << g.code()));
+        let held = grippers.iter().fold(0u32, |mask, g| mask | g.bit());
         if held & self.grippers.mask() == 0 {
             let name = |set: Option<Grippers>| match set {
                 None => "no",

@@ -366,12 +366,18 @@ fn in_station(a: &Angles, state: &State) -> Option<(Vector3<f64>, Vector3<f64>, 
     (p.x > 1e-6).then_some((p, lever, sensor))
 }
 
+/// Predicted − observed azimuth and elevation (rad) of `a`, its sensor at `p` in the
+/// station frame.
+fn residuals(a: &Angles, p: &Vector3<f64>) -> [f64; 2] {
+    [p.y.atan2(p.x) - a.angles[0], p.z.atan2(p.x) - a.angles[1]]
+}
+
 /// Σr² of a state (rad²); `None` when a sensor is behind its station.
 fn sum_of_squares(angles: &[Angles], state: &State) -> Option<f64> {
     let mut total = 0.0;
     for a in angles {
         let (p, _, _) = in_station(a, state)?;
-        total += (p.y.atan2(p.x) - a.angles[0]).powi(2) + (p.z.atan2(p.x) - a.angles[1]).powi(2);
+        total += residuals(a, &p).iter().map(|r| r * r).sum::<f64>();
     }
     Some(total)
 }
@@ -395,9 +401,8 @@ fn normal_equations(
             to_tracker * Vector3::new(-p.y / xy, p.x / xy, 0.0),
             to_tracker * Vector3::new(-p.z / xz, 0.0, p.x / xz),
         ];
-        let residuals = [p.y.atan2(p.x) - a.angles[0], p.z.atan2(p.x) - a.angles[1]];
         let from_station = sensor - station.translation.vector;
-        for (grad, r) in grads.iter().zip(residuals) {
+        for (grad, r) in grads.iter().zip(residuals(a, &p)) {
             row.fill(0.0);
             let place = 6 * a.place;
             row.rows_mut(place, 3).copy_from(grad);

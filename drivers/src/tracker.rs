@@ -123,6 +123,16 @@ impl PenTracker {
         })
     }
 
+    /// Gives each station of `set` that has no calibration the one its OOTX broadcast
+    /// delivered here, so a file written from `set` keeps it.
+    pub fn adopt_broadcast_calibrations(&self, set: &mut StationSet) {
+        for report in self.station_reports() {
+            if let Some(station) = set.stations.iter_mut().find(|s| s.id == report.station) {
+                station.calibration.get_or_insert(report.broadcast);
+            }
+        }
+    }
+
     /// Counters of every decoding stage.
     pub fn counters(&self) -> DecoderCounters {
         self.decoder.counters()

@@ -118,7 +118,7 @@ pub fn brute_force_top_k<const K: usize>(
         nearest_distance_m: f64::INFINITY,
     };
     for i in 0..candidates.len() {
-        if gripper_mask & (1 << candidates.gripper[i].code()) == 0 {
+        if gripper_mask & candidates.gripper[i].bit() == 0 {
             continue;
         }
         let d = distance(tip_in_object, &candidates.position[i]);
@@ -341,7 +341,7 @@ impl CandidateIndex {
             if (q * falloff).sqrt() < top.threshold() {
                 break;
             }
-            if gripper_mask & (1 << self.gripper[e].code()) == 0 {
+            if gripper_mask & self.gripper[e].bit() == 0 {
                 continue;
             }
             let d = distance(tip, &self.position[e]);
@@ -384,7 +384,7 @@ impl CandidateIndex {
                             }
                             let c = (z * self.dims[1] + y) * self.dims[0] + x;
                             for e in self.cell_start[c] as usize..self.cell_start[c + 1] as usize {
-                                if gripper_mask & (1 << self.gripper[e].code()) != 0 {
+                                if gripper_mask & self.gripper[e].bit() != 0 {
                                     best = best.min(distance(tip, &self.position[e]));
                                 }
                             }

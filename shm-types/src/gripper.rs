@@ -31,6 +31,11 @@ impl Gripper {
         u32::from(self.code())
     }
 
+    /// Its bit in a gripper mask ([`Grippers::mask`], the selector's filter): `1 << code`.
+    pub fn bit(self) -> u32 {
+        1 << self.code()
+    }
+
     /// The gripper of a code; `None` for [`NO_GRIPPER`] and unknown codes.
     pub fn from_code(code: u32) -> Option<Self> {
         Self::ALL.into_iter().find(|g| g.wire() == code)
@@ -119,7 +124,7 @@ impl Grippers {
         Gripper::ALL
             .into_iter()
             .filter(|&g| self.contains(g))
-            .fold(0, |mask, g| mask | 1 << g.code())
+            .fold(0, |mask, g| mask | g.bit())
     }
 
     /// The set of a mask; `None` when it names no gripper or an unknown one.
@@ -144,6 +149,8 @@ mod tests {
             assert_eq!(Gripper::from_name(g.name()), Some(g));
             assert_eq!(Gripper::from_option_name(g.option_name()), Some(g));
         }
+        assert_eq!(Gripper::Suction.bit(), 1 << 1);
+        assert_eq!(Gripper::ParallelJaw.bit(), 1 << 2);
         assert_eq!(Grippers::Suction.mask(), 1 << 1);
         assert_eq!(Grippers::ParallelJaw.mask(), 1 << 2);
         assert_eq!(Grippers::Both.mask(), (1 << 1) | (1 << 2));

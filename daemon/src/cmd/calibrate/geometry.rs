@@ -52,9 +52,8 @@ pub struct GeometryArgs {
     pub json: bool,
 }
 
-/// What one place's recording gave.
+/// What one place's recording gave besides its survey.
 struct Place {
-    survey: StationSurvey,
     sweeps: u64,
     solved: u64,
     spread_m: f64,
@@ -87,9 +86,9 @@ pub fn run(args: GeometryArgs) -> Result<()> {
         stations: args.stations.clone(),
     };
     let profile = input(None).profile()?;
-    let mut places = Vec::new();
+    let (mut surveys, mut places) = (Vec::new(), Vec::new());
     for path in &args.places {
-        let place = survey(&input(Some(path)), &profile, &mut base)
+        let (survey, place) = survey(&input(Some(path)), &profile, &mut base)
             .with_context(|| format!("--place {}", path.display()))?;
         if place.spread_m * 1e3 > args.max_spread_mm {
             bail!(
@@ -99,9 +98,9 @@ pub fn run(args: GeometryArgs) -> Result<()> {
                 args.max_spread_mm
             );
         }
+        surveys.push(survey);
         places.push(place);
     }
-    let surveys: Vec<StationSurvey> = places.iter().map(|p| p.survey.clone()).collect();
     let config = BundleConfig {
         min_sweeps: args.min_sweeps,
         fixed_station: args.fixed_station,
@@ -197,7 +196,11 @@ pub fn run(args: GeometryArgs) -> Result<()> {
 /// Tracks one place's recording: the averaged angles of its corrected sweeps, and how far
 /// its solved positions spread. A station calibration `base` lacks that the recording
 /// broadcasts (OOTX) is added to it.
-fn survey(input: &PenInputArgs, profile: &PenProfile, base: &mut StationSet) -> Result<Place> {
+fn survey(
+    input: &PenInputArgs,
+    profile: &PenProfile,
+    base: &mut StationSet,
+) -> Result<(StationSurvey, Place)> {
     let mut tracker = PenTracker::new(profile.clone(), base, SolverConfig::default());
     let mut stream = PenStream::open(input)?;
     let mut survey = StationSurvey::new();
@@ -214,11 +217,7 @@ fn survey(input: &PenInputArgs, profile: &PenProfile, base: &mut StationSet) -> 
         }
         ControlFlow::Continue(())
     });
-    for report in tracker.station_reports() {
-        if let Some(station) = base.stations.iter_mut().find(|s| s.id == report.station) {
-            station.calibration.get_or_insert(report.broadcast);
-        }
-    }
+    tracker.adopt_broadcast_calibrations(base);
     if positions.is_empty() {
         bail!("no sweep was solved ({sweeps} corrected sweeps)");
     }
@@ -230,10 +229,12 @@ fn survey(input: &PenInputArgs, profile: &PenProfile, base: &mut StationSet) -> 
         .sum::<f64>()
         / n)
         .sqrt();
-    Ok(Place {
+    Ok((
         survey,
-        sweeps,
-        solved: positions.len() as u64,
-        spread_m,
-    })
+        Place {
+            sweeps,
+            solved: positions.len() as u64,
+            spread_m,
+        },
+    ))
 }

@@ -298,13 +298,7 @@ fn stations(args: StationsArgs) -> Result<()> {
     });
     // Stations whose calibration came from the broadcast get it written into the file.
     let mut out_set = base.clone();
-    for report in tracker.station_reports() {
-        if let Some(station) = out_set.stations.iter_mut().find(|s| s.id == report.station) {
-            if station.calibration.is_none() {
-                station.calibration = Some(report.broadcast);
-            }
-        }
-    }
+    tracker.adopt_broadcast_calibrations(&mut out_set);
     let mut estimates = Vec::new();
     for station in &base.stations {
         let estimate = survey
