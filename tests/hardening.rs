@@ -593,8 +593,12 @@ fn implausible_values_are_refused_where_they_are_read() {
         "--pose",
         "1e300,0,0",
     ]);
-    assert_eq!(code, Some(1));
-    assert!(stderr.contains("--pose"), "{stderr}");
+    // Refused by the option's parser, as every out-of-range number is (exit status 2).
+    assert_eq!(code, Some(2));
+    assert!(
+        stderr.contains("--pose") && stderr.contains("from the tracker origin"),
+        "{stderr}"
+    );
     // A mesh of no size: refused, no store written.
     let flat = dir.join("point.obj");
     std::fs::write(&flat, "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n").unwrap();

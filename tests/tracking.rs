@@ -276,7 +276,7 @@ fn stations_calibrated_at_the_origin_track_like_the_true_ones() {
 fn tracker_robot_registration_recovers_the_transform_and_updates_the_cell() {
     let dir = temp_dir("calibrate-tracker-robot");
     let truth =
-        drivers::geometry::pose_from_parts([0.55, -0.02, 0.01], [0.0, 0.0, 0.9998477, 0.0174524]);
+        base::frames::pose_from_parts([0.55, -0.02, 0.01], [0.0, 0.0, 0.9998477, 0.0174524]);
     let points = [
         [0.0, 0.0, 0.0],
         [0.2, 0.0, 0.0],

@@ -26,7 +26,7 @@
 //! height = 386
 //! ```
 
-use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
+use base::frames::{pose_from_parts, pose_to_parts, Pose};
 use grasp::ugm::DEFAULT_EPSILON_M;
 use grasp::views::Intrinsics;
 use nalgebra::{Rotation3, Translation3, UnitQuaternion, Vector3};

@@ -11,8 +11,11 @@
 //! another's grasps.
 
 use anyhow::{bail, Context, Result};
+use base::frames::pose_from_parts;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-use shm_types::Gripper;
+use serde_json::json;
+use shm_types::{Gripper, TaughtGrasp};
 use std::path::Path;
 
 /// Format tag of the library file.
@@ -58,6 +61,29 @@ pub struct TaughtEntry {
 }
 
 impl TaughtEntry {
+    /// The library entry of a commit the selector made, at wall-clock `unix_time_s`.
+    pub fn from_taught(taught: &TaughtGrasp, unix_time_s: f64) -> Self {
+        let g = &taught.grasp;
+        Self {
+            t_commit_ns: taught.t_commit_ns,
+            unix_time_s,
+            gripper: Gripper::from_code(g.gripper)
+                .map_or("unknown", Gripper::name)
+                .to_string(),
+            position_in_object: g.position_in_object,
+            quaternion_object_from_grasp: g.quaternion_object_from_grasp,
+            position_in_robot: g.position_in_robot,
+            quaternion_robot_from_grasp: g.quaternion_robot_from_grasp,
+            width_m: g.width_m,
+            guess_in_object: taught.guess_in_object,
+            quality: g.quality,
+            distance_m: g.distance_m,
+            ugm: g.ugm,
+            view: g.view,
+            pixel_uv: g.pixel_uv,
+        }
+    }
+
     /// Checks that the entry is physically plausible: a known gripper, finite positions
     /// within 100 m, unit quaternions, quality and UGM in 0..1, a width in 0..1 m.
     pub fn check(&self) -> std::result::Result<(), String> {
@@ -132,6 +158,42 @@ pub struct GraspLibrary {
 }
 
 impl GraspLibrary {
+    /// The export document: object frame, SI units, one entry per taught grasp.
+    pub fn export_json(&self) -> serde_json::Value {
+        let grasps: Vec<_> = self
+            .grasps
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                let rotation = pose_from_parts([0.0; 3], g.quaternion_object_from_grasp).rotation;
+                let approach = rotation * Vector3::z();
+                let jaw = rotation * Vector3::x();
+                let closing_axis =
+                    (g.gripper == Gripper::ParallelJaw.name()).then_some([jaw.x, jaw.y, jaw.z]);
+                json!({
+                    "id": i,
+                    "gripper": g.gripper,
+                    "position_m": g.position_in_object,
+                    "quaternion_xyzw": g.quaternion_object_from_grasp,
+                    "approach": [approach.x, approach.y, approach.z],
+                    "closing_axis": closing_axis,
+                    "width_m": g.width_m,
+                    "quality": g.quality,
+                    "taught_unix_time_s": g.unix_time_s,
+                })
+            })
+            .collect();
+        json!({
+            "format": "pinpoint-grasp-export",
+            "version": 1,
+            "object_id": self.object_id,
+            "mesh_hash": self.mesh_hash,
+            "frame": "object",
+            "units": {"position": "m", "orientation": "unit quaternion [x, y, z, w], z axis = approach"},
+            "grasps": grasps,
+        })
+    }
+
     /// An empty library for a part.
     pub fn new(object_id: u32, mesh_hash: u64) -> Self {
         Self {
@@ -299,6 +361,37 @@ fn lock(path: &Path, wait: std::time::Duration) -> Result<nix::fcntl::Flock<std:
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn export_is_in_the_object_frame_with_the_approach() {
+        let mut lib = GraspLibrary::new(3, 0xabc);
+        let approach = nalgebra::Vector3::new(0.0, -0.6, -0.8);
+        let q = base::frames::rotation_with_z(&approach);
+        lib.grasps.push(TaughtEntry {
+            t_commit_ns: 1,
+            unix_time_s: 2.0,
+            gripper: "suction".into(),
+            position_in_object: [0.01, 0.02, 0.03],
+            quaternion_object_from_grasp: [q.i, q.j, q.k, q.w],
+            position_in_robot: [0.0; 3],
+            quaternion_robot_from_grasp: [0.0, 0.0, 0.0, 1.0],
+            width_m: 0.0,
+            guess_in_object: [0.0; 3],
+            quality: 0.9,
+            distance_m: 0.01,
+            ugm: 0.9,
+            view: 1,
+            pixel_uv: [0.0; 2],
+        });
+        let doc = lib.export_json();
+        assert_eq!(doc["frame"], "object");
+        assert_eq!(doc["object_id"], 3);
+        let g = &doc["grasps"][0];
+        assert_eq!(g["position_m"][2], 0.03);
+        for (k, want) in [0.0, -0.6, -0.8].iter().enumerate() {
+            assert!((g["approach"][k].as_f64().unwrap() - want).abs() < 1e-12);
+        }
+    }
 
     fn entry(i: u64) -> TaughtEntry {
         TaughtEntry {

@@ -5,15 +5,14 @@
 
 use crate::atomic_file::write_atomically;
 use anyhow::{bail, Context, Result};
+use base::hash::fnv1a;
 use grasp::candidates::{Candidate, CandidateConfig, Scene};
 use grasp::gqcnn::Gqcnn;
-use grasp::hash::fnv1a;
 use grasp::mesh::Mesh;
 use grasp::render::{gripper_depths, jaw_candidates, render, suction_candidates};
 use grasp::store::{CandidateStore, Candidates, StoreMeta};
 use grasp::views::{View, ViewSphere};
 use shm_types::{Gripper, Grippers};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The `count` views of the Dex-Net-like view sphere (three rings; `count` a multiple of
@@ -30,8 +29,7 @@ pub fn view_sphere(count: usize) -> Result<Vec<View>> {
 }
 
 fn show(done: usize, total: usize) {
-    eprint!("\rprecompute: view {done}/{total}");
-    let _ = std::io::stderr().flush();
+    crate::progress::line(&format!("precompute: view {done}/{total}"));
 }
 
 /// Computes the suction candidate store of a mesh on the default 36 views, rated by the
@@ -141,7 +139,7 @@ pub fn candidates(
         };
         list.extend(scene.all_candidates(views, &config, options.threads, &report));
         if progress {
-            eprintln!();
+            crate::progress::clear();
         }
     }
     let mut candidates = Candidates::default();
@@ -276,7 +274,7 @@ pub fn model_candidates(
         }
     }
     if progress {
-        eprintln!();
+        crate::progress::clear();
     }
     Ok(all)
 }
@@ -388,5 +386,44 @@ pub fn export_view(
         &dir.join(format!("view_{index:02}_depth.npy")),
         &r.depth.to_npy(),
     )?;
+    Ok(())
+}
+
+/// Writes `candidates` as NumPy arrays into `dir` (created if missing): `position.npy`,
+/// `approach.npy`, `axis.npy` (n × 3), `quality.npy`, `width.npy`, `gripper.npy` (codes),
+/// `view.npy` (n) and `pixel.npy` (n × 2), all float32.
+pub fn write_candidates_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let n = candidates.len();
+    let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+    let files: [(&str, Vec<usize>, Vec<f32>); 8] = [
+        ("position.npy", vec![n, 3], flat3(&candidates.position)),
+        ("approach.npy", vec![n, 3], flat3(&candidates.approach)),
+        ("axis.npy", vec![n, 3], flat3(&candidates.axis)),
+        ("quality.npy", vec![n], candidates.quality.clone()),
+        ("width.npy", vec![n], candidates.width.clone()),
+        (
+            "gripper.npy",
+            vec![n],
+            candidates
+                .gripper
+                .iter()
+                .map(|g| f32::from(g.code()))
+                .collect(),
+        ),
+        (
+            "view.npy",
+            vec![n],
+            candidates.view.iter().map(|&v| v as f32).collect(),
+        ),
+        (
+            "pixel.npy",
+            vec![n, 2],
+            candidates.pixel.iter().flatten().copied().collect(),
+        ),
+    ];
+    for (name, shape, data) in files {
+        write_atomically(&dir.join(name), &grasp::npy::encode_f32(&shape, &data))?;
+    }
     Ok(())
 }

@@ -3,6 +3,9 @@
 //! and time, and clap refuses anything else with the range in its message (exit status 2)
 //! before a command starts.
 
+use base::frames::{pose_from_parts, Pose};
+use drivers::stations::MAX_STATION_DISTANCE_M;
+
 /// A real number in `[lo, hi]` (`lo` excluded when `lo_open`), finite.
 fn real(lo: f64, hi: f64, lo_open: bool) -> impl Fn(&str) -> Result<f64, String> + Clone {
     move |value: &str| {
@@ -75,9 +78,76 @@ pub fn grippers(
         .map(|name: String| Grippers::parse(&name).unwrap_or_default())
 }
 
+/// A point `x,y,z` of three finite numbers (the unit is the option's).
+pub fn point3(value: &str) -> Result<[f64; 3], String> {
+    let numbers: Vec<f64> = value
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("`{value}`: expected x,y,z"))?;
+    match numbers[..] {
+        [x, y, z] if numbers.iter().all(|v| v.is_finite()) => Ok([x, y, z]),
+        _ => Err(format!("`{value}`: expected three finite numbers x,y,z")),
+    }
+}
+
+/// A pose of the pen, `x,y,z` (m, tracker frame) or `x,y,z,qx,qy,qz,qw`, within the
+/// stations' reach, the quaternion unit.
+pub fn resting_pose(text: &str) -> Result<Pose, String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("`{text}`: not numbers"))?;
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(format!("`{text}`: values must be finite"));
+    }
+    let distance_m = values.iter().take(3).map(|v| v * v).sum::<f64>().sqrt();
+    if distance_m > MAX_STATION_DISTANCE_M {
+        return Err(format!(
+            "`{text}`: {distance_m} m from the tracker origin; the pen must be within the stations' {MAX_STATION_DISTANCE_M} m"
+        ));
+    }
+    match values.as_slice() {
+        [x, y, z] => Ok(pose_from_parts([*x, *y, *z], [0.0, 0.0, 0.0, 1.0])),
+        [x, y, z, qx, qy, qz, qw] => {
+            let norm = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
+            if (norm - 1.0).abs() > 1e-3 {
+                return Err(format!(
+                    "`{text}`: the quaternion has norm {norm}; it must be unit"
+                ));
+            }
+            Ok(pose_from_parts([*x, *y, *z], [*qx, *qy, *qz, *qw]))
+        }
+        _ => Err(format!("`{text}`: expected x,y,z or x,y,z,qx,qy,qz,qw")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resting_poses_are_near_unit_and_in_reach() {
+        let pose = resting_pose("0.1,0.2,0.3").unwrap();
+        assert_eq!(
+            pose.translation.vector,
+            nalgebra::Vector3::new(0.1, 0.2, 0.3)
+        );
+        let turned = resting_pose("0,0,0,0,0,0.7071068,0.7071068").unwrap();
+        assert!((turned.rotation.angle() - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
+        for bad in ["1,2", "0,0,0,0,0,1,1", "101,0,0", "0,nan,0", "a,b,c"] {
+            assert!(resting_pose(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn points_are_three_finite_numbers() {
+        assert_eq!(point3("0.01, -0.02,0.03"), Ok([0.01, -0.02, 0.03]));
+        for bad in ["1,2", "1,2,3,4", "1,x,3", "1,nan,3", ""] {
+            assert!(point3(bad).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn ranges_refuse_what_would_run_away() {

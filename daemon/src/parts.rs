@@ -1,6 +1,7 @@
 //! The bundled parts: the test block the demo uses (as committed in `assets/`) and the
 //! generated families of `assets/parts/`, as OBJ text with their generator in the header.
 
+use grasp::mesh::{Mesh, MeshError};
 use grasp::part::TestBlock;
 use grasp::procedural::{self, FAMILIES};
 
@@ -28,6 +29,20 @@ pub fn test_block_obj() -> String {
 
 /// The bundled test block as committed in `assets/` (the demo's default part).
 pub const BUNDLED_TEST_BLOCK_OBJ: &str = include_str!("../../assets/test_block.obj");
+
+/// The evaluation's default parts, each with its name: the test block, then every generated
+/// family with the bundled seed.
+pub fn bundled_meshes() -> Result<Vec<(String, Mesh)>, MeshError> {
+    let mut parts = vec![(
+        "test-block".to_string(),
+        Mesh::parse_obj(&test_block_obj(), "test-block", 1.0)?,
+    )];
+    for family in FAMILIES {
+        let text = generated_obj(family, BUNDLED_SEED).unwrap_or_default();
+        parts.push((family.to_string(), Mesh::parse_obj(&text, family, 1.0)?));
+    }
+    Ok(parts)
+}
 
 #[cfg(test)]
 mod tests {

@@ -7,8 +7,8 @@
 
 use crate::output_paths::{if_file, PathArg};
 use anyhow::{Context, Result};
+use base::frames::{pose_to_parts, Pose};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
-use drivers::geometry::{pose_to_parts, Pose};
 use drivers::pen::PenProfile;
 use drivers::serial::{
     spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,

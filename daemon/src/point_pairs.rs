@@ -1,7 +1,10 @@
 //! Point pairs measured in two frames, from CSV: one pair per line,
 //! `tracker_x,tracker_y,tracker_z,robot_x,robot_y,robot_z` in metres. Blank lines and lines
 //! starting with `#` are skipped; a first line with no number in it is taken as a header.
+//! [`fit_robot_from_tracker`] fits `robot_from_tracker` to them and says when not to write it.
 
+use anyhow::Context;
+use drivers::rigid_fit::{fit_rigid_robust, RobustRigidFit};
 use nalgebra::Point3;
 use std::path::Path;
 
@@ -98,6 +101,70 @@ pub fn parse(text: &str, name: &str) -> Result<Vec<PointPair>, PairsError> {
         });
     }
     Ok(pairs)
+}
+
+/// `robot_from_tracker` fitted to point pairs, with the reason it should not be written.
+#[derive(Debug, Clone)]
+pub struct RobotFit {
+    /// The fit over the inliers, and every pair's residual.
+    pub robust: RobustRigidFit,
+    /// Lines of `source` whose pairs are outliers.
+    pub outlier_lines: Vec<usize>,
+    /// Why the fit should not be written into a cell (outliers, or an rms over the
+    /// limit), naming `source` and the option that allows it.
+    pub refusal: Option<String>,
+}
+
+/// Fits `robot_from_tracker` to `pairs` read from `source` (Kabsch, ignoring pairs farther
+/// than `outlier_mm` from the fit of the others), refusing outliers and an rms over
+/// `max_rms_mm`.
+pub fn fit_robot_from_tracker(
+    pairs: &[PointPair],
+    source: &Path,
+    outlier_mm: f64,
+    max_rms_mm: f64,
+) -> anyhow::Result<RobotFit> {
+    let both: Vec<_> = pairs.iter().map(|p| (p.in_robot, p.in_tracker)).collect();
+    let robust = fit_rigid_robust(&both, outlier_mm * 1e-3).with_context(|| {
+        format!(
+            "{}: {} pairs; need at least 3 points that are not on one line and agree within --outlier-mm {}",
+            source.display(),
+            pairs.len(),
+            outlier_mm
+        )
+    })?;
+    let fit = &robust.fit;
+    let residuals = &robust.residual_m;
+    let outlier_lines: Vec<usize> = robust.outliers().map(|i| pairs[i].line).collect();
+    let refusal = if !outlier_lines.is_empty() {
+        Some(format!(
+            "{}: {} of {} pairs are outliers (farther than --outlier-mm {} from the fit of the others): {}; measure them again or remove them, or pass --force to write the fit without them",
+            source.display(),
+            outlier_lines.len(),
+            pairs.len(),
+            outlier_mm,
+            robust
+                .outliers()
+                .map(|i| format!("line {} ({:.1} mm)", pairs[i].line, residuals[i] * 1e3))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    } else if fit.rms_m * 1e3 > max_rms_mm {
+        Some(format!(
+            "{}: rms {:.2} mm over the {} pairs exceeds --max-rms-mm {}; pass --force to write it anyway",
+            source.display(),
+            fit.rms_m * 1e3,
+            pairs.len(),
+            max_rms_mm
+        ))
+    } else {
+        None
+    };
+    Ok(RobotFit {
+        robust,
+        outlier_lines,
+        refusal,
+    })
 }
 
 #[cfg(test)]

@@ -1,12 +1,12 @@
 //! The selector's state: turns each `PenSample` into a `GraspPreview`, follows the object
 //! pose, and produces the grasp a commit stores. Pure (time passed in), allocation-free per
-//! sample; the process around it is `cmd::select`.
+//! sample; the process around it is [`crate::selector_service`].
 
 use crate::cell::Cell;
-use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
+use base::frames::{pose_from_parts, pose_to_parts, rotation_with_z, rotation_with_z_and_x, Pose};
 use grasp::index::{CandidateIndex, TopK};
 use grasp::store::CandidateStore;
-use nalgebra::{Point3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Point3, Vector3};
 use shm_types::{
     Grasp, GraspPreview, ObjectPose, PenSample, PenStatus, PreviewFlags, TaughtGrasp,
     MAX_ALTERNATIVES, MESSAGE_VERSION,
@@ -213,26 +213,6 @@ impl Selector {
     }
 }
 
-/// A rotation whose z axis is `z` (unit) and whose x axis is the object x axis projected
-/// onto the plane normal to it (object y when z is along x).
-pub fn rotation_with_z(z: &Vector3<f64>) -> UnitQuaternion<f64> {
-    let reference = if z.normalize().x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    rotation_with_z_and_x(z, &reference)
-}
-
-/// A rotation whose z axis is `z` and whose x axis is `x` made perpendicular to it: the
-/// grasp frame of a parallel jaw (approach along z, jaws closing along x).
-pub fn rotation_with_z_and_x(z: &Vector3<f64>, x: &Vector3<f64>) -> UnitQuaternion<f64> {
-    let z = z.normalize();
-    let x = (x - z * z.dot(x)).normalize();
-    let y = z.cross(&x);
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -387,12 +367,12 @@ mod tests {
         assert!((best.width_m - 0.03).abs() < 1e-7);
         let [x, y, z, w] = best.quaternion_object_from_grasp;
         let object_from_grasp =
-            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         assert!((object_from_grasp * Vector3::x() - Vector3::y()).norm() < 1e-9);
         assert!((object_from_grasp * Vector3::z() + Vector3::z()).norm() < 1e-9);
         let [x, y, z, w] = best.quaternion_robot_from_grasp;
         let robot_from_grasp =
-            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
         let robot_from_object = cell.robot_from_camera * cell.default_camera_from_object;
         let jaw_in_robot = robot_from_object.rotation * Vector3::y();
         assert!((robot_from_grasp * Vector3::x() - jaw_in_robot).norm() < 1e-9);

@@ -7,12 +7,12 @@
 //! previous pose), so the figures are those of the solver, not of motion between sweeps.
 
 use crate::calibration::Generation;
-use crate::geometry::Pose;
 use crate::pen::PenProfile;
 use crate::sim::{PenSimulator, SimConfig, SplitMix64};
 use crate::solver::SolverConfig;
 use crate::stations::StationSet;
 use crate::tracker::PenTracker;
+use base::frames::Pose;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use shm_types::PenStatus;
 

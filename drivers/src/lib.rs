@@ -13,7 +13,6 @@ pub mod accuracy;
 pub mod calibration;
 pub mod clock;
 pub mod decoder;
-pub mod geometry;
 pub mod health;
 pub mod lfsr;
 pub mod lh1;

@@ -13,7 +13,7 @@
 //!
 //! Poses far off the fit (a slipped tip) are dropped once and the fit repeated.
 
-use crate::geometry::Pose;
+use base::frames::Pose;
 use nalgebra::{Matrix3, Matrix6, Point3, Vector6};
 
 /// Fewest poses a pivot calibration accepts.

@@ -6,7 +6,7 @@
 //! pose. The parameters are a translation step in the tracker frame and a rotation step
 //! applied on the left in tracker axes about the pen origin. Nothing here allocates.
 
-use crate::geometry::Pose;
+use base::frames::Pose;
 use nalgebra::{Matrix3, Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 
 /// One station's azimuth/elevation of one sensor.
@@ -282,7 +282,7 @@ pub fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::look_at_x_forward;
+    use base::frames::look_at_x_forward;
 
     #[test]
     fn a_point_on_a_lever_inherits_the_rotation_uncertainty() {

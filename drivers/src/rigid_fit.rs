@@ -2,7 +2,7 @@
 //! method, Umeyama's form without scale). Used to place the pen on crossing-beam sensor
 //! positions and to register the tracker to the robot from measured point pairs.
 
-use crate::geometry::Pose;
+use base::frames::Pose;
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 /// Result of a rigid fit `a_from_b` of points b onto points a.

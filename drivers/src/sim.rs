@@ -18,7 +18,6 @@
 //! Faults can be injected into the bytes: dropped bytes and flipped bits.
 
 use crate::calibration::{Generation, StationCalibration};
-use crate::geometry::Pose;
 use crate::lfsr::{polynomial, LfsrTable};
 use crate::lh1::{hit_delay_ticks, sync_width, CYCLE_TICKS, ROTOR_TICKS, SLAVE_DELAY_TICKS};
 use crate::lh2::{offset_of_plane_angle, period_6mhz, MAX_SENSORS};
@@ -26,6 +25,7 @@ use crate::ootx::{encode_frame, BaseStationInfo};
 use crate::pen::PenProfile;
 use crate::stations::{Station, StationSet};
 use crate::uart::{PulseFrame, SYNC_FRAME};
+use base::frames::Pose;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 
 /// Interval between all-0xFF frames (ns); the deck sends two per second.

@@ -10,7 +10,7 @@
 //! The solutions are rough starts for [`crate::pose_refine`]; points are normalised
 //! (Hartley) for conditioning. Nothing here allocates.
 
-use crate::geometry::Pose;
+use base::frames::Pose;
 use nalgebra::{
     Matrix3, Point3, Rotation3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3,
 };
@@ -347,7 +347,7 @@ pub fn coplanar(points: impl Iterator<Item = Point3<f64>> + Clone, tolerance_m: 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::look_at_x_forward;
+    use base::frames::look_at_x_forward;
 
     fn views(station_from_pen: &Pose, sensors: &[Vector3<f64>]) -> Vec<SensorView> {
         sensors

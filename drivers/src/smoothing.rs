@@ -6,7 +6,7 @@
 //! samples pull hard and loose ones little. The raw solution stays available to the
 //! caller; the filter only returns a second pose. Nothing here allocates.
 
-use crate::geometry::Pose;
+use base::frames::Pose;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// Settings of the filter.

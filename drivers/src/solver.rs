@@ -13,13 +13,13 @@
 //! crossing-beam solution is available as [`SolveMethod::CrossingBeams`] for comparison.
 //! Nothing here allocates.
 
-use crate::geometry::Pose;
 use crate::lh2::{ray_in_station, CHANNELS};
 use crate::pen::PenProfile;
 use crate::pose_refine::{refine, AngleMeasurement, RefineConfig, Refined};
 use crate::rigid_fit::fit_rigid;
 use crate::single_view::{coplanar, station_from_pen_dlt, station_from_pen_planar};
 use crate::stations::StationSet;
+use base::frames::Pose;
 use nalgebra::{Matrix3, Point3, Vector3};
 use shm_types::PenStatus;
 

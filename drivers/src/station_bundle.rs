@@ -14,11 +14,11 @@
 //! the left about the pen origin (as [`crate::pose_refine`]); for a station, the same about
 //! the station's origin. Plain least squares: averaged angles have no outliers to fear.
 
-use crate::geometry::Pose;
 use crate::pen::PenProfile;
 use crate::solver::{Observation, PenSolver, SolverConfig, MAX_PEN_SENSORS};
 use crate::station_survey::StationSurvey;
 use crate::stations::StationSet;
+use base::frames::Pose;
 use nalgebra::{DMatrix, DVector, Point3, UnitQuaternion, Vector3};
 use shm_types::PenStatus;
 

@@ -11,13 +11,13 @@
 //! the pen, moved about the volume afterwards, is tracked with the smallest residuals:
 //! a wrong station disagrees with the others as soon as the pen leaves the origin.
 
-use crate::geometry::Pose;
 use crate::lh2::CHANNELS;
 use crate::pen::PenProfile;
 use crate::pose_refine::{refine, AngleMeasurement, RefineConfig};
 use crate::single_view::{mirrored, plane_of, station_from_pen_dlt, station_from_pen_planar};
 use crate::solver::{rms_residual, Observation, PenSolver, SolverConfig, MAX_PEN_SENSORS};
 use crate::stations::StationSet;
+use base::frames::Pose;
 use shm_types::PenStatus;
 
 /// Residual ratio above which the better-fitting of two mirrored poses is taken without

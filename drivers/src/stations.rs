@@ -13,7 +13,7 @@
 //! Station ids are cfclient's: for LH2 the id is the channel − 1; for LH1, 0 and 1.
 
 use crate::calibration::{Generation, StationCalibration, SweepCalibration};
-use crate::geometry::{look_at_x_forward, Pose};
+use base::frames::{look_at_x_forward, Pose};
 use nalgebra::{Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

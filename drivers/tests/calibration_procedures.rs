@@ -1,7 +1,7 @@
 //! Pivot calibration and station registration on simulated deck streams through the real
 //! decoder, calibration correction and solver.
 
-use drivers::geometry::Pose;
+use base::frames::Pose;
 use drivers::pen::PenProfile;
 use drivers::pivot::{fit_pivot, PivotMethod};
 use drivers::sim::{HoverPath, PenSimulator, PivotPath, SimConfig};

@@ -37,7 +37,7 @@ fn path() -> HoverPath {
 }
 
 /// Emits `n` turns/cycles at 120 Hz; returns the bytes and the poses used.
-fn simulate(config: SimConfig, n: u64) -> (Vec<u8>, Vec<(u64, drivers::geometry::Pose)>) {
+fn simulate(config: SimConfig, n: u64) -> (Vec<u8>, Vec<(u64, base::frames::Pose)>) {
     let tip = config.profile.tip_in_pen;
     let mut sim = PenSimulator::new(config);
     let mut bytes = Vec::new();

@@ -1,9 +1,9 @@
 //! Pose accuracy of the full pen path (simulator → deck bytes → decoder → calibration
 //! correction → solver) against ground truth, and the solver's degenerate cases.
 
+use base::frames::Pose;
 use drivers::accuracy::{run, AccuracyReport, AccuracyStudy};
 use drivers::calibration::Generation;
-use drivers::geometry::Pose;
 use drivers::lh2::azimuth_elevation;
 use drivers::pen::PenProfile;
 use drivers::solver::{Observation, PenSolver, SolveMethod, SolverConfig};

@@ -23,7 +23,7 @@ pub mod depth_mesh;
 pub mod evaluation;
 pub mod figures;
 pub mod gqcnn;
-pub mod hash;
+pub mod guess_figure;
 pub mod index;
 pub mod mesh;
 pub mod mesh_formats;

@@ -178,7 +178,7 @@ impl Mesh {
 
     /// A 64-bit FNV-1a hash of the vertex and triangle data (identifies the part in `.ppc`).
     pub fn content_hash(&self) -> u64 {
-        let mut hash = crate::hash::Fnv1a::default();
+        let mut hash = base::hash::Fnv1a::default();
         let mut eat = |bytes: &[u8]| hash.write(bytes);
         for v in &self.vertices {
             for c in v {

@@ -3,7 +3,7 @@
 //! Cameras look down at the part from 0.5–0.8 m with a small tilt from vertical, on rings of
 //! azimuths. Camera frames follow OpenCV: x right, y down, z forward.
 
-use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Vector3};
 
 /// Pinhole intrinsics (px).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,15 +122,8 @@ impl ViewSphere {
 /// An OpenCV camera pose at `eye` looking at `target` (z forward), rolled so that image x
 /// follows the azimuth's tangent.
 fn look_at_opencv(eye: Point3<f64>, target: Point3<f64>, azimuth: f64) -> Isometry3<f64> {
-    let z = (target - eye).normalize();
-    let hint = Vector3::new(-azimuth.sin(), azimuth.cos(), 0.0);
-    let x = (hint - z * z.dot(&hint)).normalize();
-    let y = z.cross(&x);
-    let rotation = Rotation3::from_basis_unchecked(&[x, y, z]);
-    Isometry3::from_parts(
-        Translation3::from(eye.coords),
-        UnitQuaternion::from_rotation_matrix(&rotation),
-    )
+    let tangent = Vector3::new(-azimuth.sin(), azimuth.cos(), 0.0);
+    base::frames::look_at_z_forward(eye, target, tangent)
 }
 
 #[cfg(test)]

@@ -5,7 +5,6 @@
 use anyhow::{Context, Result};
 use grasp::dataset::{generate, DatasetConfig, PATCH_PX};
 use grasp::npy::encode_f32;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint dataset`.
@@ -45,10 +44,9 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         config.families = args.families.clone();
     }
     let data = generate(&config, &|done, total| {
-        eprint!("\rdataset: part {done}/{total}");
-        let _ = std::io::stderr().flush();
+        crate::progress::line(&format!("dataset: part {done}/{total}"));
     });
-    eprintln!();
+    crate::progress::clear();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let n = data.len();

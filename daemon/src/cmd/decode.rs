@@ -2,24 +2,10 @@
 //! station, sensor and sweep, the measured and calibration-corrected angles; ends with the
 //! counters.
 
-use crate::tracking_report::{counters_json, station_json};
-use anyhow::{Context, Result};
-use crossbeam_channel::RecvTimeoutError;
-use drivers::calibration::{Generation, StationCalibration};
-use drivers::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
-use drivers::health::{sensor_mask, TrackingHealth};
-use drivers::lh2::{CHANNELS, MAX_SENSORS};
-use drivers::ootx::calibrations_differ;
-use drivers::serial::{
-    spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
-};
+use anyhow::Result;
+use drivers::serial::{ByteSource, SerialSettings, DECK_BAUD};
 use drivers::stations::StationSet;
-use serde_json::json;
-use std::io::Write;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::Duration;
 
 /// Arguments of `pinpoint decode`.
 #[derive(Debug, clap::Args)]
@@ -42,265 +28,19 @@ pub struct DecodeArgs {
     pub json: bool,
 }
 
-/// Decoding state beyond the stream decoder: calibrations and the latest LH1 angles.
-struct Printer {
-    json: bool,
-    file: [Option<StationCalibration>; CHANNELS],
-    broadcast: [Option<StationCalibration>; CHANNELS],
-    /// LH1: latest measured angle per station, axis, sensor.
-    lh1_latest: [[[Option<f64>; MAX_SENSORS]; 2]; 2],
-    /// Sweeps, rate and sensors per station, for the closing `stations` list.
-    health: TrackingHealth,
-    out: std::io::BufWriter<std::io::Stdout>,
-}
-
-impl Printer {
-    fn calibration(&self, station: u8) -> Option<StationCalibration> {
-        let i = station as usize;
-        self.file
-            .get(i)
-            .copied()
-            .flatten()
-            .or(self.broadcast.get(i).copied().flatten())
-    }
-
-    fn sweep_line(
-        &mut self,
-        t_ticks: u64,
-        station: u8,
-        sensor: usize,
-        sweep: usize,
-        angle: f64,
-        corrected: Option<f64>,
-    ) -> std::io::Result<()> {
-        let t_s = t_ticks as f64 / 24e6;
-        if self.json {
-            writeln!(
-                self.out,
-                "{}",
-                json!({"t_s": t_s, "station": station, "sensor": sensor, "sweep": sweep, "angle": angle, "corrected": corrected})
-            )
-        } else {
-            let corrected = corrected.map_or("-".to_string(), |c| format!("{c:+.6}"));
-            writeln!(self.out, "  t {t_s:10.6} s  station {station:2}  sensor {sensor}  sweep {sweep}: angle {angle:+.6} rad  corrected {corrected} rad")
-        }
-    }
-
-    fn event(&mut self, event: DecodedEvent) -> std::io::Result<()> {
-        match event {
-            DecodedEvent::Frame(f, t_ticks) => {
-                if !self.json {
-                    let kind = f.channel().map_or("LH1".to_string(), |c| {
-                        format!("ch {c:2} slow {}", f.slow_bit())
-                    });
-                    writeln!(
-                        self.out,
-                        "frame sensor {} {kind} width {:#06x} offset {:6} beam {:#07x} ts {:#08x} (t {:.6} s)",
-                        f.sensor,
-                        f.width,
-                        f.offset,
-                        f.beam_word,
-                        f.timestamp,
-                        t_ticks as f64 / 24e6
-                    )?;
-                }
-            }
-            DecodedEvent::Lh2(turn) => {
-                let station = turn.channel - 1;
-                let seen = sensor_mask(turn.sensors.iter().map(|a| a.has[0] || a.has[1]));
-                self.health.add_sweep(station, turn.t_last_ticks, seen);
-                let calibration = self.calibration(station);
-                for (sensor, a) in turn.sensors.iter().enumerate() {
-                    let corrected = (a.is_complete()).then(|| {
-                        calibration
-                            .map_or(a.theta, |c| c.measured_to_ideal(Generation::Lh2, a.theta))
-                    });
-                    for sweep in 0..2 {
-                        if a.has[sweep] {
-                            self.sweep_line(
-                                turn.t_last_ticks,
-                                station,
-                                sensor,
-                                sweep,
-                                a.theta[sweep],
-                                corrected.map(|c| c[sweep]),
-                            )?;
-                        }
-                    }
-                }
-            }
-            DecodedEvent::Lh1(s) => {
-                let seen = sensor_mask(s.angles.iter().map(Option::is_some));
-                self.health.add_sweep(s.station, s.t_last_ticks, seen);
-                let calibration = self.calibration(s.station);
-                for (sensor, angle) in s.angles.iter().enumerate() {
-                    let Some(angle) = *angle else { continue };
-                    let (st, axis) = (s.station as usize % 2, s.axis as usize % 2);
-                    self.lh1_latest[st][axis][sensor] = Some(angle);
-                    let other = self.lh1_latest[st][1 - axis][sensor];
-                    let corrected = other.map(|o| {
-                        let measured = if axis == 0 { [angle, o] } else { [o, angle] };
-                        calibration
-                            .map_or(measured, |c| c.measured_to_ideal(Generation::Lh1, measured))
-                            [axis]
-                    });
-                    self.sweep_line(s.t_last_ticks, s.station, sensor, axis, angle, corrected)?;
-                }
-            }
-            DecodedEvent::Ootx { station, result } => match result {
-                Ok(info) => {
-                    if let Some(slot) = self.broadcast.get_mut(station as usize) {
-                        *slot = Some(info.calibration);
-                    }
-                    let differs = self
-                        .file
-                        .get(station as usize)
-                        .copied()
-                        .flatten()
-                        .map(|f| calibrations_differ(&f, &info.calibration));
-                    if differs == Some(true) {
-                        eprintln!("station {station}: broadcast calibration (uid {:#010x}) DIFFERS from the stations file", info.id);
-                    }
-                    if !self.json {
-                        writeln!(
-                            self.out,
-                            "station {station}: OOTX calibration received, uid {:#010x}{}",
-                            info.id,
-                            if differs == Some(true) {
-                                " (differs from the file)"
-                            } else {
-                                ""
-                            }
-                        )?;
-                    }
-                }
-                Err(e) => {
-                    if !self.json {
-                        writeln!(self.out, "station {station}: OOTX frame rejected: {e}")?;
-                    }
-                }
-            },
-        }
-        Ok(())
-    }
-
-    fn finish(
-        &mut self,
-        counters: &DecoderCounters,
-        source: &SourceCounters,
-    ) -> std::io::Result<()> {
-        let stations: Vec<_> = self
-            .health
-            .summaries()
-            .map(|summary| {
-                let i = summary.station as usize;
-                let mut v = station_json(&summary);
-                let (source, broadcast) = match (self.file[i], self.broadcast[i]) {
-                    (Some(_), b) => ("file", b),
-                    (None, Some(b)) => ("broadcast", Some(b)),
-                    (None, None) => ("none", None),
-                };
-                v["calibration"] = json!(source);
-                if let Some(b) = broadcast {
-                    v["uid"] = json!(b.uid);
-                    v["differs_from_file"] =
-                        json!(self.file[i].is_some_and(|f| calibrations_differ(&f, &b)));
-                }
-                v
-            })
-            .collect();
-        let mut counters = counters_json(counters);
-        counters["chunks_dropped"] = json!(source.chunks_dropped.load(Ordering::Relaxed));
-        let summary = json!({"counters": counters, "stations": stations});
-        if self.json {
-            writeln!(self.out, "{summary}")?;
-        } else {
-            writeln!(self.out, "counters: {summary}")?;
-        }
-        self.out.flush()
-    }
-}
-
 /// Runs the subcommand.
 pub fn run(args: DecodeArgs) -> Result<()> {
-    let mut file = [None; CHANNELS];
-    let mut channels = Vec::new();
-    let mut generation = None;
-    if let Some(path) = &args.stations {
-        let set = StationSet::load(path)?;
-        generation = Some(set.generation);
-        for s in &set.stations {
-            if let Some(slot) = file.get_mut(s.id as usize) {
-                *slot = s.calibration;
-            }
-            channels.push(s.channel());
-        }
-    }
-    crate::interrupt::install();
-    let (tx, rx) = crossbeam_channel::bounded::<SourceEvent>(256);
-    let stop = Arc::new(AtomicBool::new(false));
-    let source = Arc::new(SourceCounters::default());
-    let reader = {
-        let (stop, counters) = (stop.clone(), source.clone());
-        let byte_source = match (&args.serial, &args.input) {
-            (Some(path), _) => ByteSource::Serial(SerialSettings {
-                path: path.clone(),
-                baud: args.baud,
-            }),
-            (None, Some(path)) => ByteSource::File {
-                path: path.clone(),
-                pace: false,
-            },
-            (None, None) => anyhow::bail!("give --serial or --input"),
-        };
-        spawn_reader(byte_source, tx, stop, counters)?
+    let stations = args.stations.as_deref().map(StationSet::load).transpose()?;
+    let source = match (&args.serial, &args.input) {
+        (Some(path), _) => ByteSource::Serial(SerialSettings {
+            path: path.clone(),
+            baud: args.baud,
+        }),
+        (None, Some(path)) => ByteSource::File {
+            path: path.clone(),
+            pace: false,
+        },
+        (None, None) => anyhow::bail!("give --serial or --input"),
     };
-    let mut decoder = LighthouseDecoder::new(0b1111, generation, &channels);
-    let mut printer = Printer {
-        json: args.json,
-        file,
-        broadcast: [None; CHANNELS],
-        lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
-        health: TrackingHealth::new(),
-        out: std::io::BufWriter::new(std::io::stdout()),
-    };
-    let mut failure = None;
-    loop {
-        match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(SourceEvent::Bytes(chunk)) => decoder.feed(chunk.as_slice(), |event| {
-                if failure.is_none() {
-                    failure = printer.event(event).err();
-                }
-            }),
-            Ok(SourceEvent::Connected)
-            | Ok(SourceEvent::Disconnected)
-            | Err(RecvTimeoutError::Timeout) => {}
-            Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => break,
-        }
-        if failure.is_some() || crate::interrupt::requested() {
-            break;
-        }
-    }
-    if failure.is_none() && !crate::interrupt::requested() {
-        decoder.finish(|event| {
-            if failure.is_none() {
-                failure = printer.event(event).err();
-            }
-        });
-    }
-    stop.store(true, Ordering::Relaxed);
-    // A file reader may be blocked on the full channel: dropping the receiver wakes it.
-    drop(rx);
-    let _ = reader.join();
-    if let Some(e) = failure {
-        // A closed pipe (`| head`) is a normal way to stop reading.
-        if e.kind() != std::io::ErrorKind::BrokenPipe {
-            return Err(e).context("cannot write to stdout");
-        }
-        return Ok(());
-    }
-    printer
-        .finish(&decoder.counters(), &source)
-        .context("cannot write to stdout")?;
-    Ok(())
+    crate::decode_listing::list_decoded(source, stations.as_ref(), args.json)
 }

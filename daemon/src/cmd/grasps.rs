@@ -2,10 +2,6 @@
 
 use crate::library::GraspLibrary;
 use anyhow::Result;
-use drivers::geometry::pose_from_parts;
-use nalgebra::Vector3;
-use serde_json::json;
-use shm_types::Gripper;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint grasps`.
@@ -34,42 +30,6 @@ pub enum GraspsAction {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-}
-
-/// The export document: object frame, SI units, one entry per taught grasp.
-pub fn export_json(library: &GraspLibrary) -> serde_json::Value {
-    let grasps: Vec<_> = library
-        .grasps
-        .iter()
-        .enumerate()
-        .map(|(i, g)| {
-            let rotation = pose_from_parts([0.0; 3], g.quaternion_object_from_grasp).rotation;
-            let approach = rotation * Vector3::z();
-            let jaw = rotation * Vector3::x();
-            let closing_axis =
-                (g.gripper == Gripper::ParallelJaw.name()).then_some([jaw.x, jaw.y, jaw.z]);
-            json!({
-                "id": i,
-                "gripper": g.gripper,
-                "position_m": g.position_in_object,
-                "quaternion_xyzw": g.quaternion_object_from_grasp,
-                "approach": [approach.x, approach.y, approach.z],
-                "closing_axis": closing_axis,
-                "width_m": g.width_m,
-                "quality": g.quality,
-                "taught_unix_time_s": g.unix_time_s,
-            })
-        })
-        .collect();
-    json!({
-        "format": "pinpoint-grasp-export",
-        "version": 1,
-        "object_id": library.object_id,
-        "mesh_hash": library.mesh_hash,
-        "frame": "object",
-        "units": {"position": "m", "orientation": "unit quaternion [x, y, z, w], z axis = approach"},
-        "grasps": grasps,
-    })
 }
 
 /// Runs the subcommand.
@@ -102,7 +62,7 @@ pub fn run(args: GraspsArgs) -> Result<()> {
                 )?;
             }
             let lib = GraspLibrary::load(&library)?;
-            let text = serde_json::to_string_pretty(&export_json(&lib))?;
+            let text = serde_json::to_string_pretty(&lib.export_json())?;
             match out {
                 Some(path) => {
                     crate::atomic_file::write_atomically(&path, (text + "\n").as_bytes())?
@@ -112,42 +72,4 @@ pub fn run(args: GraspsArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::library::TaughtEntry;
-    use crate::selector::rotation_with_z;
-
-    #[test]
-    fn export_is_in_the_object_frame_with_the_approach() {
-        let mut lib = GraspLibrary::new(3, 0xabc);
-        let approach = Vector3::new(0.0, -0.6, -0.8);
-        let q = rotation_with_z(&approach);
-        lib.grasps.push(TaughtEntry {
-            t_commit_ns: 1,
-            unix_time_s: 2.0,
-            gripper: "suction".into(),
-            position_in_object: [0.01, 0.02, 0.03],
-            quaternion_object_from_grasp: [q.i, q.j, q.k, q.w],
-            position_in_robot: [0.0; 3],
-            quaternion_robot_from_grasp: [0.0, 0.0, 0.0, 1.0],
-            width_m: 0.0,
-            guess_in_object: [0.0; 3],
-            quality: 0.9,
-            distance_m: 0.01,
-            ugm: 0.9,
-            view: 1,
-            pixel_uv: [0.0; 2],
-        });
-        let doc = export_json(&lib);
-        assert_eq!(doc["frame"], "object");
-        assert_eq!(doc["object_id"], 3);
-        let g = &doc["grasps"][0];
-        assert_eq!(g["position_m"][2], 0.03);
-        for (k, want) in [0.0, -0.6, -0.8].iter().enumerate() {
-            assert!((g["approach"][k].as_f64().unwrap() - want).abs() < 1e-12);
-        }
-    }
 }

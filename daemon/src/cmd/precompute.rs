@@ -12,12 +12,11 @@ use crate::offline::{
     QualityModel, RenderOptions,
 };
 use crate::output_paths::{self, if_file, PathArg};
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use grasp::candidates::Scene;
 use grasp::render::render;
-use grasp::store::Candidates;
 use shm_types::Grippers;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `pinpoint precompute`.
 #[derive(Debug, clap::Args)]
@@ -65,42 +64,6 @@ pub struct PrecomputeArgs {
     /// Worker threads.
     #[arg(long, default_value_t = 2, value_parser = crate::options::size(1, 64))]
     pub threads: usize,
-}
-
-fn export_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let n = candidates.len();
-    let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-    let files: [(&str, Vec<usize>, Vec<f32>); 8] = [
-        ("position.npy", vec![n, 3], flat3(&candidates.position)),
-        ("approach.npy", vec![n, 3], flat3(&candidates.approach)),
-        ("axis.npy", vec![n, 3], flat3(&candidates.axis)),
-        ("quality.npy", vec![n], candidates.quality.clone()),
-        ("width.npy", vec![n], candidates.width.clone()),
-        (
-            "gripper.npy",
-            vec![n],
-            candidates
-                .gripper
-                .iter()
-                .map(|g| f32::from(g.code()))
-                .collect(),
-        ),
-        (
-            "view.npy",
-            vec![n],
-            candidates.view.iter().map(|&v| v as f32).collect(),
-        ),
-        (
-            "pixel.npy",
-            vec![n, 2],
-            candidates.pixel.iter().flatten().copied().collect(),
-        ),
-    ];
-    for (name, shape, data) in files {
-        write_atomically(&dir.join(name), &grasp::npy::encode_f32(&shape, &data))?;
-    }
-    Ok(())
 }
 
 fn render_options(args: &PrecomputeArgs) -> RenderOptions {
@@ -185,7 +148,7 @@ pub fn run(args: PrecomputeArgs) -> Result<()> {
         );
     }
     if let Some(dir) = &args.npy {
-        export_npy(dir, &store.candidates)?;
+        crate::offline::write_candidates_npy(dir, &store.candidates)?;
     }
     write_atomically(&args.out, &store.to_bytes())?;
     eprintln!(

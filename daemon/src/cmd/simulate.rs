@@ -182,7 +182,7 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     };
     let pose_at = |t_s: f64| match args.path {
         PenPath::Pivot => pivot.tracker_from_pen(t_s, &profile.tip_in_pen),
-        PenPath::Origin if t_s < args.still_seconds => drivers::geometry::Pose::identity(),
+        PenPath::Origin if t_s < args.still_seconds => base::frames::Pose::identity(),
         PenPath::Origin | PenPath::Hover => hover.tracker_from_pen(t_s, &profile.tip_in_pen),
     };
     let period_ns = 1e9 / rate;

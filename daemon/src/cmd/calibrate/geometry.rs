@@ -3,21 +3,14 @@
 //! YAML. One station stays as the file has it, so the tracker frame does not move.
 
 use crate::atomic_file::write_atomically;
+use crate::calibration_capture::survey_place;
 use crate::output_paths::{self, PathArg};
-use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
+use crate::pen_input::PenInputArgs;
 use anyhow::{bail, Context, Result};
-use drivers::geometry::pose_to_parts;
-use drivers::pen::PenProfile;
+use base::frames::pose_to_parts;
 use drivers::serial::DECK_BAUD;
-use drivers::solver::SolverConfig;
 use drivers::station_bundle::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
-use drivers::station_survey::StationSurvey;
-use drivers::stations::StationSet;
-use drivers::tracker::PenTracker;
-use nalgebra::{Point3, Vector3};
 use serde_json::json;
-use shm_types::PenStatus;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint calibrate geometry`.
@@ -53,12 +46,6 @@ pub struct GeometryArgs {
 }
 
 /// What one place's recording gave besides its survey.
-struct Place {
-    sweeps: u64,
-    solved: u64,
-    spread_m: f64,
-}
-
 /// Runs the subcommand.
 pub fn run(args: GeometryArgs) -> Result<()> {
     let mut inputs: Vec<PathArg> = args
@@ -88,7 +75,7 @@ pub fn run(args: GeometryArgs) -> Result<()> {
     let profile = input(None).profile()?;
     let (mut surveys, mut places) = (Vec::new(), Vec::new());
     for path in &args.places {
-        let (survey, place) = survey(&input(Some(path)), &profile, &mut base)
+        let (survey, place) = survey_place(&input(Some(path)), &profile, &mut base)
             .with_context(|| format!("--place {}", path.display()))?;
         if place.spread_m * 1e3 > args.max_spread_mm {
             bail!(
@@ -191,50 +178,4 @@ pub fn run(args: GeometryArgs) -> Result<()> {
     }
     println!("wrote {}", args.out.display());
     Ok(())
-}
-
-/// Tracks one place's recording: the averaged angles of its corrected sweeps, and how far
-/// its solved positions spread. A station calibration `base` lacks that the recording
-/// broadcasts (OOTX) is added to it.
-fn survey(
-    input: &PenInputArgs,
-    profile: &PenProfile,
-    base: &mut StationSet,
-) -> Result<(StationSurvey, Place)> {
-    let mut tracker = PenTracker::new(profile.clone(), base, SolverConfig::default());
-    let mut stream = PenStream::open(input)?;
-    let mut survey = StationSurvey::new();
-    let (mut sweeps, mut positions) = (0u64, Vec::new());
-    stream.run(&mut tracker, crate::interrupt::requested, |event| {
-        if let PenEvent::Sample(s) = event {
-            if s.corrected {
-                sweeps += 1;
-                survey.add(&s.observation);
-                if s.solution.status == PenStatus::Ok {
-                    positions.push(Point3::from(s.solution.tracker_from_pen.translation.vector));
-                }
-            }
-        }
-        ControlFlow::Continue(())
-    });
-    tracker.adopt_broadcast_calibrations(base);
-    if positions.is_empty() {
-        bail!("no sweep was solved ({sweeps} corrected sweeps)");
-    }
-    let n = positions.len() as f64;
-    let mean: Vector3<f64> = positions.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n;
-    let spread_m = (positions
-        .iter()
-        .map(|p| (p.coords - mean).norm_squared())
-        .sum::<f64>()
-        / n)
-        .sqrt();
-    Ok((
-        survey,
-        Place {
-            sweeps,
-            solved: positions.len() as u64,
-            spread_m,
-        },
-    ))
 }

@@ -15,21 +15,17 @@
 pub mod geometry;
 
 use crate::atomic_file::write_atomically;
+use crate::calibration_capture::{capture_stations, pivot_poses};
 use crate::cell::Cell;
 use crate::output_paths::{self, PathArg};
-use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
-use crate::point_pairs;
+use crate::pen_input::PenInputArgs;
+use crate::point_pairs::{self, fit_robot_from_tracker, RobotFit};
 use anyhow::{bail, Context, Result};
-use drivers::geometry::{pose_from_parts, pose_to_parts, Pose};
+use base::frames::{pose_to_parts, Pose};
 use drivers::pivot::{fit_pivot, PivotMethod};
-use drivers::rigid_fit::fit_rigid_robust;
-use drivers::solver::{Observation, SolverConfig};
-use drivers::station_survey::{resolve_with_motion, StationSurvey, CLEAR_RATIO};
-use drivers::stations::MAX_STATION_DISTANCE_M;
-use drivers::tracker::PenTracker;
+use drivers::solver::SolverConfig;
+use drivers::station_survey::{resolve_with_motion, CLEAR_RATIO};
 use serde_json::json;
-use shm_types::PenStatus;
-use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint calibrate`.
@@ -97,8 +93,8 @@ pub struct StationsArgs {
     #[arg(long, default_value_t = 3.0, value_parser = crate::options::positive(3600.0))]
     pub still_seconds: f64,
     /// The resting pose, `x,y,z` (m) or `x,y,z,qx,qy,qz,qw`; default: the tracker origin.
-    #[arg(long)]
-    pub pose: Option<String>,
+    #[arg(long, value_parser = crate::options::resting_pose)]
+    pub pose: Option<Pose>,
     /// Stop after this many seconds of pen time (default: the end of --input, or Ctrl-C).
     #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
@@ -145,11 +141,6 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     }
 }
 
-/// Seconds of pen time of a sample.
-fn pen_time_s(t_ticks: u64) -> f64 {
-    t_ticks as f64 / 24e6
-}
-
 fn pivot(args: PivotArgs) -> Result<()> {
     output_paths::check(
         &args.input.input_paths(),
@@ -158,23 +149,7 @@ fn pivot(args: PivotArgs) -> Result<()> {
     )?;
     let mut profile = args.input.profile()?;
     let stations = args.input.station_set()?;
-    let mut tracker = PenTracker::new(profile.clone(), &stations, SolverConfig::default());
-    let mut stream = PenStream::open(&args.input)?;
-    let (mut poses, mut start) = (Vec::new(), None);
-    stream.run(&mut tracker, crate::interrupt::requested, |event| {
-        let PenEvent::Sample(s) = event else {
-            return ControlFlow::Continue(());
-        };
-        let t = pen_time_s(s.solution.t_ticks);
-        let t0 = *start.get_or_insert(t);
-        if args.seconds.is_some_and(|limit| t - t0 > limit) {
-            return ControlFlow::Break(());
-        }
-        if s.solution.status == PenStatus::Ok {
-            poses.push(s.solution.tracker_from_pen);
-        }
-        ControlFlow::Continue(())
-    });
+    let poses = pivot_poses(&args.input, &profile, &stations, args.seconds)?;
     let method = match args.method {
         PivotMethodArg::Linear => PivotMethod::Linear,
         PivotMethodArg::Sphere => PivotMethod::Sphere,
@@ -225,38 +200,6 @@ fn pivot(args: PivotArgs) -> Result<()> {
     Ok(())
 }
 
-/// Parses `x,y,z` or `x,y,z,qx,qy,qz,qw`.
-fn parse_pose(text: &str) -> Result<Pose> {
-    let values: Vec<f64> = text
-        .split(',')
-        .map(|v| v.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .with_context(|| format!("--pose {text}: not numbers"))?;
-    if values.iter().any(|v| !v.is_finite()) {
-        anyhow::bail!("--pose {text}: values must be finite");
-    }
-    let distance_m = values.iter().take(3).map(|v| v * v).sum::<f64>().sqrt();
-    if distance_m > MAX_STATION_DISTANCE_M {
-        anyhow::bail!(
-            "--pose {text}: {distance_m} m from the tracker origin; the pen must be within the stations' {MAX_STATION_DISTANCE_M} m"
-        );
-    }
-    match values.as_slice() {
-        [x, y, z] => Ok(pose_from_parts([*x, *y, *z], [0.0, 0.0, 0.0, 1.0])),
-        [x, y, z, qx, qy, qz, qw] => {
-            let norm = (qx * qx + qy * qy + qz * qz + qw * qw).sqrt();
-            if (norm - 1.0).abs() > 1e-3 {
-                anyhow::bail!("--pose {text}: the quaternion has norm {norm}; it must be unit");
-            }
-            Ok(pose_from_parts([*x, *y, *z], [*qx, *qy, *qz, *qw]))
-        }
-        _ => anyhow::bail!("--pose {text}: expected x,y,z or x,y,z,qx,qy,qz,qw"),
-    }
-}
-
-/// Seconds after the still phase before samples count as motion (the pen is picked up).
-const PICK_UP_S: f64 = 0.5;
-
 fn stations(args: StationsArgs) -> Result<()> {
     output_paths::check(
         &args.input.input_paths(),
@@ -265,40 +208,15 @@ fn stations(args: StationsArgs) -> Result<()> {
     )?;
     let profile = args.input.profile()?;
     let base = args.input.station_set()?;
-    let tracker_from_pen = match &args.pose {
-        Some(text) => parse_pose(text)?,
-        None => Pose::identity(),
-    };
-    let mut tracker = PenTracker::new(profile.clone(), &base, SolverConfig::default());
-    let mut stream = PenStream::open(&args.input)?;
-    let mut survey = StationSurvey::new();
-    let mut motion: Vec<Observation> = Vec::new();
-    let mut start = None;
-    let mut uncorrected = 0u64;
-    stream.run(&mut tracker, crate::interrupt::requested, |event| {
-        let PenEvent::Sample(s) = event else {
-            return ControlFlow::Continue(());
-        };
-        let t = pen_time_s(s.observation.t_ticks);
-        let t0 = *start.get_or_insert(t);
-        if args.seconds.is_some_and(|limit| t - t0 > limit) {
-            return ControlFlow::Break(());
-        }
-        if !s.corrected {
-            // Angles corrected by no calibration yet (its OOTX broadcast is still arriving).
-            uncorrected += 1;
-            return ControlFlow::Continue(());
-        }
-        if t - t0 < args.still_seconds {
-            survey.add(&s.observation);
-        } else if t - t0 >= args.still_seconds + PICK_UP_S {
-            motion.push(s.observation);
-        }
-        ControlFlow::Continue(())
-    });
-    // Stations whose calibration came from the broadcast get it written into the file.
-    let mut out_set = base.clone();
-    tracker.adopt_broadcast_calibrations(&mut out_set);
+    let tracker_from_pen = args.pose.unwrap_or_else(Pose::identity);
+    let capture = capture_stations(
+        &args.input,
+        &profile,
+        &base,
+        args.still_seconds,
+        args.seconds,
+    )?;
+    let (survey, motion, out_set) = (&capture.survey, &capture.motion, &capture.stations);
     let mut estimates = Vec::new();
     for station in &base.stations {
         let estimate = survey
@@ -314,10 +232,10 @@ fn stations(args: StationsArgs) -> Result<()> {
         estimates.push(estimate);
     }
     let resolved = resolve_with_motion(
-        &out_set,
+        out_set,
         &estimates,
         &profile,
-        &motion,
+        motion,
         SolverConfig::default(),
     );
     let ambiguous: Vec<u8> = estimates
@@ -360,7 +278,7 @@ fn stations(args: StationsArgs) -> Result<()> {
                 "motion_solved": resolved.solved,
                 "motion_median_rms_rad": resolved.median_rms_rad,
                 "runner_up_ratio": margin,
-                "uncorrected_sweeps_skipped": uncorrected,
+                "uncorrected_sweeps_skipped": capture.uncorrected,
                 "out": args.out.display().to_string(),
             })
         );
@@ -410,43 +328,14 @@ fn tracker_robot(args: TrackerRobotArgs) -> Result<()> {
         )?;
     }
     let pairs = point_pairs::load(&args.pairs)?;
-    let both: Vec<_> = pairs.iter().map(|p| (p.in_robot, p.in_tracker)).collect();
-    let robust = fit_rigid_robust(&both, args.outlier_mm * 1e-3).with_context(|| {
-        format!(
-            "{}: {} pairs; need at least 3 points that are not on one line and agree within --outlier-mm {}",
-            args.pairs.display(),
-            pairs.len(),
-            args.outlier_mm
-        )
-    })?;
-    let fit = robust.fit;
+    let RobotFit {
+        robust,
+        outlier_lines: outliers,
+        refusal,
+    } = fit_robot_from_tracker(&pairs, &args.pairs, args.outlier_mm, args.max_rms_mm)?;
+    let fit = &robust.fit;
     let robot_from_tracker = fit.a_from_b;
     let residuals = &robust.residual_m;
-    let outliers: Vec<usize> = robust.outliers().map(|i| pairs[i].line).collect();
-    let refusal = if !outliers.is_empty() {
-        Some(format!(
-            "{}: {} of {} pairs are outliers (farther than --outlier-mm {} from the fit of the others): {}; measure them again or remove them, or pass --force to write the fit without them",
-            args.pairs.display(),
-            outliers.len(),
-            pairs.len(),
-            args.outlier_mm,
-            robust
-                .outliers()
-                .map(|i| format!("line {} ({:.1} mm)", pairs[i].line, residuals[i] * 1e3))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))
-    } else if fit.rms_m * 1e3 > args.max_rms_mm {
-        Some(format!(
-            "{}: rms {:.2} mm over the {} pairs exceeds --max-rms-mm {}; pass --force to write it anyway",
-            args.pairs.display(),
-            fit.rms_m * 1e3,
-            pairs.len(),
-            args.max_rms_mm
-        ))
-    } else {
-        None
-    };
     let write_cell = refusal.is_none() || args.force;
     if let Some(path) = args.cell.as_ref().filter(|_| write_cell) {
         let name = path.display().to_string();

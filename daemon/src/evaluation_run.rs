@@ -1,0 +1,296 @@
+//! The paper's virtual experiment over a set of parts, as `pinpoint evaluate` runs it: per
+//! part the candidates of one gripper, the guesses' outcomes ([`grasp::evaluation`]) and
+//! their summary, pooled over the parts; optionally the figures of each part; and the
+//! experiment as JSON or as the Markdown tables of EVALUATION.md.
+
+use crate::offline::{candidates, RenderOptions};
+use anyhow::Result;
+use grasp::candidates::Scene;
+use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
+use grasp::figures::Canvas;
+use grasp::gqcnn::Gqcnn;
+use grasp::guess_figure::{guess_panel, outcome_boxes};
+use grasp::mesh::Mesh;
+use grasp::views::{View, ViewSphere};
+use serde_json::{json, Value};
+use shm_types::Grippers;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// How an experiment runs.
+#[derive(Debug, Clone)]
+pub struct ExperimentConfig {
+    /// The guesses, their seed, the density and the search radius.
+    pub evaluation: EvaluationConfig,
+    /// Worker threads for rendering.
+    pub threads: usize,
+    /// Folder for each part's figures and the pooled box plots, if any.
+    pub figures: Option<PathBuf>,
+    /// The quality source's name as the user gave it (recorded in the JSON).
+    pub model_name: String,
+}
+
+/// One experiment: every part with candidates for one gripper.
+#[derive(Debug)]
+pub struct Experiment {
+    /// The gripper whose candidates were rated.
+    pub gripper: Grippers,
+    /// Each part's name and summary (parts without candidates are left out).
+    pub rows: Vec<(String, Summary)>,
+    /// The summary pooled over every guess of every part.
+    pub overall: Summary,
+}
+
+/// The candidates of `scene` in `views` for `grippers`, rendered on `threads` threads.
+pub fn scene_candidates(
+    scene: &Scene,
+    views: &[View],
+    model: Option<&Gqcnn>,
+    grippers: Grippers,
+    threads: usize,
+) -> Result<grasp::store::Candidates> {
+    let options = RenderOptions {
+        threads,
+        ..RenderOptions::default()
+    };
+    candidates(scene, views, model, grippers, &options, false)
+}
+
+/// Writes `canvas` as a PNG at `path`, atomically.
+pub fn write_png(path: &Path, canvas: &Canvas) -> Result<()> {
+    let bytes = canvas
+        .to_png()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    crate::atomic_file::write_atomically(path, &bytes)
+}
+
+/// A part's name as a file stem: its last path component without `.obj`, anything but
+/// ASCII letters, digits and `-` replaced by `_`.
+fn figure_stem(name: &str) -> String {
+    name.rsplit('/')
+        .next()
+        .unwrap_or(name)
+        .trim_end_matches(".obj")
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Runs the experiment for `gripper` over `parts`, writing figures whose names end in
+/// `suffix`. Progress goes to stderr.
+pub fn run_experiment(
+    parts: &[(String, Mesh)],
+    gripper: Grippers,
+    model: Option<&Gqcnn>,
+    config: &ExperimentConfig,
+    suffix: &str,
+) -> Result<Experiment> {
+    let views = ViewSphere::dexnet_default().views();
+    let evaluation = &config.evaluation;
+    let mut rows = Vec::new();
+    let mut pooled: Vec<GuessOutcome> = Vec::new();
+    let start = std::time::Instant::now();
+    for (i, (name, mesh)) in parts.iter().enumerate() {
+        crate::progress::line(&format!(
+            "evaluate ({}): part {}/{} ({name})",
+            gripper.name(),
+            i + 1,
+            parts.len()
+        ));
+        let scene = Scene::with_density(mesh, evaluation.density_kg_m3)?;
+        let candidates = scene_candidates(&scene, &views, model, gripper, config.threads)?;
+        let Some(outcomes) = evaluate_part(mesh, &views, &candidates, evaluation) else {
+            crate::progress::note(&format!(
+                "evaluate: {name}: no candidates or no visible surface; skipped"
+            ));
+            continue;
+        };
+        if let (Some(dir), Some(first)) = (&config.figures, outcomes.first()) {
+            std::fs::create_dir_all(dir)?;
+            let stem = figure_stem(name);
+            let panel = guess_panel(
+                &scene,
+                &views,
+                &candidates,
+                model,
+                first,
+                evaluation.epsilon_m,
+            )?;
+            write_png(&dir.join(format!("{stem}{suffix}_view.png")), &panel)?;
+            write_png(
+                &dir.join(format!("{stem}{suffix}_boxes.png")),
+                &outcome_boxes(&outcomes, evaluation.epsilon_m),
+            )?;
+        }
+        rows.push((name.clone(), summarise(&outcomes)));
+        pooled.extend(outcomes);
+    }
+    crate::progress::done(&format!(
+        "evaluate ({}): {} parts in {:.1} s",
+        gripper.name(),
+        rows.len(),
+        start.elapsed().as_secs_f64()
+    ));
+    if let Some(dir) = &config.figures {
+        write_png(
+            &dir.join(format!("overall{suffix}_boxes.png")),
+            &outcome_boxes(&pooled, evaluation.epsilon_m),
+        )?;
+    }
+    Ok(Experiment {
+        gripper,
+        rows,
+        overall: summarise(&pooled),
+    })
+}
+
+/// The experiments `grippers` asks for, one per gripper, with the figure-name suffixes
+/// EVALUATION.md uses.
+pub fn run_experiments(
+    parts: &[(String, Mesh)],
+    grippers: Grippers,
+    model: Option<&Gqcnn>,
+    config: &ExperimentConfig,
+) -> Result<Vec<Experiment>> {
+    let runs: &[(Grippers, &str)] = match grippers {
+        Grippers::Both => &[
+            (Grippers::Suction, "_suction"),
+            (Grippers::ParallelJaw, "_parallel_jaw"),
+        ],
+        Grippers::ParallelJaw => &[(Grippers::ParallelJaw, "_parallel_jaw")],
+        Grippers::Suction => &[(Grippers::Suction, "")],
+    };
+    runs.iter()
+        .map(|&(gripper, suffix)| run_experiment(parts, gripper, model, config, suffix))
+        .collect()
+}
+
+fn pair(values: &[(f64, f64); 2]) -> Value {
+    json!({"raw": {"mean": values[0].0, "sd": values[0].1}, "ugm": {"mean": values[1].0, "sd": values[1].1}})
+}
+
+fn summary_json(s: &Summary) -> Value {
+    let test =
+        |t: &Option<grasp::stats::MannWhitney>| t.map(|t| json!({"u": t.u, "p_value": t.p_value}));
+    json!({
+        "guesses": s.guesses,
+        "ugm_found": s.ugm_found,
+        "ugm": pair(&s.ugm),
+        "distance_m": pair(&s.distance_m),
+        "quality": pair(&s.quality),
+        "success": pair(&s.success),
+        "mann_whitney": {"ugm": test(&s.tests[0]), "distance": test(&s.tests[1]), "success": test(&s.tests[2])},
+        "calibration_gap": {"raw": s.calibration_gap()[0], "ugm": s.calibration_gap()[1]},
+        "reliability": {"raw": reliability_json(&s.reliability[0]), "ugm": reliability_json(&s.reliability[1])},
+    })
+}
+
+/// A reliability table as JSON rows; an empty bin's means are null.
+fn reliability_json(table: &[grasp::evaluation::ReliabilityBin]) -> Value {
+    let finite = |x: f64| x.is_finite().then_some(x);
+    table
+        .iter()
+        .map(|b| json!({"q_from": b.q_from, "q_to": b.q_to, "count": b.count, "mean_quality": finite(b.mean_quality), "mean_success": finite(b.mean_success)}))
+        .collect()
+}
+
+/// One experiment as the JSON object `pinpoint evaluate --json` prints.
+pub fn experiment_json(e: &Experiment, config: &ExperimentConfig) -> Value {
+    let parts: Vec<Value> = e
+        .rows
+        .iter()
+        .map(|(name, s)| json!({"part": name, "summary": summary_json(s)}))
+        .collect();
+    let evaluation = &config.evaluation;
+    json!({"model": config.model_name, "gripper": e.gripper.name(), "epsilon_m": evaluation.epsilon_m, "guesses_per_part": evaluation.guesses, "seed": evaluation.seed, "density_kg_m3": evaluation.density_kg_m3, "parts": parts, "overall": summary_json(&e.overall)})
+}
+
+/// The experiment's rows, then the pooled one named `overall`.
+fn rows_and_overall(e: &Experiment) -> impl Iterator<Item = (&str, &Summary)> {
+    e.rows
+        .iter()
+        .map(|(name, s)| (name.as_str(), s))
+        .chain(std::iter::once(("overall", &e.overall)))
+}
+
+/// The experiment's three Markdown tables (UGM, distance and success with their tests;
+/// mean Q against mean success; the reliability of Q), as EVALUATION.md shows them.
+pub fn markdown_tables(e: &Experiment) -> String {
+    let mut out = String::new();
+    let g = e.gripper.name();
+    let p = |t: &Option<grasp::stats::MannWhitney>| {
+        t.map_or("-".to_string(), |t| format!("{:.2e}", t.p_value))
+    };
+    // Writing into a String cannot fail.
+    let _ = writeln!(out, "| part ({g}) | UGM raw | UGM ours | p | distance raw (mm) | distance ours (mm) | p | success raw | success ours | p |");
+    let _ = writeln!(
+        out,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    for (name, s) in rows_and_overall(e) {
+        let _ = writeln!(
+            out,
+            "| {name} | {:.1} % ± {:.1} | {:.1} % ± {:.1} | {} | {:.1} ± {:.1} | {:.1} ± {:.1} | {} | {:.1} % | {:.1} % | {} |",
+            100.0 * s.ugm[0].0,
+            100.0 * s.ugm[0].1,
+            100.0 * s.ugm[1].0,
+            100.0 * s.ugm[1].1,
+            p(&s.tests[0]),
+            1e3 * s.distance_m[0].0,
+            1e3 * s.distance_m[0].1,
+            1e3 * s.distance_m[1].0,
+            1e3 * s.distance_m[1].1,
+            p(&s.tests[1]),
+            100.0 * s.success[0].0,
+            100.0 * s.success[1].0,
+            p(&s.tests[2]),
+        );
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "| part ({g}) | mean Q raw | mean success raw | mean Q ours | mean success ours |"
+    );
+    let _ = writeln!(out, "| --- | --- | --- | --- | --- |");
+    for (name, s) in rows_and_overall(e) {
+        let _ = writeln!(
+            out,
+            "| {name} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            s.quality[0].0, s.success[0].0, s.quality[1].0, s.success[1].0
+        );
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(out, "| Q (overall, {g}) | raw: choices | mean Q | mean success | ours: choices | mean Q | mean success |");
+    let _ = writeln!(out, "| --- | --- | --- | --- | --- | --- | --- |");
+    let cell = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.3}")
+        } else {
+            "-".to_string()
+        }
+    };
+    for (raw, ours) in e.overall.reliability[0]
+        .iter()
+        .zip(&e.overall.reliability[1])
+    {
+        let _ = writeln!(
+            out,
+            "| {:.1}–{:.1} | {} | {} | {} | {} | {} | {} |",
+            raw.q_from,
+            raw.q_to,
+            raw.count,
+            cell(raw.mean_quality),
+            cell(raw.mean_success),
+            ours.count,
+            cell(ours.mean_quality),
+            cell(ours.mean_success)
+        );
+    }
+    out
+}
