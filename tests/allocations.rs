@@ -6,11 +6,11 @@
 
 mod common;
 
-use drivers::pen::PenProfile;
-use drivers::sim::{PenSimulator, SimConfig};
-use drivers::solver::SolverConfig;
-use drivers::stations::StationSet;
-use drivers::tracker::PenTracker;
+use drivers::PenProfile;
+use drivers::PenTracker;
+use drivers::SolverConfig;
+use drivers::StationSet;
+use drivers::{PenSimulator, SimConfig};
 use pinpoint::cell::Cell;
 use pinpoint::ipc::{self, Inbox, Outbox};
 use pinpoint::pen_input::pen_sample;
@@ -75,7 +75,7 @@ fn turns(n: u64) -> Vec<Vec<u8>> {
 fn driver_and_selector_loops_allocate_nothing_per_sample() {
     let prefix = common::unique_prefix("alloc");
     let dir = common::temp_dir("alloc");
-    let store = grasp::store::CandidateStore::read(&common::bundled_store(&dir)).unwrap();
+    let store = grasp::CandidateStore::read(&common::bundled_store(&dir)).unwrap();
     let names = ServiceNames::new(&prefix);
     let node = ipc::node("alloc-test").unwrap();
     let pen_out = Outbox::<PenSample>::open(&node, &names.pen).unwrap();

@@ -23,7 +23,7 @@ fn part_then_precompute_writes_a_valid_store() {
         stderr.contains("watertight") && stderr.contains("75.0 × 30.0 × 40.0 mm"),
         "{stderr}"
     );
-    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    let store = grasp::CandidateStore::read(&ppc).unwrap();
     assert_eq!(store.meta.object_from_view.len(), 36);
     assert!(store.candidates.len() > 1000);
     // Every candidate lies on the block's surface: within its box, on a face.
@@ -47,7 +47,7 @@ fn part_then_precompute_writes_a_valid_store() {
         steel_ppc.to_str().unwrap(),
     ]);
     assert!(out.status.success());
-    let steel = grasp::store::CandidateStore::read(&steel_ppc).unwrap();
+    let steel = grasp::CandidateStore::read(&steel_ppc).unwrap();
     assert_eq!(steel.meta.density_kg_m3, 7850.0);
     assert_eq!(steel.candidates.position, store.candidates.position);
     let (light, heavy) = (&store.candidates.quality, &steel.candidates.quality);
@@ -179,8 +179,8 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
     // The corrected angles against the simulation's truth: the ideal plane angles of each
     // sensor at the pose the simulator was given for that turn (120 turns a second from
     // 0.1 s of deck time, the demo hover).
-    let stations = drivers::stations::StationSet::load(&yaml).unwrap();
-    let profile = drivers::pen::PenProfile::lighthouse_deck();
+    let stations = drivers::StationSet::load(&yaml).unwrap();
+    let profile = drivers::PenProfile::lighthouse_deck();
     let hover = pinpoint::pen_player::demo_path(&pinpoint::cell::Cell::demo(), false);
     let (mut corrected_errors, mut raw_errors) = (Vec::new(), Vec::new());
     for pair in sweeps.chunks(2) {
@@ -200,7 +200,7 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
         let p = station
             .tracker_from_station
             .inverse_transform_point(&(pose * profile.sensors_in_pen[sensor]));
-        let (t1, t2) = drivers::lh2::ideal_plane_angles([p.x, p.y, p.z]).unwrap();
+        let (t1, t2) = drivers::ideal_plane_angles([p.x, p.y, p.z]).unwrap();
         for (line, ideal) in [(a, t1), (b, t2)] {
             corrected_errors.push((line["corrected"].as_f64().unwrap() - ideal).abs());
             raw_errors.push((line["angle"].as_f64().unwrap() - ideal).abs());
@@ -312,8 +312,7 @@ fn selector_refuses_a_store_of_another_part() {
 #[test]
 fn precompute_reads_stl_exports_views_and_inspect_validates_the_store() {
     let dir = temp_dir("cli-precompute-stl");
-    let mesh =
-        grasp::mesh::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "block", 1.0).unwrap();
+    let mesh = grasp::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "block", 1.0).unwrap();
     // A binary STL in millimetres.
     let mut stl = vec![0u8; 80];
     stl.extend_from_slice(&(mesh.triangles.len() as u32).to_le_bytes());
@@ -352,20 +351,20 @@ fn precompute_reads_stl_exports_views_and_inspect_validates_the_store() {
         stderr.contains("75.0 × 30.0 × 40.0 mm") && stderr.contains("watertight"),
         "{stderr}"
     );
-    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    let store = grasp::CandidateStore::read(&ppc).unwrap();
     assert_eq!(store.meta.object_from_view.len(), 6);
     // Exported views: 16-bit PNG and .npy of every view; the .npy depth of the image centre
     // is the camera's distance to the part's top (0.55 m ring: ≈ 0.53 m).
     for k in 0..6 {
         assert!(views.join(format!("view_{k:02}_depth.png")).is_file());
     }
-    let depth = grasp::depth_image::DepthImage::read_npy(&views.join("view_00_depth.npy")).unwrap();
+    let depth = grasp::DepthImage::read_npy(&views.join("view_00_depth.npy")).unwrap();
     assert_eq!((depth.width, depth.height), (516, 386));
     let centre = depth.at(258, 193);
     assert!((0.50..0.56).contains(&centre), "{centre}");
-    let quality = grasp::npy::read(&npy.join("quality.npy")).unwrap();
+    let quality = grasp::read_npy(&npy.join("quality.npy")).unwrap();
     assert_eq!(quality.shape, vec![store.candidates.len()]);
-    let position = grasp::npy::read(&npy.join("position.npy")).unwrap();
+    let position = grasp::read_npy(&npy.join("position.npy")).unwrap();
     assert_eq!(position.shape, vec![store.candidates.len(), 3]);
     // Without --scale the millimetre file is flagged.
     let out = pinpoint(&[
@@ -445,7 +444,7 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    let store = grasp::CandidateStore::read(&ppc).unwrap();
     assert_eq!(store.meta.model_name, "suction");
     assert_ne!(store.meta.model_hash, 0);
     let n = store.candidates.len();
@@ -507,7 +506,7 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let store = grasp::store::CandidateStore::read(&pj_ppc).unwrap();
+    let store = grasp::CandidateStore::read(&pj_ppc).unwrap();
     let c = &store.candidates;
     assert_eq!(store.meta.model_name, "pj");
     assert!(c
@@ -594,7 +593,7 @@ fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let store = grasp::store::CandidateStore::read(&ppc).unwrap();
+    let store = grasp::CandidateStore::read(&ppc).unwrap();
     let c = &store.candidates;
     let jaw: Vec<usize> = (0..c.len())
         .filter(|&i| c.gripper[i] == shm_types::Gripper::ParallelJaw)
@@ -621,7 +620,7 @@ fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
         assert!(((x * x + y * y + z * z).sqrt() - 1.0).abs() < 1e-4);
         assert!((x * a + y * b + z * d).abs() < 1e-4);
     }
-    let axis = grasp::npy::read(&npy.join("axis.npy")).unwrap();
+    let axis = grasp::read_npy(&npy.join("axis.npy")).unwrap();
     assert_eq!(axis.shape, vec![c.len(), 3]);
     let out = pinpoint(&["inspect", ppc.to_str().unwrap(), "--json"]);
     let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -9,7 +9,7 @@ use common::{
     bundled_store, collect_until, drain, exe, temp_dir, unique_prefix, wait_for, Player, Proc,
     EVENT_TIMEOUT,
 };
-use drivers::serial::Pty;
+use drivers::Pty;
 use pinpoint::children::wait_until_connected;
 use pinpoint::ipc::{self, Inbox};
 use pinpoint::library::GraspLibrary;

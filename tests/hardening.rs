@@ -562,7 +562,7 @@ fn implausible_values_are_refused_where_they_are_read() {
     let dir = temp_dir("implausible");
     let readme = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
     // A pen tip 1e300 m away.
-    let mut pen = drivers::pen::PenProfile::lighthouse_deck();
+    let mut pen = drivers::PenProfile::lighthouse_deck();
     pen.tip_in_pen.z = 1e300;
     let pen_file = dir.join("pen.toml");
     std::fs::write(&pen_file, pen.to_toml()).unwrap();
@@ -573,7 +573,7 @@ fn implausible_values_are_refused_where_they_are_read() {
     };
     track_refuses("--pen", &pen_file, &["tip_in_pen", "within 1 m"]);
     // A station 1e308 m away.
-    let mut stations = drivers::stations::StationSet::demo();
+    let mut stations = drivers::StationSet::demo();
     stations.stations[0]
         .tracker_from_station
         .translation
@@ -663,8 +663,7 @@ fn messages_name_what_is_wrong_once_and_safely() {
     ]);
     assert_eq!(code, Some(0), "{stderr}");
     // A model name with terminal escapes is printed escaped.
-    let mesh =
-        grasp::mesh::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "block", 1.0).unwrap();
+    let mesh = grasp::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "block", 1.0).unwrap();
     let mut store = pinpoint::offline::compute_store(&mesh, 1, "analytic", 1, false).unwrap();
     store.meta.model_name = "evil\u{1b}[2J".into();
     let path = dir.join("evil.ppc");

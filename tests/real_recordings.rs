@@ -191,8 +191,7 @@ fn jitter(points: &[Point3<f64>]) -> f64 {
 /// Mean absolute error (m) of the five mean positions after one rigid fit onto the
 /// motion-capture means.
 fn absolute_error(estimates: &[Point3<f64>], truth: &[Point3<f64>]) -> (f64, Vec<f64>) {
-    let fit = drivers::rigid_fit::fit_rigid(truth.iter().copied().zip(estimates.iter().copied()))
-        .unwrap();
+    let fit = drivers::fit_rigid(truth.iter().copied().zip(estimates.iter().copied())).unwrap();
     let errors: Vec<f64> = estimates
         .iter()
         .zip(truth)

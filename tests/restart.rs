@@ -5,8 +5,8 @@
 mod common;
 
 use common::{bundled_store, collect, collect_until, drain, temp_dir, unique_prefix, Player, Proc};
-use drivers::clock::monotonic_ns;
-use drivers::serial::Pty;
+use drivers::monotonic_ns;
+use drivers::Pty;
 use pinpoint::children::wait_until_connected;
 use pinpoint::ipc::{self, Inbox};
 use pinpoint_ipc::ServiceNames;

@@ -159,7 +159,7 @@ fn pivot_calibration_writes_the_tip_into_the_profile() {
     simulate(&stream, &["--path", "pivot", "--seconds", "10"]);
     // The profile to calibrate: the deck with no tip yet.
     let bare = dir.join("bare.toml");
-    let deck = drivers::pen::PenProfile::lighthouse_deck();
+    let deck = drivers::PenProfile::lighthouse_deck();
     let mut no_tip = deck.clone();
     no_tip.tip_in_pen = nalgebra::Point3::origin();
     std::fs::write(&bare, no_tip.to_toml()).unwrap();
@@ -177,7 +177,7 @@ fn pivot_calibration_writes_the_tip_into_the_profile() {
     ]));
     let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     assert!(report["poses_used"].as_u64().unwrap() > 1000);
-    let calibrated = drivers::pen::PenProfile::load(&out_profile).unwrap();
+    let calibrated = drivers::PenProfile::load(&out_profile).unwrap();
     // The simulator pivots the deck about its nominal tip, 100 mm below the board.
     let error = (calibrated.tip_in_pen - deck.tip_in_pen).norm();
     assert!(error < 0.5e-3, "tip error {error} m");
@@ -199,10 +199,7 @@ fn pivot_calibration_writes_the_tip_into_the_profile() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(stderr.contains("swing"), "{stderr}");
-    assert_eq!(
-        drivers::pen::PenProfile::load(&out_profile).unwrap(),
-        calibrated
-    );
+    assert_eq!(drivers::PenProfile::load(&out_profile).unwrap(), calibrated);
 }
 
 #[test]
@@ -227,8 +224,8 @@ fn stations_calibrated_at_the_origin_track_like_the_true_ones() {
     ]));
     let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(report["stations"].as_array().unwrap().len(), 2);
-    let estimated = drivers::stations::StationSet::load(&yaml).unwrap();
-    let truth = drivers::stations::StationSet::demo();
+    let estimated = drivers::StationSet::load(&yaml).unwrap();
+    let truth = drivers::StationSet::demo();
     for (e, t) in estimated.stations.iter().zip(&truth.stations) {
         assert_eq!(e.id, t.id);
         assert_eq!(e.calibration, t.calibration);

@@ -2,12 +2,12 @@
 //! calibration-corrected angles) on a simulated stream of two calibrated LH2 stations.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use drivers::calibration::Generation;
-use drivers::decoder::{DecodedEvent, LighthouseDecoder};
-use drivers::pen::PenProfile;
-use drivers::sim::{HoverPath, PenSimulator, SimConfig};
-use drivers::stations::StationSet;
-use drivers::uart::UartDecoder;
+use drivers::Generation;
+use drivers::PenProfile;
+use drivers::StationSet;
+use drivers::UartDecoder;
+use drivers::{DecodedEvent, LighthouseDecoder};
+use drivers::{HoverPath, PenSimulator, SimConfig};
 use nalgebra::Point3;
 use std::hint::black_box;
 

@@ -3,7 +3,7 @@
 //! is half of it. The one-way times the peer stamps are summarised on stderr as well.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use drivers::clock::monotonic_ns;
+use drivers::monotonic_ns;
 use pinpoint_ipc::{self as ipc, Inbox, Outbox};
 use shm_types::PenSample;
 use std::process::Command;

@@ -2,7 +2,7 @@
 //! 10 k, 100 k and 1 M candidates over the test block's volume, ε = 5 cm, top 5.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use grasp::index::{brute_force_top_k, CandidateIndex, TopK};
+use grasp::{brute_force_top_k, CandidateIndex, TopK};
 use pinpoint_bench::synthetic_candidates;
 use std::hint::black_box;
 

@@ -3,10 +3,10 @@
 //! stations and an 8-sensor pen with one and two stations.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use drivers::pen::PenProfile;
-use drivers::sim::HoverPath;
-use drivers::solver::{Observation, PenSolver, SolveMethod, SolverConfig};
-use drivers::stations::StationSet;
+use drivers::HoverPath;
+use drivers::PenProfile;
+use drivers::StationSet;
+use drivers::{Observation, PenSolver, SolveMethod, SolverConfig};
 use nalgebra::{Point3, Vector3};
 use shm_types::PenStatus;
 use std::hint::black_box;

@@ -4,9 +4,9 @@
 //! against these figures.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use grasp::index::CandidateIndex;
-use grasp::store::{CandidateStore, StoreMeta};
-use grasp::views::Intrinsics;
+use grasp::CandidateIndex;
+use grasp::Intrinsics;
+use grasp::{CandidateStore, StoreMeta};
 use nalgebra::Isometry3;
 use pinpoint_bench::synthetic_candidates;
 use std::hint::black_box;

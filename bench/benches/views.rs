@@ -5,11 +5,11 @@
 //! model converted by `tools/dexnet_to_onnx.py`); without it only rendering is measured.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use grasp::candidates::{CandidateConfig, Scene};
-use grasp::gqcnn::Gqcnn;
-use grasp::part::TestBlock;
-use grasp::render::render;
-use grasp::views::ViewSphere;
+use grasp::render;
+use grasp::Gqcnn;
+use grasp::TestBlock;
+use grasp::ViewSphere;
+use grasp::{CandidateConfig, Scene};
 use shm_types::Grippers;
 use std::hint::black_box;
 

@@ -1,7 +1,7 @@
 //! Helpers of the benchmarks: synthetic candidate sets of any size.
 
-use grasp::candidates::Candidate;
-use grasp::store::Candidates;
+use grasp::Candidate;
+use grasp::Candidates;
 
 /// `n` suction candidates spread over a 75 × 30 × 40 mm box (the test block's size), with
 /// qualities in 0..1, from a fixed seed.

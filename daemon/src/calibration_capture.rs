@@ -6,11 +6,11 @@
 use crate::pen_input::{PenEvent, PenInputArgs, PenStream};
 use anyhow::{bail, Result};
 use base::frames::Pose;
-use drivers::pen::PenProfile;
-use drivers::solver::{Observation, SolverConfig};
-use drivers::station_survey::StationSurvey;
-use drivers::stations::StationSet;
-use drivers::tracker::PenTracker;
+use drivers::PenProfile;
+use drivers::PenTracker;
+use drivers::StationSet;
+use drivers::StationSurvey;
+use drivers::{Observation, SolverConfig};
 use nalgebra::{Point3, Vector3};
 use shm_types::PenStatus;
 use std::ops::ControlFlow;

@@ -27,8 +27,8 @@
 //! ```
 
 use base::frames::{pose_from_parts, pose_to_parts, Pose};
-use grasp::ugm::DEFAULT_EPSILON_M;
-use grasp::views::Intrinsics;
+use grasp::Intrinsics;
+use grasp::DEFAULT_EPSILON_M;
 use nalgebra::{Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use shm_types::{Gripper, Grippers, MAX_ALTERNATIVES};

@@ -2,7 +2,6 @@
 
 use crate::cmd;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
 
 /// Teach a robot where to grasp a part by pointing at it with a lighthouse-tracked pen.
 #[derive(Debug, Parser)]
@@ -133,32 +132,6 @@ pub fn service_prefix(value: &str) -> Result<String, String> {
     }
 }
 
-/// Densest material a part can be made of (kg/m³): osmium is 22 590.
-pub const MAX_DENSITY_KG_M3: f64 = 23_000.0;
-
-/// Parses a part density (kg/m³): finite, positive, at most [`MAX_DENSITY_KG_M3`].
-pub fn density(value: &str) -> Result<f64, String> {
-    match value.parse::<f64>() {
-        Ok(d) if d.is_finite() && d > 0.0 && d <= MAX_DENSITY_KG_M3 => Ok(d),
-        _ => Err(format!(
-            "`{value}` is not a density in kg/m³ (aluminium 2700, steel 7850, ABS 1050)"
-        )),
-    }
-}
-
-/// Parses `PATH` arguments that must name an existing regular file; a folder or a device
-/// is refused as what it is.
-pub fn existing_file(value: &str) -> Result<PathBuf, String> {
-    let path = PathBuf::from(value);
-    match std::fs::metadata(&path) {
-        Ok(m) if m.is_file() => Ok(path),
-        Ok(m) if m.is_dir() => Err(format!("{value}: is a folder, not a file")),
-        Ok(_) => Err(format!("{value}: not a regular file")),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(format!("{value}: no such file")),
-        Err(e) => Err(format!("{value}: {e}")),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,7 +139,7 @@ mod tests {
     #[test]
     fn an_os_error_quoted_by_its_wrapper_is_printed_once() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file or directory");
-        let e = anyhow::Error::new(drivers::stations::StationsError::Io {
+        let e = anyhow::Error::new(drivers::StationsError::Io {
             path: "/x.yaml".into(),
             source: io,
         })

@@ -9,12 +9,12 @@ use crate::pen_input::{pen_sample, PenEvent, PenInputArgs, PenStream};
 use crate::tracking_report::{counters_json, station_json, status_json};
 use anyhow::{Context, Result};
 use base::frames::{pose_to_parts, Pose};
-use drivers::clock::monotonic_ns;
-use drivers::health::{StatusCounts, TrackingHealth};
-use drivers::pen::PenProfile;
-use drivers::smoothing::{PoseSmoother, SmootherConfig};
-use drivers::stations::StationSet;
-use drivers::tracker::{PenTracker, TrackedSample};
+use drivers::monotonic_ns;
+use drivers::PenProfile;
+use drivers::StationSet;
+use drivers::{PenTracker, TrackedSample};
+use drivers::{PoseSmoother, SmootherConfig};
+use drivers::{StatusCounts, TrackingHealth};
 use pinpoint_ipc::ServiceNames;
 use serde_json::json;
 use shm_types::{PenSample, PenStatus};
@@ -33,7 +33,7 @@ pub struct TrackOptions {
     /// Smooth poses with a constant-velocity Kalman filter.
     pub smooth: bool,
     /// How poses are solved.
-    pub solver: drivers::solver::SolverConfig,
+    pub solver: drivers::SolverConfig,
 }
 
 /// Tracks the pen of `profile` with `stations` from `input` until the input ends or

@@ -5,13 +5,13 @@
 
 use crate::offline::{candidates, RenderOptions};
 use anyhow::Result;
-use grasp::candidates::Scene;
-use grasp::evaluation::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
-use grasp::figures::Canvas;
-use grasp::gqcnn::Gqcnn;
-use grasp::guess_figure::{guess_panel, outcome_boxes};
-use grasp::mesh::Mesh;
-use grasp::views::{View, ViewSphere};
+use grasp::Canvas;
+use grasp::Gqcnn;
+use grasp::Mesh;
+use grasp::Scene;
+use grasp::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Summary};
+use grasp::{guess_panel, outcome_boxes};
+use grasp::{View, ViewSphere};
 use serde_json::{json, Value};
 use shm_types::Grippers;
 use std::fmt::Write as _;
@@ -48,7 +48,7 @@ pub fn scene_candidates(
     model: Option<&Gqcnn>,
     grippers: Grippers,
     threads: usize,
-) -> Result<grasp::store::Candidates> {
+) -> Result<grasp::Candidates> {
     let options = RenderOptions {
         threads,
         ..RenderOptions::default()
@@ -176,8 +176,7 @@ fn pair(values: &[(f64, f64); 2]) -> Value {
 }
 
 fn summary_json(s: &Summary) -> Value {
-    let test =
-        |t: &Option<grasp::stats::MannWhitney>| t.map(|t| json!({"u": t.u, "p_value": t.p_value}));
+    let test = |t: &Option<grasp::MannWhitney>| t.map(|t| json!({"u": t.u, "p_value": t.p_value}));
     json!({
         "guesses": s.guesses,
         "ugm_found": s.ugm_found,
@@ -192,7 +191,7 @@ fn summary_json(s: &Summary) -> Value {
 }
 
 /// A reliability table as JSON rows; an empty bin's means are null.
-fn reliability_json(table: &[grasp::evaluation::ReliabilityBin]) -> Value {
+fn reliability_json(table: &[grasp::ReliabilityBin]) -> Value {
     let finite = |x: f64| x.is_finite().then_some(x);
     table
         .iter()
@@ -224,7 +223,7 @@ fn rows_and_overall(e: &Experiment) -> impl Iterator<Item = (&str, &Summary)> {
 pub fn markdown_tables(e: &Experiment) -> String {
     let mut out = String::new();
     let g = e.gripper.name();
-    let p = |t: &Option<grasp::stats::MannWhitney>| {
+    let p = |t: &Option<grasp::MannWhitney>| {
         t.map_or("-".to_string(), |t| format!("{:.2e}", t.p_value))
     };
     // Writing into a String cannot fail.

@@ -6,12 +6,12 @@
 use crate::atomic_file::write_atomically;
 use anyhow::{bail, Context, Result};
 use base::hash::fnv1a;
-use grasp::candidates::{Candidate, CandidateConfig, Scene};
-use grasp::gqcnn::Gqcnn;
-use grasp::mesh::Mesh;
-use grasp::render::{gripper_depths, jaw_candidates, render, suction_candidates};
-use grasp::store::{CandidateStore, Candidates, StoreMeta};
-use grasp::views::{View, ViewSphere};
+use grasp::Gqcnn;
+use grasp::Mesh;
+use grasp::{gripper_depths, jaw_candidates, render, suction_candidates};
+use grasp::{Candidate, CandidateConfig, Scene};
+use grasp::{CandidateStore, Candidates, StoreMeta};
+use grasp::{View, ViewSphere};
 use shm_types::{Gripper, Grippers};
 use std::path::{Path, PathBuf};
 
@@ -169,7 +169,7 @@ pub fn store_of(
         intrinsics: views
             .first()
             .map(|v| v.intrinsics)
-            .unwrap_or(grasp::views::Intrinsics::PHOXI),
+            .unwrap_or(grasp::Intrinsics::PHOXI),
         object_from_view: views.iter().map(|v| v.object_from_view).collect(),
     };
     CandidateStore { meta, candidates }
@@ -341,7 +341,7 @@ pub struct QualityModel {
 
 impl QualityModel {
     /// Loads `analytic`, `shipped` or an ONNX file, prepared for views of intrinsics `k`.
-    pub fn load(spec: &str, k: &grasp::views::Intrinsics) -> Result<Self> {
+    pub fn load(spec: &str, k: &grasp::Intrinsics) -> Result<Self> {
         Ok(match spec {
             "analytic" => Self {
                 model: None,
@@ -371,11 +371,7 @@ impl QualityModel {
 }
 
 /// Writes view `index`'s depth as 16-bit PNG and `.npy` into `dir` (when given).
-pub fn export_view(
-    dir: Option<&Path>,
-    index: usize,
-    r: &grasp::render::RenderedView,
-) -> Result<()> {
+pub fn export_view(dir: Option<&Path>, index: usize, r: &grasp::RenderedView) -> Result<()> {
     let Some(dir) = dir else {
         return Ok(());
     };
@@ -423,7 +419,7 @@ pub fn write_candidates_npy(dir: &Path, candidates: &Candidates) -> Result<()> {
         ),
     ];
     for (name, shape, data) in files {
-        write_atomically(&dir.join(name), &grasp::npy::encode_f32(&shape, &data))?;
+        write_atomically(&dir.join(name), &grasp::encode_f32(&shape, &data))?;
     }
     Ok(())
 }

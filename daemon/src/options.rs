@@ -4,7 +4,8 @@
 //! before a command starts.
 
 use base::frames::{pose_from_parts, Pose};
-use drivers::stations::MAX_STATION_DISTANCE_M;
+use drivers::MAX_STATION_DISTANCE_M;
+use std::path::PathBuf;
 
 /// A real number in `[lo, hi]` (`lo` excluded when `lo_open`), finite.
 fn real(lo: f64, hi: f64, lo_open: bool) -> impl Fn(&str) -> Result<f64, String> + Clone {
@@ -120,6 +121,32 @@ pub fn resting_pose(text: &str) -> Result<Pose, String> {
             Ok(pose_from_parts([*x, *y, *z], [*qx, *qy, *qz, *qw]))
         }
         _ => Err(format!("`{text}`: expected x,y,z or x,y,z,qx,qy,qz,qw")),
+    }
+}
+
+/// Densest material a part can be made of (kg/m³): osmium is 22 590.
+pub const MAX_DENSITY_KG_M3: f64 = 23_000.0;
+
+/// Parses a part density (kg/m³): finite, positive, at most [`MAX_DENSITY_KG_M3`].
+pub fn density(value: &str) -> Result<f64, String> {
+    match value.parse::<f64>() {
+        Ok(d) if d.is_finite() && d > 0.0 && d <= MAX_DENSITY_KG_M3 => Ok(d),
+        _ => Err(format!(
+            "`{value}` is not a density in kg/m³ (aluminium 2700, steel 7850, ABS 1050)"
+        )),
+    }
+}
+
+/// Parses `PATH` arguments that must name an existing regular file; a folder or a device
+/// is refused as what it is.
+pub fn existing_file(value: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(value);
+    match std::fs::metadata(&path) {
+        Ok(m) if m.is_file() => Ok(path),
+        Ok(m) if m.is_dir() => Err(format!("{value}: is a folder, not a file")),
+        Ok(_) => Err(format!("{value}: not a regular file")),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(format!("{value}: no such file")),
+        Err(e) => Err(format!("{value}: {e}")),
     }
 }
 

@@ -1,9 +1,9 @@
 //! The bundled parts: the test block the demo uses (as committed in `assets/`) and the
 //! generated families of `assets/parts/`, as OBJ text with their generator in the header.
 
-use grasp::mesh::{Mesh, MeshError};
-use grasp::part::TestBlock;
-use grasp::procedural::{self, FAMILIES};
+use grasp::TestBlock;
+use grasp::{family_part, FAMILIES};
+use grasp::{Mesh, MeshError};
 
 /// Seed of the bundled generated parts in `assets/parts/`.
 pub const BUNDLED_SEED: u64 = 7;
@@ -11,9 +11,9 @@ pub const BUNDLED_SEED: u64 = 7;
 /// The OBJ text of generated part `family` with `seed`, its generator in the header.
 pub fn generated_obj(family: &str, seed: u64) -> Option<String> {
     let index = FAMILIES.iter().position(|f| *f == family)?;
-    let (name, mesh) = procedural::part(index, seed);
+    let (name, mesh) = family_part(index, seed);
     Some(mesh.to_obj(&format!(
-        "Pinpoint part {name}, written by `pinpoint part {family} --seed {seed}` (grasp::procedural::part({index}, {seed})).\n\
+        "Pinpoint part {name}, written by `pinpoint part {family} --seed {seed}` (grasp::family_part({index}, {seed})).\n\
          Object frame: resting on z = 0, centred in x and y; metres."
     )))
 }
@@ -22,7 +22,7 @@ pub fn generated_obj(family: &str, seed: u64) -> Option<String> {
 pub fn test_block_obj() -> String {
     let block = TestBlock::default();
     block.mesh().to_obj(&format!(
-        "Pinpoint test block, written by `pinpoint part test-block` (grasp::part::TestBlock).\n\
+        "Pinpoint test block, written by `pinpoint part test-block` (grasp::TestBlock).\n\
          Parameters (m): {block:?}\nObject frame: origin at the centre of the bottom face, z up; metres."
     ))
 }
@@ -66,7 +66,7 @@ mod tests {
                 generated_obj(family, BUNDLED_SEED).unwrap(),
                 "regenerate with `pinpoint part {family} --out assets/parts/{family}.obj`"
             );
-            let mesh = grasp::mesh::Mesh::parse_obj(&committed, &path, 1.0).unwrap();
+            let mesh = grasp::Mesh::parse_obj(&committed, &path, 1.0).unwrap();
             assert!(mesh.check().watertight, "{family}");
         }
     }

@@ -9,12 +9,10 @@ use crate::output_paths::{if_file, PathArg};
 use anyhow::{Context, Result};
 use base::frames::{pose_to_parts, Pose};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
-use drivers::pen::PenProfile;
-use drivers::serial::{
-    spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
-};
-use drivers::stations::StationSet;
-use drivers::tracker::{PenTracker, TrackedSample};
+use drivers::PenProfile;
+use drivers::StationSet;
+use drivers::{spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD};
+use drivers::{PenTracker, TrackedSample};
 use shm_types::{PenSample, MESSAGE_VERSION};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -33,7 +31,7 @@ pub struct PenInputArgs {
     #[arg(long, conflicts_with = "input", required_unless_present = "input")]
     pub serial: Option<PathBuf>,
     /// Raw byte file recorded from the deck, read to its end.
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub input: Option<PathBuf>,
     /// Replay --input at the pace of its deck timestamps instead of as fast as possible.
     #[arg(long, requires = "input")]
@@ -172,7 +170,7 @@ impl PenStream {
                 Ok(SourceEvent::Disconnected) => flow = on_event(PenEvent::Disconnected),
                 Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => {
                     // The file's last workspace has no successor to end it.
-                    tracker.finish(drivers::clock::monotonic_ns(), |sample| {
+                    tracker.finish(drivers::monotonic_ns(), |sample| {
                         if flow.is_continue() {
                             flow = on_event(PenEvent::Sample(sample));
                         }

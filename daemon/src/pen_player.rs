@@ -3,12 +3,12 @@
 
 use crate::cell::Cell;
 use anyhow::Result;
-use drivers::clock::monotonic_ns;
-use drivers::decoder::{DecodedEvent, LighthouseDecoder};
-use drivers::pen::PenProfile;
-use drivers::serial::Pty;
-use drivers::sim::{HoverPath, PenSimulator, SimConfig};
-use drivers::stations::StationSet;
+use drivers::monotonic_ns;
+use drivers::PenProfile;
+use drivers::Pty;
+use drivers::StationSet;
+use drivers::{DecodedEvent, LighthouseDecoder};
+use drivers::{HoverPath, PenSimulator, SimConfig};
 use nalgebra::Point3;
 use std::time::Duration;
 

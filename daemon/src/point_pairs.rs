@@ -4,7 +4,7 @@
 //! [`fit_robot_from_tracker`] fits `robot_from_tracker` to them and says when not to write it.
 
 use anyhow::Context;
-use drivers::rigid_fit::{fit_rigid_robust, RobustRigidFit};
+use drivers::{fit_rigid_robust, RobustRigidFit};
 use nalgebra::Point3;
 use std::path::Path;
 

@@ -5,7 +5,7 @@
 use crate::ipc::{self, Inbox};
 use crate::message_json::{grasp_json, preview_json};
 use anyhow::{anyhow, Result};
-use drivers::clock::monotonic_ns;
+use drivers::monotonic_ns;
 use iceoryx2::prelude::*;
 use pinpoint_ipc::ServiceNames;
 use serde_json::{json, Value};

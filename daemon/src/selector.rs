@@ -1,11 +1,11 @@
 //! The selector's state: turns each `PenSample` into a `GraspPreview`, follows the object
 //! pose, and produces the grasp a commit stores. Pure (time passed in), allocation-free per
-//! sample; the process around it is [`crate::selector_service`].
+//! sample; the process around it is `selector_service`.
 
 use crate::cell::Cell;
 use base::frames::{pose_from_parts, pose_to_parts, rotation_with_z, rotation_with_z_and_x, Pose};
-use grasp::index::{CandidateIndex, TopK};
-use grasp::store::CandidateStore;
+use grasp::CandidateStore;
+use grasp::{CandidateIndex, TopK};
 use nalgebra::{Point3, Vector3};
 use shm_types::{
     Grasp, GraspPreview, ObjectPose, PenSample, PenStatus, PreviewFlags, TaughtGrasp,
@@ -180,7 +180,7 @@ impl Selector {
     }
 
     /// The shared-memory grasp of a hit, in the object and the robot frame.
-    fn grasp(&self, hit: &grasp::index::Hit) -> Grasp {
+    fn grasp(&self, hit: &grasp::Hit) -> Grasp {
         let c = &self.store.candidates;
         let i = hit.index as usize;
         let p = c.position[i].map(f64::from);
@@ -216,9 +216,9 @@ impl Selector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use grasp::candidates::Candidate;
-    use grasp::store::{Candidates, StoreMeta};
-    use grasp::views::Intrinsics;
+    use grasp::Candidate;
+    use grasp::Intrinsics;
+    use grasp::{Candidates, StoreMeta};
 
     fn store() -> CandidateStore {
         let mut candidates = Candidates::default();

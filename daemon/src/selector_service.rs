@@ -7,7 +7,7 @@ use crate::ipc::{self, Inbox, Outbox};
 use crate::library::{LibraryFile, TaughtEntry};
 use crate::selector::Selector;
 use anyhow::{anyhow, Context, Result};
-use drivers::clock::monotonic_ns;
+use drivers::monotonic_ns;
 use iceoryx2::prelude::*;
 use pinpoint_ipc::ServiceNames;
 use shm_types::{

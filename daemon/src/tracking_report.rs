@@ -1,8 +1,8 @@
 //! The closing reports of the commands that decode a pen stream (`decode`, `track`,
 //! `driver`): every decoder counter, and the tracking health per station, as JSON.
 
-use drivers::decoder::DecoderCounters;
-use drivers::health::{StationSummary, StatusCounts};
+use drivers::DecoderCounters;
+use drivers::{StationSummary, StatusCounts};
 use serde_json::{json, Value};
 
 /// Every counter of the decoding stages: bytes and frames, how the LH2 frames were

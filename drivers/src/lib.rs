@@ -1,35 +1,43 @@
-//! Lighthouse pen hardware, from bytes on a serial port to a solved pen pose.
+//! Lighthouse pen hardware, from bytes on a serial port to a solved pen pose. Nothing here
+//! knows about grasps or IPC.
 //!
-//! A pen sample flows through one module per stage:
-//! [`uart`] (12-byte deck frames) → [`lh2_assembler`] (frames → blocks → per-station rotor
-//! turns) → [`lh2`] (offsets → plane angles) →
-//! [`clock`] (24 MHz light time → host time) → [`solver`] (angles → `tracker_from_pen`, tip).
-//! [`sim`] produces the same byte stream from a known trajectory; [`serial`] holds the thin
-//! I/O edges (serial port reader, pseudo-terminals). Nothing here knows about grasps or IPC.
+//! One folder per stage, the types a user needs re-exported here:
+//! - `lighthouse/`: deck UART frames → LH2 blocks and rotor turns → plane angles, the OOTX
+//!   broadcast and calibrations, light time → host time;
+//! - `pose/`: the pen and the stations, the solver (angles → `tracker_from_pen`, tip), the
+//!   tracker with its health and smoothing, and the calibrations (pivot, station survey,
+//!   station geometry);
+//! - `device/`: the thin I/O edges (serial port reader, pseudo-terminals);
+//! - `sim/`: the same byte stream from a known trajectory, and the accuracy study.
 
 #![deny(missing_docs)]
+#![warn(unreachable_pub)]
 
-pub mod accuracy;
-pub mod calibration;
-pub mod clock;
-pub mod decoder;
-pub mod health;
-pub mod lfsr;
-pub mod lh1;
-pub mod lh2;
-pub mod lh2_assembler;
-pub mod ootx;
-pub mod pen;
-pub mod pivot;
-pub mod pose_refine;
-pub mod rigid_fit;
-pub mod serial;
-pub mod sim;
-pub mod single_view;
-pub mod smoothing;
-pub mod solver;
-pub mod station_bundle;
-pub mod station_survey;
-pub mod stations;
-pub mod tracker;
-pub mod uart;
+mod device;
+mod lighthouse;
+mod pose;
+mod sim;
+
+pub use device::serial::{
+    spawn_reader, ByteSource, Pty, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
+};
+pub use lighthouse::calibration::{Generation, StationCalibration};
+pub use lighthouse::clock::monotonic_ns;
+pub use lighthouse::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
+pub use lighthouse::lh2::{
+    azimuth_elevation, ideal_plane_angles, period_6mhz, StationSweep, CHANNELS, MAX_SENSORS,
+};
+pub use lighthouse::ootx::{calibrations_differ, encode_frame, BaseStationInfo, OotxDecoder};
+pub use lighthouse::uart::{PulseFrame, UartDecoder, FRAME_LEN};
+pub use pose::health::{sensor_mask, StationSummary, StatusCounts, TrackingHealth};
+pub use pose::pen::{PenProfile, MAX_PEN_SENSORS};
+pub use pose::pivot::{fit_pivot, PivotMethod};
+pub use pose::rigid_fit::{fit_rigid, fit_rigid_robust, RobustRigidFit};
+pub use pose::smoothing::{PoseSmoother, SmootherConfig};
+pub use pose::solver::{Observation, PenSolver, SolveMethod, SolverConfig};
+pub use pose::station_bundle::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
+pub use pose::station_survey::{resolve_with_motion, StationSurvey, CLEAR_RATIO};
+pub use pose::stations::{StationSet, StationsError, MAX_STATION_DISTANCE_M};
+pub use pose::tracker::{PenTracker, TrackedSample};
+pub use sim::accuracy::{run_accuracy_study, AccuracyReport, AccuracyStudy};
+pub use sim::pen_sim::{DeckEffects, Faults, HoverPath, PenSimulator, PivotPath, SimConfig};

@@ -2,13 +2,13 @@
 //! decoder, calibration correction and solver.
 
 use base::frames::Pose;
-use drivers::pen::PenProfile;
-use drivers::pivot::{fit_pivot, PivotMethod};
-use drivers::sim::{HoverPath, PenSimulator, PivotPath, SimConfig};
-use drivers::solver::SolverConfig;
-use drivers::station_survey::{resolve_with_motion, StationSurvey};
-use drivers::stations::StationSet;
-use drivers::tracker::{PenTracker, TrackedSample};
+use drivers::PenProfile;
+use drivers::SolverConfig;
+use drivers::StationSet;
+use drivers::{fit_pivot, PivotMethod};
+use drivers::{resolve_with_motion, StationSurvey};
+use drivers::{HoverPath, PenSimulator, PivotPath, SimConfig};
+use drivers::{PenTracker, TrackedSample};
 use nalgebra::Point3;
 use shm_types::PenStatus;
 

@@ -4,18 +4,18 @@
 #[path = "../../tests/common/skip.rs"]
 mod skip;
 
-use drivers::calibration::{Generation, StationCalibration};
-use drivers::decoder::{DecodedEvent, LighthouseDecoder};
-use drivers::lh2::period_6mhz;
-use drivers::lh2::StationSweep;
-use drivers::ootx::BaseStationInfo;
-use drivers::pen::PenProfile;
-use drivers::sim::{DeckEffects, Faults, HoverPath, PenSimulator, SimConfig};
-use drivers::solver::SolverConfig;
-use drivers::stations::StationSet;
-use drivers::tracker::PenTracker;
-use drivers::uart::PulseFrame;
-use drivers::uart::{UartDecoder, FRAME_LEN};
+use drivers::period_6mhz;
+use drivers::BaseStationInfo;
+use drivers::PenProfile;
+use drivers::PenTracker;
+use drivers::PulseFrame;
+use drivers::SolverConfig;
+use drivers::StationSet;
+use drivers::StationSweep;
+use drivers::{DeckEffects, Faults, HoverPath, PenSimulator, SimConfig};
+use drivers::{DecodedEvent, LighthouseDecoder};
+use drivers::{Generation, StationCalibration};
+use drivers::{UartDecoder, FRAME_LEN};
 use nalgebra::Point3;
 use proptest::prelude::*;
 use shm_types::PenStatus;

@@ -2,12 +2,12 @@
 //! correction → solver) against ground truth, and the solver's degenerate cases.
 
 use base::frames::Pose;
-use drivers::accuracy::{run, AccuracyReport, AccuracyStudy};
-use drivers::calibration::Generation;
-use drivers::lh2::azimuth_elevation;
-use drivers::pen::PenProfile;
-use drivers::solver::{Observation, PenSolver, SolveMethod, SolverConfig};
-use drivers::stations::StationSet;
+use drivers::azimuth_elevation;
+use drivers::Generation;
+use drivers::PenProfile;
+use drivers::StationSet;
+use drivers::{run_accuracy_study, AccuracyReport, AccuracyStudy};
+use drivers::{Observation, PenSolver, SolveMethod, SolverConfig};
 use nalgebra::{Point3, Vector3};
 use shm_types::PenStatus;
 
@@ -30,7 +30,7 @@ fn report(label: &str, r: &AccuracyReport) {
 
 #[test]
 fn noise_free_lh2_stream_is_solved_to_the_quantisation_limit() {
-    let r = run(&AccuracyStudy::demo(0.0));
+    let r = run_accuracy_study(&AccuracyStudy::demo(0.0));
     report("LH2 noise-free", &r);
     // Every settled sample solves but those a lost turn left without a partner station
     // (a real deck's frames lose ~1.4 % of the turns).
@@ -53,7 +53,7 @@ fn noise_free_lh2_stream_is_solved_to_the_quantisation_limit() {
 #[test]
 fn noisy_lh2_stream_reaches_the_information_limit() {
     for (noise, position_p95, orientation_p95) in [(1e-4, 0.5e-3, 3.0f64), (1e-3, 4.5e-3, 26.0)] {
-        let r = run(&AccuracyStudy::demo(noise));
+        let r = run_accuracy_study(&AccuracyStudy::demo(noise));
         report(&format!("LH2 {noise} rad"), &r);
         assert!(r.solved as f64 >= 0.98 * r.scored as f64);
         assert!(r.position_m[1] <= position_p95, "{:?}", r.position_m);
@@ -87,7 +87,7 @@ fn full_solver_beats_crossing_beams_under_occlusion() {
     };
     let occluded = |mut s: AccuracyStudy| {
         s.occlusion = 0.25;
-        run(&s)
+        run_accuracy_study(&s)
     };
     let (f, c) = (occluded(full), occluded(crossing));
     report("full, 25 % occlusion", &f);
@@ -112,7 +112,7 @@ fn lh1_stream_is_solved() {
     let mut study = AccuracyStudy::demo(4e-4);
     study.stations.generation = Generation::Lh1;
     study.poses = 100;
-    let r = run(&study);
+    let r = run_accuracy_study(&study);
     report("LH1 0.0004 rad", &r);
     assert!(r.solved as f64 >= 0.95 * r.scored as f64);
     assert!(r.position_m[1] <= 2.5e-3, "{:?}", r.position_m);

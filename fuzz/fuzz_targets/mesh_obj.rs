@@ -2,7 +2,7 @@
 //! coordinates finite; the checks never panic.
 #![no_main]
 
-use grasp::mesh::Mesh;
+use grasp::Mesh;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -2,7 +2,7 @@
 //! whose indices are valid and coordinates finite; counts never cause huge allocations.
 #![no_main]
 
-use grasp::mesh::Mesh;
+use grasp::Mesh;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

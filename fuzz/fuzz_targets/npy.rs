@@ -5,7 +5,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Ok(array) = grasp::npy::parse(data, "fuzz.npy") {
+    if let Ok(array) = grasp::parse_npy(data, "fuzz.npy") {
         assert_eq!(array.data.len(), array.shape.iter().product::<usize>());
     }
 });

@@ -2,7 +2,7 @@
 //! re-encoded frame decodes to the same payload.
 #![no_main]
 
-use drivers::ootx::{encode_frame, BaseStationInfo, OotxDecoder};
+use drivers::{encode_frame, BaseStationInfo, OotxDecoder};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -2,7 +2,7 @@
 //! finite and in range; also mutations of a valid store (the first byte picks the flip).
 #![no_main]
 
-use grasp::store::CandidateStore;
+use grasp::CandidateStore;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

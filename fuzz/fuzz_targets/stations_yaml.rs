@@ -1,7 +1,7 @@
 //! Any text as a stations file: an error or a valid set, never a panic; NaN is refused.
 #![no_main]
 
-use drivers::stations::StationSet;
+use drivers::StationSet;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

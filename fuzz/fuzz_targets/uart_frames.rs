@@ -2,8 +2,8 @@
 //! byte is accounted for, and no frame with bad padding is delivered.
 #![no_main]
 
-use drivers::decoder::{DecodedEvent, LighthouseDecoder};
-use drivers::uart::{UartDecoder, FRAME_LEN};
+use drivers::{DecodedEvent, LighthouseDecoder};
+use drivers::{UartDecoder, FRAME_LEN};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -1,42 +1,48 @@
-//! Grasp geometry: from a part's mesh to candidate grasps, and the User Grasp Metric.
+//! Grasp geometry: from a part's mesh to candidate grasps, and the User Grasp Metric. No
+//! pen hardware and no IPC here.
 //!
-//! Offline: [`mesh`] loads and checks a part, [`part`] generates the bundled parts,
-//! [`views`] places Dex-Net-like virtual cameras, [`candidates`] ray-casts each view with
-//! parry3d and rates every surface point ([`weight`]: how well a grasp holds the part's
-//! weight), [`store`] writes and validates the `.ppc` file.
-//! Live: [`ugm`] is the metric and [`index`] the spatial index that re-scores the candidates
-//! near the pen tip (with [`index::brute_force_top_k`] as the reference). [`gqcnn`] runs a
-//! fully convolutional GQ-CNN with tract on [`depth_image`]s; [`npy`] reads and writes
-//! NumPy arrays. Training data: [`procedural`] and [`assemblies`] generate parts,
-//! [`dataset`] labels their rendered patches; [`evaluation`] runs the paper's experiment
-//! (with a reliability table of Q) and [`agreement`] compares the analytic quality with a
-//! network's. No IPC here.
+//! One folder per stage, the types a user needs re-exported here:
+//! - `meshes/`: loading and checking a part (OBJ, STL, PLY), the bundled and generated parts;
+//! - `rendering/`: Dex-Net-like virtual cameras, depth images rendered by ray casting;
+//! - `quality/`: the analytic suction seal and parallel-jaw metric, the resistance to the
+//!   part's weight, the FC-GQ-CNN run by tract and its training data;
+//! - `storage/`: the `.ppc` candidate store and NumPy arrays;
+//! - `selection/`: the UGM and the spatial index that re-scores candidates near the tip;
+//! - `evaluation/`: the paper's experiment, its statistics and figures, and the agreement of
+//!   the analytic quality with a reference network.
 
 #![deny(missing_docs)]
+#![warn(unreachable_pub)]
 
-pub mod agreement;
-pub mod assemblies;
-pub mod candidates;
-pub mod dataset;
-pub mod depth_image;
-pub mod depth_mesh;
-pub mod evaluation;
-pub mod figures;
-pub mod gqcnn;
-pub mod guess_figure;
-pub mod index;
-pub mod mesh;
-pub mod mesh_formats;
-pub mod npy;
-pub mod parallel_jaw;
-pub mod part;
-mod ply;
-pub mod procedural;
-pub mod render;
-pub mod stats;
-pub mod store;
-pub mod surface_sampler;
-pub mod ugm;
-pub mod views;
-pub mod weight;
-pub mod xorshift;
+mod evaluation;
+mod meshes;
+mod quality;
+mod rendering;
+mod selection;
+mod storage;
+mod xorshift;
+
+pub use evaluation::agreement::{suction_cell_scores, suction_cell_scores_on_image, CellScores};
+pub use evaluation::experiment::{
+    evaluate_part, summarise, EvaluationConfig, Evaluator, GuessOutcome, ReliabilityBin, Summary,
+};
+pub use evaluation::figures::Canvas;
+pub use evaluation::guess_figure::{describe_choice, guess_panel, outcome_boxes};
+pub use evaluation::stats::MannWhitney;
+pub use meshes::mesh::{Mesh, MeshError};
+pub use meshes::part::TestBlock;
+pub use meshes::procedural::{all_families, family_part, FAMILIES, HELD_OUT_FAMILIES};
+pub use quality::candidates::{Candidate, CandidateConfig, Scene};
+pub use quality::dataset::{generate_dataset, roc_auc, DatasetConfig, PATCH_PX};
+pub use quality::gqcnn::{Gqcnn, GqcnnError, QualityMap};
+pub use quality::weight::DEFAULT_DENSITY_KG_M3;
+pub use rendering::depth_image::{DepthImage, Mask};
+pub use rendering::render::{
+    gripper_depths, jaw_candidates, render, suction_candidates, RenderedView,
+};
+pub use rendering::views::{Intrinsics, View, ViewSphere};
+pub use selection::index::{brute_force_top_k, CandidateIndex, Hit, TopK};
+pub use selection::ugm::DEFAULT_EPSILON_M;
+pub use storage::npy::{encode_f32, parse_npy, read_npy, NpyArray};
+pub use storage::store::{CandidateStore, Candidates, StoreMeta};
+pub use xorshift::XorShift;

@@ -9,8 +9,8 @@
 #[path = "../../tests/common/skip.rs"]
 mod skip;
 
-use grasp::depth_image::{DepthImage, Mask};
-use grasp::gqcnn::{Gqcnn, GqcnnError};
+use grasp::{DepthImage, Mask};
+use grasp::{Gqcnn, GqcnnError};
 use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -62,11 +62,7 @@ fn temp_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn max_difference(
-    map: &grasp::gqcnn::QualityMap,
-    reference: &grasp::npy::NpyArray,
-    bins: usize,
-) -> f64 {
+fn max_difference(map: &grasp::QualityMap, reference: &grasp::NpyArray, bins: usize) -> f64 {
     // Reference layout (H', W', K) or (H', W'); compare the full-patch rows.
     let mut worst = 0.0f64;
     for h in 0..map.rows {
@@ -104,7 +100,7 @@ fn converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects
     // On the raw image: TensorFlow's map, to 1e-4.
     let map = model.run(&depth, 0.0).unwrap();
     assert_eq!((map.rows, map.cols, map.bins), (74, 106, 1));
-    let reference = grasp::npy::read(&data.join("dexnet4/reference/suction_q_0.npy")).unwrap();
+    let reference = grasp::read_npy(&data.join("dexnet4/reference/suction_q_0.npy")).unwrap();
     let worst = max_difference(&map, &reference, 1);
     eprintln!("suction, raw image: largest difference from TensorFlow {worst:.2e}");
     assert!(worst < 1e-4, "{worst}");
@@ -139,8 +135,7 @@ fn converted_suction_model_reproduces_tensorflow_and_finds_grasps_on_the_objects
 
     // gqcnn's own inpainting (autolab_core, TensorFlow's map on it): the same best cell,
     // q 0.939 and 90 good on-object cells. Its policy masks the last row and column.
-    let gqcnn =
-        grasp::npy::read(&data.join("dexnet4/reference/suction_q_inpainted_0.npy")).unwrap();
+    let gqcnn = grasp::read_npy(&data.join("dexnet4/reference/suction_q_inpainted_0.npy")).unwrap();
     assert_eq!(gqcnn.shape, vec![map.rows, map.cols]);
     let cells = (0..map.rows - 1).flat_map(|h| (0..map.cols - 1).map(move |w| (h, w)));
     let on_objects: Vec<(usize, usize, f64)> = cells
@@ -177,12 +172,12 @@ fn converted_parallel_jaw_model_reproduces_tensorflow() {
     let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
     assert_eq!(model.contract().gripper, Gripper::ParallelJaw);
     assert_eq!(model.contract().angle_bins, 16);
-    let depths = grasp::npy::read(&data.join("dexnet4/reference/pj_depths_0.npy")).unwrap();
+    let depths = grasp::read_npy(&data.join("dexnet4/reference/pj_depths_0.npy")).unwrap();
     for bin in [0usize, 8, 15] {
         let map = model.run(&depth, depths.data[bin]).unwrap();
         assert_eq!((map.rows, map.cols, map.bins), (74, 106, 16));
         let reference =
-            grasp::npy::read(&data.join(format!("dexnet4/reference/pj_q_0_bin{bin}.npy"))).unwrap();
+            grasp::read_npy(&data.join(format!("dexnet4/reference/pj_q_0_bin{bin}.npy"))).unwrap();
         let worst = max_difference(&map, &reference, 16);
         eprintln!("parallel jaw, depth bin {bin}: largest difference from TensorFlow {worst:.2e}");
         assert!(worst < 1e-4, "bin {bin}: {worst}");
@@ -246,19 +241,19 @@ fn analytic_suction_quality_ranks_cells_like_dexnet_on_the_shared_meshes() {
     let Some(onnx) = convert(test, "FC-GQCNN-4.0-SUCTION", &dir) else {
         return;
     };
-    let views: Vec<_> = grasp::views::ViewSphere::dexnet_default()
+    let views: Vec<_> = grasp::ViewSphere::dexnet_default()
         .views()
         .into_iter()
         .step_by(3)
         .collect();
     let k = views[0].intrinsics;
     let model = Gqcnn::load(&onnx, k.width as usize, k.height as usize).unwrap();
-    let config = grasp::candidates::CandidateConfig::default();
-    let mut all = grasp::agreement::CellScores::default();
+    let config = grasp::CandidateConfig::default();
+    let mut all = grasp::CellScores::default();
     for name in ["bar_clamp", "gearbox", "mount1", "part1"] {
-        let mesh = grasp::mesh::Mesh::load(&meshes.join(format!("{name}.obj")), 1.0).unwrap();
-        let scene = grasp::candidates::Scene::with_density(&mesh, 1050.0).unwrap();
-        let scores = grasp::agreement::suction_cell_scores(
+        let mesh = grasp::Mesh::load(&meshes.join(format!("{name}.obj")), 1.0).unwrap();
+        let scene = grasp::Scene::with_density(&mesh, 1050.0).unwrap();
+        let scores = grasp::suction_cell_scores(
             &scene,
             &views,
             &model,
@@ -310,7 +305,7 @@ fn analytic_suction_quality_ranks_cells_like_dexnet_on_the_real_phoxi_image() {
     let depth = DepthImage::read_npy(&data.join("phoxi_clutter_depth_0.npy")).unwrap();
     let mask = Mask::read_png(&data.join("phoxi_clutter_segmask_0.png")).unwrap();
     let intr = std::fs::read_to_string(data.join("phoxi.intr")).unwrap();
-    let k = grasp::views::Intrinsics {
+    let k = grasp::Intrinsics {
         fx: intr_field(&intr, "_fx"),
         fy: intr_field(&intr, "_fy"),
         cx: intr_field(&intr, "_cx"),
@@ -322,11 +317,11 @@ fn analytic_suction_quality_ranks_cells_like_dexnet_on_the_real_phoxi_image() {
     let model = Gqcnn::load(&onnx, depth.width, depth.height).unwrap();
     let filled = depth.inpainted();
     let score = |cup_radius_m: f64| {
-        let config = grasp::candidates::CandidateConfig {
+        let config = grasp::CandidateConfig {
             cup_radius_m,
-            ..grasp::candidates::CandidateConfig::default()
+            ..grasp::CandidateConfig::default()
         };
-        let scores = grasp::agreement::suction_cell_scores_on_image(
+        let scores = grasp::suction_cell_scores_on_image(
             &filled,
             &mask,
             k,

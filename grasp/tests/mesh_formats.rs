@@ -1,8 +1,8 @@
 //! STL and PLY readers: the bundled test block written in every variant reads back as the
 //! same watertight solid; damaged files get errors with a line or byte offset.
 
-use grasp::mesh::{Mesh, MeshError};
-use grasp::part::TestBlock;
+use grasp::TestBlock;
+use grasp::{Mesh, MeshError};
 
 fn block() -> Mesh {
     TestBlock::default().mesh()

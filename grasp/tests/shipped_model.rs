@@ -3,13 +3,13 @@
 //! its training and test ranges), and of whole families it never saw, with AUC ≥ 0.85, and
 //! on a whole rendered view its best grasp is on a top face, seals, and has a calibrated q.
 
-use grasp::candidates::Scene;
-use grasp::dataset::{generate, roc_auc, DatasetConfig, PATCH_PX};
-use grasp::depth_image::DepthImage;
-use grasp::gqcnn::Gqcnn;
-use grasp::part::TestBlock;
-use grasp::render::render;
-use grasp::views::ViewSphere;
+use grasp::render;
+use grasp::DepthImage;
+use grasp::Gqcnn;
+use grasp::Scene;
+use grasp::TestBlock;
+use grasp::ViewSphere;
+use grasp::{generate_dataset, roc_auc, DatasetConfig, PATCH_PX};
 use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 
@@ -20,7 +20,7 @@ fn model_path() -> PathBuf {
 /// AUC of the shipped model's seal prediction on `config`'s patches, with the patch and
 /// positive counts.
 fn held_out_auc(model: &Gqcnn, config: &DatasetConfig) -> (f64, usize, usize) {
-    let held_out = generate(config, &|_, _| {});
+    let held_out = generate_dataset(config, &|_, _| {});
     let mut scores = Vec::with_capacity(held_out.len());
     for i in 0..held_out.len() {
         let patch = DepthImage {
@@ -82,7 +82,7 @@ fn shipped_model_generalises_to_families_it_never_saw() {
             parts: 30,
             views_per_part: 2,
             patches_per_view: 60,
-            families: grasp::procedural::HELD_OUT_FAMILIES
+            families: grasp::HELD_OUT_FAMILIES
                 .iter()
                 .map(|f| f.to_string())
                 .collect(),
@@ -119,7 +119,7 @@ fn shipped_model_rates_a_whole_view_and_likes_the_block_top() {
     let robust = scene.robust_seal(
         &hit,
         &normal,
-        &grasp::candidates::CandidateConfig::default(),
+        &grasp::CandidateConfig::default(),
         (0.002, 2f64.to_radians()),
         16,
         0,

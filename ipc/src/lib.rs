@@ -11,6 +11,9 @@
 //! service whose limits are smaller than requested: [`IpcError::Mismatch`] names the
 //! setting and the fix.
 
+#![deny(missing_docs)]
+#![warn(unreachable_pub)]
+
 use core::fmt::Debug;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;

@@ -10,6 +10,7 @@
 //! tests in this crate and the C-header test check each offset.
 
 #![deny(missing_docs)]
+#![warn(unreachable_pub)]
 
 mod command;
 mod grasp;

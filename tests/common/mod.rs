@@ -79,8 +79,8 @@ pub fn part_obj(dir: &std::path::Path, name: &str) -> PathBuf {
 
 /// Writes the bundled test block's candidate store into `dir`.
 pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
-    let mesh = grasp::mesh::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "test block", 1.0)
-        .unwrap();
+    let mesh =
+        grasp::Mesh::parse_obj(&pinpoint::parts::test_block_obj(), "test block", 1.0).unwrap();
     let store = pinpoint::offline::compute_store(&mesh, 1, "analytic", 2, false).unwrap();
     let path = dir.join("test_block.ppc");
     pinpoint::atomic_file::write_atomically(&path, &store.to_bytes()).unwrap();
@@ -255,7 +255,7 @@ pub struct Player {
 
 impl Player {
     /// Starts playing the demo path into `pty` (angle noise 0.1 mrad).
-    pub fn start(pty: std::sync::Arc<drivers::serial::Pty>) -> Self {
+    pub fn start(pty: std::sync::Arc<drivers::Pty>) -> Self {
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let thread = {
             let stop = stop.clone();

@@ -2,7 +2,7 @@
 //! `<prefix>/ping` to `<prefix>/pong`, stamping its receive time into `t_receive_ns`.
 
 use anyhow::{Context, Result};
-use drivers::clock::monotonic_ns;
+use drivers::monotonic_ns;
 use pinpoint_ipc::{self as ipc, Inbox, Outbox};
 use shm_types::PenSample;
 use std::time::Duration;

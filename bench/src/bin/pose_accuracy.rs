@@ -3,13 +3,13 @@
 //! truth (`drivers::accuracy`). Run with
 //! `cargo run --release -p pinpoint-bench --bin pose-accuracy`.
 
-use drivers::accuracy::{run, AccuracyStudy};
-use drivers::calibration::Generation;
-use drivers::solver::{SolveMethod, SolverConfig};
+use drivers::Generation;
+use drivers::{run_accuracy_study, AccuracyStudy};
+use drivers::{SolveMethod, SolverConfig};
 use nalgebra::Point3;
 
 fn row(label: &str, method: &str, study: &AccuracyStudy) {
-    let r = run(study);
+    let r = run_accuracy_study(study);
     println!(
         "| {label} | {method} | {}/{} | {:.3} / {:.3} | {:.2} / {:.2} | {:.2} / {:.2} | {:.3} / {:.2} |",
         r.solved,

@@ -3,7 +3,7 @@
 use crate::ipc::{self, Inbox, Outbox};
 use crate::message_json::grasp_json;
 use anyhow::{bail, Result};
-use drivers::clock::monotonic_ns;
+use drivers::monotonic_ns;
 use pinpoint_ipc::ServiceNames;
 use serde_json::json;
 use shm_types::{Command, CommandKind, CommitStatus, TaughtGrasp, MESSAGE_VERSION};

@@ -3,8 +3,8 @@
 //! seal probability — written as NumPy arrays for `tools/train_gqcnn.py`.
 
 use anyhow::{Context, Result};
-use grasp::dataset::{generate, DatasetConfig, PATCH_PX};
-use grasp::npy::encode_f32;
+use grasp::encode_f32;
+use grasp::{generate_dataset, DatasetConfig, PATCH_PX};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint dataset`.
@@ -27,7 +27,7 @@ pub struct DatasetArgs {
     pub patches: usize,
     /// Part families, taken in turn (comma-separated); default: every training family but
     /// the held-out `hex-bar` and `frame`, which make the test set of unseen shapes.
-    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(grasp::procedural::all_families()))]
+    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(grasp::all_families()))]
     pub families: Vec<String>,
 }
 
@@ -43,7 +43,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     if !args.families.is_empty() {
         config.families = args.families.clone();
     }
-    let data = generate(&config, &|done, total| {
+    let data = generate_dataset(&config, &|done, total| {
         crate::progress::line(&format!("dataset: part {done}/{total}"));
     });
     crate::progress::clear();

@@ -3,8 +3,8 @@
 //! counters.
 
 use anyhow::Result;
-use drivers::serial::{ByteSource, SerialSettings, DECK_BAUD};
-use drivers::stations::StationSet;
+use drivers::StationSet;
+use drivers::{ByteSource, SerialSettings, DECK_BAUD};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint decode`.
@@ -14,14 +14,14 @@ pub struct DecodeArgs {
     #[arg(long, conflicts_with = "input", required_unless_present = "input")]
     pub serial: Option<PathBuf>,
     /// Raw byte file recorded from the deck (read to its end).
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub input: Option<PathBuf>,
     /// Baud rate (8N1).
     #[arg(long, default_value_t = DECK_BAUD, value_parser = crate::options::count32(1200, 12_000_000))]
     pub baud: u32,
     /// cfclient system configuration whose calibration corrects the angles (otherwise the
     /// stations' OOTX broadcast is used once received).
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub stations: Option<PathBuf>,
     /// One JSON object per sensor sweep.
     #[arg(long)]

@@ -11,9 +11,9 @@ use crate::parts::BUNDLED_TEST_BLOCK_OBJ;
 use crate::pen_player::{demo_path, play_pen_while};
 use crate::private_dir::PrivateDir;
 use anyhow::Result;
-use drivers::serial::Pty;
-use drivers::stations::StationSet;
-use grasp::mesh::Mesh;
+use drivers::Pty;
+use drivers::StationSet;
+use grasp::Mesh;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -12,10 +12,10 @@ use crate::evaluation_run::{
 use crate::offline::{load_and_check, QualityModel};
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::Result;
-use grasp::candidates::Scene;
-use grasp::evaluation::{evaluate_part, EvaluationConfig, Evaluator};
-use grasp::guess_figure::{describe_choice, guess_panel};
-use grasp::views::ViewSphere;
+use grasp::Scene;
+use grasp::ViewSphere;
+use grasp::{describe_choice, guess_panel};
+use grasp::{evaluate_part, EvaluationConfig, Evaluator};
 use serde_json::json;
 use shm_types::Grippers;
 use std::path::PathBuf;
@@ -24,7 +24,7 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct EvaluateArgs {
     /// Part meshes (OBJ, STL, PLY; metres); default: the eight bundled parts.
-    #[arg(long, num_args = 1.., value_parser = crate::cli::existing_file)]
+    #[arg(long, num_args = 1.., value_parser = crate::options::existing_file)]
     pub mesh: Vec<PathBuf>,
     /// Guesses per part.
     #[arg(long, default_value_t = 100, value_parser = crate::options::size(1, 100_000))]
@@ -34,7 +34,7 @@ pub struct EvaluateArgs {
     pub seed: u64,
     /// Density of the parts (kg/m³), for the weight a grasp must hold: aluminium 2700,
     /// steel 7850, ABS 1050.
-    #[arg(long, default_value_t = grasp::weight::DEFAULT_DENSITY_KG_M3, value_parser = crate::cli::density)]
+    #[arg(long, default_value_t = grasp::DEFAULT_DENSITY_KG_M3, value_parser = crate::options::density)]
     pub density: f64,
     /// Gripper: `suction`, `parallel-jaw`, or `both` (one experiment per gripper, as the
     /// paper's Fig. 8).
@@ -60,7 +60,7 @@ pub struct EvaluateArgs {
 #[derive(Debug, clap::Args)]
 pub struct FigureArgs {
     /// The part's mesh (metres).
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub mesh: PathBuf,
     /// The initial guess `x,y,z` (m, object frame); default: the evaluation's first guess.
     #[arg(long, value_parser = crate::options::point3)]
@@ -73,7 +73,7 @@ pub struct FigureArgs {
     pub gripper: Grippers,
     /// Density of the part (kg/m³), for the weight a grasp must hold: aluminium 2700,
     /// steel 7850, ABS 1050.
-    #[arg(long, default_value_t = grasp::weight::DEFAULT_DENSITY_KG_M3, value_parser = crate::cli::density)]
+    #[arg(long, default_value_t = grasp::DEFAULT_DENSITY_KG_M3, value_parser = crate::options::density)]
     pub density: f64,
     /// Output PNG.
     #[arg(long)]

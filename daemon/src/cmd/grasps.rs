@@ -18,13 +18,13 @@ pub enum GraspsAction {
     /// Print every taught grasp, oldest first.
     List {
         /// The grasp library (`*.grasps.json`).
-        #[arg(value_parser = crate::cli::existing_file)]
+        #[arg(value_parser = crate::options::existing_file)]
         library: PathBuf,
     },
     /// Write the grasps in the object frame as JSON a bin-picking system can import.
     Export {
         /// The grasp library (`*.grasps.json`).
-        #[arg(value_parser = crate::cli::existing_file)]
+        #[arg(value_parser = crate::options::existing_file)]
         library: PathBuf,
         /// Output file (standard output without it).
         #[arg(long)]

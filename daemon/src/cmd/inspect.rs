@@ -1,7 +1,7 @@
 //! `pinpoint inspect FILE.ppc`: validates a candidate store and prints its summary.
 
 use anyhow::Result;
-use grasp::store::CandidateStore;
+use grasp::CandidateStore;
 use serde_json::json;
 use shm_types::Gripper;
 use std::path::PathBuf;

@@ -2,7 +2,7 @@
 
 use crate::parts::{generated_obj, test_block_obj, BUNDLED_SEED};
 use anyhow::{Context, Result};
-use grasp::procedural::FAMILIES;
+use grasp::FAMILIES;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint part`.

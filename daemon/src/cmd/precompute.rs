@@ -13,8 +13,8 @@ use crate::offline::{
 };
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{bail, Result};
-use grasp::candidates::Scene;
-use grasp::render::render;
+use grasp::render;
+use grasp::Scene;
 use shm_types::Grippers;
 use std::path::PathBuf;
 
@@ -22,14 +22,14 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct PrecomputeArgs {
     /// The part's mesh: OBJ, STL (ASCII or binary) or PLY, in metres unless --scale.
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub mesh: PathBuf,
     /// Factor applied to the mesh coordinates (0.001 for millimetre files).
     #[arg(long, default_value_t = 1.0, value_parser = crate::options::positive(1000.0))]
     pub scale: f64,
     /// Density of the part (kg/m³), for the weight a grasp must hold: aluminium 2700,
     /// steel 7850, ABS 1050.
-    #[arg(long, default_value_t = grasp::weight::DEFAULT_DENSITY_KG_M3, value_parser = crate::cli::density)]
+    #[arg(long, default_value_t = grasp::DEFAULT_DENSITY_KG_M3, value_parser = crate::options::density)]
     pub density: f64,
     /// Output candidate store.
     #[arg(long)]

@@ -6,17 +6,17 @@ use crate::library::LibraryFile;
 use crate::output_paths::{self, PathArg};
 use crate::selector::Selector;
 use anyhow::{anyhow, Result};
-use grasp::store::CandidateStore;
+use grasp::CandidateStore;
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint select`.
 #[derive(Debug, clap::Args)]
 pub struct SelectArgs {
     /// The part's candidate store.
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub candidates: PathBuf,
     /// Work-cell file (TOML, see `daemon/src/cell.rs`); the built-in demo cell without it.
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub cell: Option<PathBuf>,
     /// Grasp library file taught grasps are appended to (default: beside the store, `.grasps.json`).
     #[arg(long)]

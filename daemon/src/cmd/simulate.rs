@@ -6,10 +6,10 @@ use crate::cell::Cell;
 use crate::output_paths::{self, if_file, PathArg};
 use crate::pen_player::demo_path;
 use anyhow::{Context, Result};
-use drivers::calibration::Generation;
-use drivers::pen::PenProfile;
-use drivers::sim::{DeckEffects, Faults, PenSimulator, PivotPath, SimConfig};
-use drivers::stations::StationSet;
+use drivers::Generation;
+use drivers::PenProfile;
+use drivers::StationSet;
+use drivers::{DeckEffects, Faults, PenSimulator, PivotPath, SimConfig};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint simulate`.

@@ -8,7 +8,7 @@
 use crate::driver_loop::TrackOptions;
 use crate::pen_input::PenInputArgs;
 use anyhow::Result;
-use drivers::solver::{SolveMethod, SolverConfig};
+use drivers::{SolveMethod, SolverConfig};
 
 /// Arguments of `pinpoint track`.
 #[derive(Debug, Clone, clap::Args)]
@@ -74,12 +74,12 @@ pub enum MethodArg {
 pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
     let profile = args.input.profile()?;
     let stations = args.input.station_set()?;
-    if profile.sensors_in_pen.len() > drivers::lh2::MAX_SENSORS {
+    if profile.sensors_in_pen.len() > drivers::MAX_SENSORS {
         tracing::warn!(
             "pen {} has {} sensors; the deck reports the first {}",
             profile.name,
             profile.sensors_in_pen.len(),
-            drivers::lh2::MAX_SENSORS
+            drivers::MAX_SENSORS
         );
     }
     let config = SolverConfig {

@@ -8,8 +8,8 @@ use crate::output_paths::{self, PathArg};
 use crate::pen_input::PenInputArgs;
 use anyhow::{bail, Context, Result};
 use base::frames::pose_to_parts;
-use drivers::serial::DECK_BAUD;
-use drivers::station_bundle::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
+use drivers::DECK_BAUD;
+use drivers::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -18,7 +18,7 @@ use std::path::PathBuf;
 pub struct GeometryArgs {
     /// A byte file recorded from the deck while the pen rested at one place; give one per
     /// place (at least two, better four or more spread over the volume and in height).
-    #[arg(long = "place", required = true, value_parser = crate::cli::existing_file)]
+    #[arg(long = "place", required = true, value_parser = crate::options::existing_file)]
     pub places: Vec<PathBuf>,
     /// The stations to refine: a cfclient system configuration YAML, or `demo`.
     #[arg(long)]

@@ -22,9 +22,9 @@ use crate::pen_input::PenInputArgs;
 use crate::point_pairs::{self, fit_robot_from_tracker, RobotFit};
 use anyhow::{bail, Context, Result};
 use base::frames::{pose_to_parts, Pose};
-use drivers::pivot::{fit_pivot, PivotMethod};
-use drivers::solver::SolverConfig;
-use drivers::station_survey::{resolve_with_motion, CLEAR_RATIO};
+use drivers::SolverConfig;
+use drivers::{fit_pivot, PivotMethod};
+use drivers::{resolve_with_motion, CLEAR_RATIO};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -111,10 +111,10 @@ pub struct StationsArgs {
 pub struct TrackerRobotArgs {
     /// CSV of point pairs: tracker x,y,z then robot x,y,z (m), one per line (≥ 3, not
     /// collinear).
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub pairs: PathBuf,
     /// Cell file whose `robot_from_tracker` is replaced (other fields and comments kept).
-    #[arg(long, value_parser = crate::cli::existing_file)]
+    #[arg(long, value_parser = crate::options::existing_file)]
     pub cell: Option<PathBuf>,
     /// A pair farther than this from the fit of the others is an outlier (mm).
     #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(1000.0))]

@@ -1,0 +1,284 @@
+//! The whole pen path in one core: bytes → decoded sweeps → calibration-corrected station
+//! observations → host-time-stamped poses. Also collects the stations' OOTX broadcasts and
+//! reports stations whose broadcast calibration differs from the stations file.
+
+use crate::lighthouse::calibration::{Generation, StationCalibration};
+use crate::lighthouse::clock::{ticks_to_ns, HostClockMap};
+use crate::lighthouse::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
+use crate::lighthouse::lh1::Lh1Sweep;
+use crate::lighthouse::lh2::{azimuth_elevation, StationSweep, CHANNELS, MAX_SENSORS};
+use crate::lighthouse::ootx::calibrations_differ;
+use crate::pose::pen::PenProfile;
+use crate::pose::pen::MAX_PEN_SENSORS;
+use crate::pose::solver::{Observation, PenSolution, PenSolver, SolverConfig};
+use crate::pose::stations::StationSet;
+
+/// Drift allowance of the device clock against the host's (dimensionless, 200 ppm).
+const CLOCK_DRIFT: f64 = 2e-4;
+
+/// A pause in the byte stream longer than this (ns, host time) restarts the time mapping:
+/// the 24-bit deck clock wraps every 0.7 s and cannot be unwrapped across it.
+const STREAM_GAP_NS: u64 = 300_000_000;
+
+/// LH1: the two axes of a station pair up if at most this far apart (24 MHz ticks, 3 cycles).
+const LH1_AXIS_PAIR_TICKS: u64 = 600_000;
+
+/// A pose with the host times of its light and of the bytes that completed it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackedSample {
+    /// The solve.
+    pub solution: PenSolution,
+    /// The station sweep that triggered it (ideal angles, rad).
+    pub observation: Observation,
+    /// Whether a calibration (file or broadcast) corrected its angles; until a station's
+    /// OOTX broadcast is complete, one without a file calibration is uncorrected.
+    pub corrected: bool,
+    /// Light time of the newest hit, mapped to host `CLOCK_MONOTONIC` (ns).
+    pub t_sample_ns: u64,
+    /// Host time (ns) the bytes completing the sweep were received.
+    pub t_receive_ns: u64,
+}
+
+/// What the tracker knows of a station's broadcast calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StationReport {
+    /// Station id.
+    pub station: u8,
+    /// Calibration decoded from OOTX.
+    pub broadcast: StationCalibration,
+    /// Whether it differs from the stations file's (beyond float16 rounding).
+    pub differs_from_file: bool,
+}
+
+/// Decoder, corrections, clock map and solver of one pen.
+#[derive(Debug, Clone)]
+pub struct PenTracker {
+    decoder: LighthouseDecoder,
+    state: TrackerState,
+}
+
+/// Everything of a tracker but its decoder: what turns decoded events into samples.
+#[derive(Debug, Clone)]
+struct TrackerState {
+    clock: HostClockMap,
+    solver: PenSolver,
+    file_calibration: [Option<StationCalibration>; CHANNELS],
+    broadcast: [Option<StationCalibration>; CHANNELS],
+    reported: u32,
+    lh1_latest: Lh1Latest,
+    last_receive_ns: Option<u64>,
+}
+
+/// LH1: latest (time in 24 MHz ticks, measured angle in rad) per station, axis and sensor.
+type Lh1Latest = [[[Option<(u64, f64)>; MAX_SENSORS]; 2]; 2];
+
+impl PenTracker {
+    /// A tracker for `profile` in the volume of `stations`.
+    pub fn new(profile: PenProfile, stations: &StationSet, mut config: SolverConfig) -> Self {
+        if stations.generation == Generation::Lh1 {
+            config.max_partner_age_ticks = config
+                .max_partner_age_ticks
+                .max(4 * crate::lighthouse::lh1::CYCLE_TICKS);
+        }
+        let channels: Vec<u8> = match stations.generation {
+            Generation::Lh2 => stations.stations.iter().map(|s| s.channel()).collect(),
+            Generation::Lh1 => Vec::new(),
+        };
+        let mut file_calibration = [None; CHANNELS];
+        for s in &stations.stations {
+            if let Some(slot) = file_calibration.get_mut(s.id as usize) {
+                *slot = s.calibration;
+            }
+        }
+        let decoder =
+            LighthouseDecoder::new(profile.sensor_mask(), Some(stations.generation), &channels);
+        let state = TrackerState {
+            clock: HostClockMap::new(CLOCK_DRIFT),
+            solver: PenSolver::new(profile, stations, config),
+            file_calibration,
+            broadcast: [None; CHANNELS],
+            reported: 0,
+            lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
+            last_receive_ns: None,
+        };
+        Self { decoder, state }
+    }
+
+    /// The calibration used to correct station `id`: the file's, else the broadcast one.
+    pub fn calibration(&self, id: u8) -> Option<StationCalibration> {
+        self.state.calibration(id)
+    }
+
+    /// Stations whose OOTX calibration has been received.
+    pub fn station_reports(&self) -> impl Iterator<Item = StationReport> + '_ {
+        let state = &self.state;
+        state.broadcast.iter().enumerate().filter_map(|(i, b)| {
+            let broadcast = (*b)?;
+            let differs_from_file =
+                state.file_calibration[i].is_some_and(|f| calibrations_differ(&f, &broadcast));
+            Some(StationReport {
+                station: i as u8,
+                broadcast,
+                differs_from_file,
+            })
+        })
+    }
+
+    /// Gives each station of `set` that has no calibration the one its OOTX broadcast
+    /// delivered here, so a file written from `set` keeps it.
+    pub fn adopt_broadcast_calibrations(&self, set: &mut StationSet) {
+        for report in self.station_reports() {
+            if let Some(station) = set.stations.iter_mut().find(|s| s.id == report.station) {
+                station.calibration.get_or_insert(report.broadcast);
+            }
+        }
+    }
+
+    /// Counters of every decoding stage.
+    pub fn counters(&self) -> DecoderCounters {
+        self.decoder.counters()
+    }
+
+    /// Feeds bytes received at host time `t_receive_ns`; calls `on_sample` for every station
+    /// observation that completes, in order.
+    pub fn feed(
+        &mut self,
+        bytes: &[u8],
+        t_receive_ns: u64,
+        mut on_sample: impl FnMut(&TrackedSample),
+    ) {
+        let Self { decoder, state, .. } = self;
+        if state
+            .last_receive_ns
+            .is_some_and(|last| t_receive_ns.saturating_sub(last) > STREAM_GAP_NS)
+        {
+            decoder.reset_time(|event| state.handle(event, t_receive_ns, &mut on_sample));
+            state.clock = HostClockMap::new(CLOCK_DRIFT);
+        }
+        state.last_receive_ns = Some(t_receive_ns);
+        decoder.feed(bytes, |event| {
+            state.handle(event, t_receive_ns, &mut on_sample)
+        });
+    }
+
+    /// Ends the stream (a file's end): solves what the decoder still holds.
+    pub fn finish(&mut self, t_receive_ns: u64, mut on_sample: impl FnMut(&TrackedSample)) {
+        let Self { decoder, state, .. } = self;
+        decoder.finish(|event| state.handle(event, t_receive_ns, &mut on_sample));
+    }
+}
+
+impl TrackerState {
+    fn calibration(&self, id: u8) -> Option<StationCalibration> {
+        let i = id as usize;
+        self.file_calibration
+            .get(i)
+            .copied()
+            .flatten()
+            .or(self.broadcast.get(i).copied().flatten())
+    }
+
+    fn lh2_observation(&self, turn: &StationSweep) -> Observation {
+        let station = turn.channel - 1;
+        let calibration = self.calibration(station);
+        let mut sensors = [None; MAX_PEN_SENSORS];
+        for (slot, angles) in sensors.iter_mut().zip(&turn.sensors) {
+            if !angles.is_complete() {
+                continue;
+            }
+            let ideal = calibration.map_or(angles.theta, |c| {
+                c.measured_to_ideal(Generation::Lh2, angles.theta)
+            });
+            let (az, el) = azimuth_elevation(ideal[0], ideal[1]);
+            *slot = Some([az, el]);
+        }
+        Observation {
+            station,
+            t_ticks: turn.t_last_ticks,
+            sensors,
+        }
+    }
+
+    fn lh1_observation(&mut self, sweep: &Lh1Sweep) -> Option<Observation> {
+        let (s, axis) = (sweep.station as usize, sweep.axis as usize);
+        if s >= 2 {
+            return None;
+        }
+        for (sensor, angle) in sweep.angles.iter().enumerate() {
+            self.lh1_latest[s][axis][sensor] = angle.map(|a| (sweep.t_last_ticks, a));
+        }
+        let calibration = self.calibration(sweep.station);
+        let mut sensors = [None; MAX_PEN_SENSORS];
+        for (sensor, slot) in sensors.iter_mut().enumerate().take(MAX_SENSORS) {
+            let (Some((t0, a0)), Some((t1, a1))) =
+                (self.lh1_latest[s][0][sensor], self.lh1_latest[s][1][sensor])
+            else {
+                continue;
+            };
+            if t0.abs_diff(t1) > LH1_AXIS_PAIR_TICKS {
+                continue;
+            }
+            *slot = Some(
+                calibration.map_or([a0, a1], |c| c.measured_to_ideal(Generation::Lh1, [a0, a1])),
+            );
+        }
+        sensors.iter().any(Option::is_some).then_some(Observation {
+            station: sweep.station,
+            t_ticks: sweep.t_last_ticks,
+            sensors,
+        })
+    }
+
+    /// Turns one decoded event into a solved sample, if it completes an observation.
+    fn handle(
+        &mut self,
+        event: DecodedEvent,
+        t_receive_ns: u64,
+        on_sample: &mut impl FnMut(&TrackedSample),
+    ) {
+        let observation = match event {
+            DecodedEvent::Frame(_, t_ticks) => {
+                self.clock.observe(ticks_to_ns(t_ticks), t_receive_ns);
+                None
+            }
+            DecodedEvent::Lh2(turn) => Some(self.lh2_observation(&turn)),
+            DecodedEvent::Lh1(sweep) => self.lh1_observation(&sweep),
+            DecodedEvent::Ootx {
+                station,
+                result: Ok(info),
+            } => {
+                self.on_broadcast(station, info.calibration);
+                None
+            }
+            DecodedEvent::Ootx { .. } => None,
+        };
+        if let Some(observation) = observation {
+            let solution = self.solver.solve(&observation);
+            let t_sample_ns = self
+                .clock
+                .to_host(ticks_to_ns(solution.t_ticks))
+                .unwrap_or(t_receive_ns);
+            on_sample(&TrackedSample {
+                solution,
+                corrected: self.calibration(observation.station).is_some(),
+                observation,
+                t_sample_ns,
+                t_receive_ns,
+            });
+        }
+    }
+
+    fn on_broadcast(&mut self, station: u8, calibration: StationCalibration) {
+        let i = station as usize;
+        if i >= CHANNELS {
+            return;
+        }
+        self.broadcast[i] = Some(calibration);
+        if let Some(file) = self.file_calibration[i] {
+            if calibrations_differ(&file, &calibration) && self.reported & (1 << i) == 0 {
+                tracing::warn!("station {station}: broadcast calibration (uid {:#010x}) differs from the stations file (uid {:#010x}); using the file's", calibration.uid, file.uid);
+                self.reported |= 1 << i;
+            }
+        }
+    }
+}

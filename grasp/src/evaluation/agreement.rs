@@ -1,0 +1,197 @@
+//! Agreement of the analytic suction quality with a network's: on rendered views of a
+//! part, every network candidate ([`crate::rendering::render::suction_candidates`]) gets the
+//! analytic robust seal of a cup at its point and approach ([`Scene::robust_seal`]), and
+//! the area under the ROC curve says how well the analytic score ranks the cells the
+//! network rates positive. With the Dex-Net 4.0 network, validated on a physical robot,
+//! as the reference, this checks the success model on parts no model has seen. On a real
+//! camera image the image's own surface ([`crate::rendering::depth_mesh`]) stands in for the mesh.
+
+use crate::quality::candidates::{CandidateConfig, Scene, SceneError};
+use crate::quality::dataset::roc_auc;
+use crate::quality::gqcnn::{Gqcnn, GqcnnError, QualityMap};
+use crate::rendering::depth_image::{DepthImage, Mask};
+use crate::rendering::depth_mesh::{depth_surface, MAX_DEPTH_STEP_M};
+use crate::rendering::render::{render, suction_candidates, RenderedView};
+use crate::rendering::views::{Intrinsics, View};
+use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+
+/// Why cells could not be scored.
+#[derive(Debug, thiserror::Error)]
+pub enum AgreementError {
+    /// The network failed.
+    #[error(transparent)]
+    Model(#[from] GqcnnError),
+    /// The image's surface could not be ray cast.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The mask and the depth image differ in size.
+    #[error("the mask is {mask:?} px but the depth image {depth:?} px")]
+    MaskSize {
+        /// Mask width and height (px).
+        mask: (usize, usize),
+        /// Depth image width and height (px).
+        depth: (usize, usize),
+    },
+}
+
+/// How the analytic robust seal is sampled: the cup, the pose error (tangent shift m, tilt
+/// rad) and the perturbations per cell.
+struct SealSampling<'a> {
+    config: &'a CandidateConfig,
+    perturbation: (f64, f64),
+    samples: usize,
+}
+
+/// The analytic robust seal and the network's Q of every suction cell of one view.
+fn score_view(
+    scene: &Scene,
+    view: &View,
+    rendered: &RenderedView,
+    map: &QualityMap,
+    seal: &SealSampling,
+    out: &mut CellScores,
+) {
+    for c in suction_candidates(scene, view, 0, rendered, map) {
+        let p = Point3::from(c.position.map(f64::from));
+        let outward = -Vector3::from(c.approach.map(f64::from));
+        out.analytic.push(scene.robust_seal(
+            &p,
+            &outward,
+            seal.config,
+            seal.perturbation,
+            seal.samples,
+            0,
+        ));
+        out.network.push(f64::from(c.quality));
+    }
+}
+
+/// Paired scores of the cells of some views: the analytic robust seal and the network's Q.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CellScores {
+    /// Analytic robust seal probability of each cell, 0..1.
+    pub analytic: Vec<f64>,
+    /// The network's Q of each cell, 0..1.
+    pub network: Vec<f64>,
+}
+
+impl CellScores {
+    /// Appends the cells of `other`.
+    pub fn extend(&mut self, other: &CellScores) {
+        self.analytic.extend(&other.analytic);
+        self.network.extend(&other.network);
+    }
+
+    /// Cells the network rates at least `threshold`.
+    pub fn network_positives(&self, threshold: f64) -> usize {
+        self.network.iter().filter(|q| **q >= threshold).count()
+    }
+
+    /// AUC of the analytic score against the network's verdict (Q ≥ `threshold` is
+    /// positive); `None` when a class is empty.
+    pub fn analytic_auc(&self, threshold: f64) -> Option<f64> {
+        let positives: Vec<bool> = self.network.iter().map(|q| *q >= threshold).collect();
+        roc_auc(&self.analytic, &positives)
+    }
+
+    /// AUC of the network's Q against the analytic verdict (robust seal ≥ `threshold` is
+    /// positive); `None` when a class is empty.
+    pub fn network_auc(&self, threshold: f64) -> Option<f64> {
+        let positives: Vec<bool> = self.analytic.iter().map(|s| *s >= threshold).collect();
+        roc_auc(&self.network, &positives)
+    }
+}
+
+/// Scores every suction cell of `model` on each of `views` of `scene` (rendered without
+/// noise), with the analytic robust seal under `perturbation` (tangent shift m, tilt rad),
+/// `samples` perturbations each.
+pub fn suction_cell_scores(
+    scene: &Scene,
+    views: &[View],
+    model: &Gqcnn,
+    config: &CandidateConfig,
+    perturbation: (f64, f64),
+    samples: usize,
+) -> Result<CellScores, GqcnnError> {
+    let seal = SealSampling {
+        config,
+        perturbation,
+        samples,
+    };
+    let mut out = CellScores::default();
+    for (index, view) in views.iter().enumerate() {
+        let rendered = render(scene, view, 0.0, index as u64);
+        let map = model.run(&rendered.depth, 0.0)?;
+        score_view(scene, view, &rendered, &map, &seal, &mut out);
+    }
+    Ok(out)
+}
+
+/// Scores every suction cell of `model` that lies on `objects` in a real depth image (m,
+/// holes already filled) from a camera of `intrinsics`: the image's surface, meshed with
+/// [`MAX_DEPTH_STEP_M`] and seen from that camera, is the scene whose robust seal each
+/// cell gets. The scene's frame has z towards the camera, so its table lies beneath.
+pub fn suction_cell_scores_on_image(
+    depth: &DepthImage,
+    objects: &Mask,
+    intrinsics: Intrinsics,
+    model: &Gqcnn,
+    config: &CandidateConfig,
+    perturbation: (f64, f64),
+    samples: usize,
+) -> Result<CellScores, AgreementError> {
+    if (objects.width, objects.height) != (depth.width, depth.height) {
+        return Err(AgreementError::MaskSize {
+            mask: (objects.width, objects.height),
+            depth: (depth.width, depth.height),
+        });
+    }
+    let object_from_camera = Isometry3::from_parts(
+        Default::default(),
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI),
+    );
+    let surface = depth_surface(depth, &intrinsics, &object_from_camera, MAX_DEPTH_STEP_M);
+    let scene = Scene::new(&surface)?;
+    let view = View {
+        object_from_view: object_from_camera,
+        intrinsics,
+    };
+    let rendered = RenderedView {
+        depth: depth.clone(),
+        part_mask: objects.inside.clone(),
+    };
+    let map = model.run(depth, 0.0)?;
+    let seal = SealSampling {
+        config,
+        perturbation,
+        samples,
+    };
+    let mut out = CellScores::default();
+    score_view(&scene, &view, &rendered, &map, &seal, &mut out);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auc_in_both_directions() {
+        let scores = CellScores {
+            analytic: vec![0.0, 0.2, 0.9, 1.0],
+            network: vec![0.1, 0.6, 0.7, 0.9],
+        };
+        assert_eq!(scores.network_positives(0.5), 3);
+        // Network positives 0.2, 0.9, 1.0 against the negative 0.0: all ranked above.
+        assert_eq!(scores.analytic_auc(0.5), Some(1.0));
+        // Analytic positives (0.9, 1.0) have network 0.7, 0.9 against 0.1, 0.6.
+        assert_eq!(scores.network_auc(0.5), Some(1.0));
+        let mut both = scores.clone();
+        both.extend(&CellScores {
+            analytic: vec![1.0],
+            network: vec![0.0],
+        });
+        assert!(both.network_auc(0.5).unwrap() < 1.0);
+        assert_eq!(CellScores::default().analytic_auc(0.5), None);
+    }
+}

@@ -1,0 +1,495 @@
+//! The paper's virtual experiment on one part: simulated initial guesses drawn uniformly by
+//! area over the part's visible surface, and for each the grasp "raw" FC-GQ-CNN would pick
+//! (the best Q anywhere, ignoring the guess) against the one the UGM picks (the selector's
+//! choice near the guess). Each chosen grasp is judged on the true mesh under pose noise:
+//! suction by the analytic robust seal times the cup's resistance to the part's weight,
+//! parallel jaw by the robust antipodal closing times the grip's resistance to it
+//! ([`crate::quality::weight`]).
+
+use crate::evaluation::stats::{mann_whitney_u, MannWhitney};
+use crate::meshes::mesh::Mesh;
+use crate::meshes::surface_sampler::SurfaceSampler;
+use crate::quality::candidates::{CandidateConfig, Scene};
+use crate::quality::parallel_jaw::JawGrasp;
+use crate::rendering::views::View;
+use crate::selection::index::{CandidateIndex, TopK};
+use crate::selection::ugm::ugm;
+use crate::storage::store::Candidates;
+use nalgebra::{Point3, Vector3};
+use shm_types::Gripper;
+
+/// Settings of the experiment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvaluationConfig {
+    /// Guesses per part.
+    pub guesses: usize,
+    /// Seed of the guesses.
+    pub seed: u64,
+    /// ε (m).
+    pub epsilon_m: f64,
+    /// Pose noise of the success check: tangent shift (m) and tilt (rad).
+    pub perturbation: (f64, f64),
+    /// Perturbations per success check.
+    pub success_samples: usize,
+    /// Density of the parts (kg/m³), for the weight a grasp must hold.
+    pub density_kg_m3: f64,
+}
+
+impl Default for EvaluationConfig {
+    fn default() -> Self {
+        Self {
+            guesses: 100,
+            seed: 1,
+            epsilon_m: crate::selection::ugm::DEFAULT_EPSILON_M,
+            perturbation: (0.002, 2f64.to_radians()),
+            success_samples: 16,
+            density_kg_m3: crate::quality::weight::DEFAULT_DENSITY_KG_M3,
+        }
+    }
+}
+
+/// A chosen grasp and how it scores against the guess.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Choice {
+    /// Index of the candidate (`None`: no candidate within ε for the UGM choice).
+    pub candidate: Option<usize>,
+    /// UGM of the candidate with respect to the guess (0 beyond ε).
+    pub ugm: f64,
+    /// Distance from the guess (m).
+    pub distance_m: f64,
+    /// Quality Q.
+    pub quality: f64,
+    /// Analytic robust success on the true mesh, 0..1.
+    pub success: f64,
+}
+
+/// One guess and both choices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuessOutcome {
+    /// The simulated guess (m, object frame).
+    pub guess: Point3<f64>,
+    /// Best Q anywhere ("raw Dex-Net").
+    pub raw: Choice,
+    /// Best UGM near the guess.
+    pub ugm: Choice,
+}
+
+/// Mean and standard deviation (sample, n − 1).
+pub(crate) fn mean_sd(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = values.iter().sum::<f64>() / n;
+    let var = if values.len() > 1 {
+        values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}
+
+/// Whether `p` (on the part) is seen directly by at least one view.
+fn visible(scene: &Scene, views: &[View], p: &Point3<f64>) -> bool {
+    views.iter().any(|v| {
+        let origin = Point3::from(v.object_from_view.translation.vector);
+        let to = p - origin;
+        let distance = to.norm();
+        scene
+            .cast_part(&origin, &(to / distance), distance + 1e-3)
+            .is_some_and(|(t, _)| (t - distance).abs() < 5e-4)
+    })
+}
+
+/// Analytic robust success of a candidate on the true mesh: for suction the robust seal
+/// times the cup's resistance to the part's weight; for a parallel jaw the robust
+/// antipodal closing times the grip's resistance to the weight.
+fn success(
+    scene: &Scene,
+    candidates: &Candidates,
+    i: usize,
+    config: &EvaluationConfig,
+    seed: u64,
+) -> f64 {
+    let p = Point3::from(candidates.position[i].map(f64::from));
+    let approach = Vector3::from(candidates.approach[i].map(f64::from));
+    let c = CandidateConfig::default();
+    if candidates.gripper[i] == Gripper::ParallelJaw {
+        let grasp = JawGrasp {
+            centre: p,
+            axis: Vector3::from(candidates.axis[i].map(f64::from)),
+            approach,
+        };
+        let Ok(contacts) = scene.jaw_contacts(&grasp, &c.jaw) else {
+            return 0.0;
+        };
+        return scene.robust_jaw(
+            &grasp,
+            &c.jaw,
+            config.perturbation,
+            config.success_samples,
+            seed,
+        ) * scene.jaw_wrench_factor(&contacts, &c.jaw);
+    }
+    scene.robust_seal(
+        &p,
+        &(-approach),
+        &c,
+        config.perturbation,
+        config.success_samples,
+        seed,
+    ) * scene.wrench_factor(&p, &(-approach), &c)
+}
+
+/// The choices for guesses on one part.
+pub struct Evaluator<'a> {
+    scene: Scene,
+    candidates: &'a Candidates,
+    index: CandidateIndex,
+    raw_index: usize,
+    raw_success: f64,
+    config: EvaluationConfig,
+}
+
+impl<'a> Evaluator<'a> {
+    /// Prepares the part; `None` without candidates or for a mesh that cannot be ray cast.
+    pub fn new(mesh: &Mesh, candidates: &'a Candidates, config: &EvaluationConfig) -> Option<Self> {
+        if candidates.is_empty() {
+            return None;
+        }
+        let scene = Scene::with_density(mesh, config.density_kg_m3).ok()?;
+        let index = CandidateIndex::build(candidates, config.epsilon_m / 5.0);
+        let raw_index = (0..candidates.len()).max_by(|&a, &b| {
+            candidates.quality[a]
+                .total_cmp(&candidates.quality[b])
+                .then(b.cmp(&a))
+        })?;
+        let raw_success = success(&scene, candidates, raw_index, config, 0);
+        Some(Self {
+            scene,
+            candidates,
+            index,
+            raw_index,
+            raw_success,
+            config: *config,
+        })
+    }
+
+    /// Both choices for `guess` (m, object frame); `seed` varies the success check.
+    pub fn outcome(&self, guess: &Point3<f64>, seed: u64) -> GuessOutcome {
+        let c = self.candidates;
+        let raw_position = Point3::from(c.position[self.raw_index].map(f64::from));
+        let d_raw = (raw_position - guess).norm();
+        let q_raw = f64::from(c.quality[self.raw_index]);
+        let raw = Choice {
+            candidate: Some(self.raw_index),
+            ugm: ugm(q_raw, d_raw, self.config.epsilon_m),
+            distance_m: d_raw,
+            quality: q_raw,
+            success: self.raw_success,
+        };
+        let mut top = TopK::<1>::default();
+        self.index.top_k(
+            &[guess.x, guess.y, guess.z],
+            self.config.epsilon_m,
+            u32::MAX,
+            &mut top,
+        );
+        let chosen = match top.hits().first() {
+            Some(hit) => Choice {
+                candidate: Some(hit.index as usize),
+                ugm: hit.ugm,
+                distance_m: hit.distance_m,
+                quality: hit.quality,
+                success: success(&self.scene, c, hit.index as usize, &self.config, seed),
+            },
+            None => Choice {
+                candidate: None,
+                ugm: 0.0,
+                distance_m: f64::NAN,
+                quality: 0.0,
+                success: 0.0,
+            },
+        };
+        GuessOutcome {
+            guess: *guess,
+            raw,
+            ugm: chosen,
+        }
+    }
+}
+
+/// Runs the experiment on one part whose candidates were computed from `views`.
+pub fn evaluate_part(
+    mesh: &Mesh,
+    views: &[View],
+    candidates: &Candidates,
+    config: &EvaluationConfig,
+) -> Option<Vec<GuessOutcome>> {
+    let evaluator = Evaluator::new(mesh, candidates, config)?;
+    let sampler = SurfaceSampler::new(mesh)?;
+    let mut random = crate::xorshift::XorShift::new(config.seed);
+    let mut uniform = move || random.unit();
+    let mut out = Vec::with_capacity(config.guesses);
+    let mut tries = 0;
+    while out.len() < config.guesses && tries < 200 * config.guesses.max(1) {
+        tries += 1;
+        let (guess, _) = sampler.point(uniform(), uniform(), uniform());
+        if !visible(&evaluator.scene, views, &guess) {
+            continue;
+        }
+        out.push(evaluator.outcome(&guess, out.len() as u64 + 1));
+    }
+    Some(out)
+}
+
+/// Per-part (or pooled) summary of outcomes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Summary {
+    /// Guesses.
+    pub guesses: usize,
+    /// UGM choice: guesses with a candidate within ε.
+    pub ugm_found: usize,
+    /// Mean and SD of (raw, ugm) UGM.
+    pub ugm: [(f64, f64); 2],
+    /// Mean and SD of (raw, ugm) distance from the guess (m; the UGM choice over found ones).
+    pub distance_m: [(f64, f64); 2],
+    /// Mean and SD of (raw, ugm) Q.
+    pub quality: [(f64, f64); 2],
+    /// Mean and SD of (raw, ugm) analytic robust success.
+    pub success: [(f64, f64); 2],
+    /// Two-sided Mann–Whitney U tests raw vs UGM: UGM, distance, success.
+    pub tests: [Option<MannWhitney>; 3],
+    /// Reliability tables of (raw, ugm) choices: success by Q decile ([`reliability`]).
+    pub reliability: [Vec<ReliabilityBin>; 2],
+}
+
+impl Summary {
+    /// |mean Q − mean success| of the (raw, ugm) choices: 0 for a calibrated Q.
+    pub fn calibration_gap(&self) -> [f64; 2] {
+        [0, 1].map(|i| (self.quality[i].0 - self.success[i].0).abs())
+    }
+}
+
+/// One row of a reliability table: the choices whose Q lies in `[q_from, q_to)` (the last
+/// row includes 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReliabilityBin {
+    /// Lower bound of Q.
+    pub q_from: f64,
+    /// Upper bound of Q.
+    pub q_to: f64,
+    /// Choices in the bin.
+    pub count: usize,
+    /// Their mean Q (NaN when empty).
+    pub mean_quality: f64,
+    /// Their mean analytic robust success (NaN when empty).
+    pub mean_success: f64,
+}
+
+/// Reliability table of `(quality, success)` pairs: ten Q deciles with the mean Q and the
+/// mean success of the pairs in each. A calibrated Q has mean success ≈ mean Q in every
+/// row.
+pub(crate) fn reliability(pairs: &[(f64, f64)]) -> Vec<ReliabilityBin> {
+    const BINS: usize = 10;
+    let mut sums = [(0usize, 0.0f64, 0.0f64); BINS];
+    for &(q, s) in pairs {
+        if !(q.is_finite() && s.is_finite()) {
+            continue;
+        }
+        let bin = ((q.clamp(0.0, 1.0) * BINS as f64) as usize).min(BINS - 1);
+        sums[bin].0 += 1;
+        sums[bin].1 += q;
+        sums[bin].2 += s;
+    }
+    sums.iter()
+        .enumerate()
+        .map(|(i, &(count, q, s))| ReliabilityBin {
+            q_from: i as f64 / BINS as f64,
+            q_to: (i + 1) as f64 / BINS as f64,
+            count,
+            mean_quality: q / count as f64,
+            mean_success: s / count as f64,
+        })
+        .collect()
+}
+
+/// Summarises outcomes.
+pub fn summarise(outcomes: &[GuessOutcome]) -> Summary {
+    let pick = |f: &dyn Fn(&GuessOutcome) -> (f64, f64)| -> (Vec<f64>, Vec<f64>) {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for o in outcomes {
+            let (x, y) = f(o);
+            if x.is_finite() {
+                a.push(x);
+            }
+            if y.is_finite() {
+                b.push(y);
+            }
+        }
+        (a, b)
+    };
+    let (u_raw, u_ugm) = pick(&|o| (o.raw.ugm, o.ugm.ugm));
+    let (d_raw, d_ugm) = pick(&|o| (o.raw.distance_m, o.ugm.distance_m));
+    let (q_raw, q_ugm) = pick(&|o| (o.raw.quality, o.ugm.quality));
+    let (s_raw, s_ugm) = pick(&|o| (o.raw.success, o.ugm.success));
+    let pairs = |choice: &dyn Fn(&GuessOutcome) -> Choice| -> Vec<(f64, f64)> {
+        outcomes
+            .iter()
+            .map(choice)
+            .filter(|c| c.candidate.is_some())
+            .map(|c| (c.quality, c.success))
+            .collect()
+    };
+    Summary {
+        guesses: outcomes.len(),
+        ugm_found: outcomes
+            .iter()
+            .filter(|o| o.ugm.candidate.is_some())
+            .count(),
+        ugm: [mean_sd(&u_raw), mean_sd(&u_ugm)],
+        distance_m: [mean_sd(&d_raw), mean_sd(&d_ugm)],
+        quality: [mean_sd(&q_raw), mean_sd(&q_ugm)],
+        success: [mean_sd(&s_raw), mean_sd(&s_ugm)],
+        tests: [
+            mann_whitney_u(&u_raw, &u_ugm),
+            mann_whitney_u(&d_raw, &d_ugm),
+            mann_whitney_u(&s_raw, &s_ugm),
+        ],
+        reliability: [
+            reliability(&pairs(&|o| o.raw)),
+            reliability(&pairs(&|o| o.ugm)),
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meshes::part::TestBlock;
+    use crate::rendering::views::ViewSphere;
+
+    #[test]
+    fn the_ugm_choice_is_never_worse_in_ugm_and_is_closer_to_the_guess() {
+        let mesh = TestBlock::default().mesh();
+        let scene = Scene::new(&mesh).unwrap();
+        let views = ViewSphere::dexnet_default().views();
+        let list = scene.all_candidates(&views[..6], &CandidateConfig::default(), 2, &|_, _| {});
+        let mut candidates = Candidates::default();
+        for c in &list {
+            candidates.push(c);
+        }
+        let config = EvaluationConfig {
+            guesses: 40,
+            ..EvaluationConfig::default()
+        };
+        let outcomes = evaluate_part(&mesh, &views[..6], &candidates, &config).unwrap();
+        assert_eq!(outcomes.len(), 40);
+        for o in &outcomes {
+            // The raw grasp is one of the candidates the UGM ranks, so the UGM's pick scores
+            // at least as well by the UGM.
+            assert!(o.ugm.ugm >= o.raw.ugm - 1e-12, "{o:?}");
+            assert!((0.0..=1.0).contains(&o.ugm.success) && (0.0..=1.0).contains(&o.raw.success));
+            // Every guess lies on the block's surface (to float precision) and is seen by
+            // a view.
+            let off_surface = scene.distance_to_surface(&o.guess);
+            assert!(
+                off_surface < 1e-5,
+                "guess {} m off the surface",
+                off_surface
+            );
+            assert!(
+                visible(&scene, &views[..6], &o.guess),
+                "{:?} unseen",
+                o.guess
+            );
+        }
+        let s = summarise(&outcomes);
+        assert!(s.distance_m[1].0 < s.distance_m[0].0);
+        assert!(s.ugm[1].0 > s.ugm[0].0);
+        let p = s.tests[1].unwrap().p_value;
+        assert!(p < 0.05, "distance p {p}");
+        assert_eq!(mean_sd(&[1.0, 2.0, 3.0]), (2.0, 1.0));
+        // The reliability rows hold every found choice, and their weighted means are the
+        // summary's means.
+        for (k, table) in s.reliability.iter().enumerate() {
+            let count: usize = table.iter().map(|b| b.count).sum();
+            let expected = if k == 0 { s.guesses } else { s.ugm_found };
+            assert_eq!(count, expected);
+            let weighted = |f: &dyn Fn(&ReliabilityBin) -> f64| {
+                table
+                    .iter()
+                    .filter(|b| b.count > 0)
+                    .map(|b| f(b) * b.count as f64)
+                    .sum::<f64>()
+                    / count as f64
+            };
+            let quality = if k == 0 {
+                s.quality[0].0
+            } else {
+                s.quality[1].0 * s.guesses as f64 / count as f64
+            };
+            assert!((weighted(&|b| b.mean_quality) - quality).abs() < 1e-9);
+            let success = if k == 0 {
+                s.success[0].0
+            } else {
+                s.success[1].0 * s.guesses as f64 / count as f64
+            };
+            assert!((weighted(&|b| b.mean_success) - success).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn reliability_bins_by_decile() {
+        let table = reliability(&[
+            (0.05, 0.0),
+            (0.95, 1.0),
+            (1.0, 0.5),
+            (0.55, 1.0),
+            (f64::NAN, 1.0),
+        ]);
+        assert_eq!(table.len(), 10);
+        assert_eq!(table[0].count, 1);
+        assert_eq!(table[5].count, 1);
+        assert_eq!(
+            (table[9].count, table[9].mean_quality, table[9].mean_success),
+            (2, 0.975, 0.75)
+        );
+        assert!(table[3].mean_quality.is_nan() && table[3].count == 0);
+        assert!((table[9].q_from - 0.9).abs() < 1e-12 && table[9].q_to == 1.0);
+    }
+
+    #[test]
+    fn parallel_jaw_choices_are_judged_by_the_jaw_metric() {
+        let mesh = TestBlock::default().mesh();
+        let scene = Scene::new(&mesh).unwrap();
+        let views = ViewSphere::dexnet_default().views();
+        let config = CandidateConfig {
+            grippers: shm_types::Grippers::ParallelJaw,
+            ..CandidateConfig::default()
+        };
+        let list = scene.all_candidates(&views[..3], &config, 2, &|_, _| {});
+        let mut candidates = Candidates::default();
+        for c in &list {
+            candidates.push(c);
+        }
+        assert!(candidates
+            .gripper
+            .iter()
+            .all(|g| *g == Gripper::ParallelJaw));
+        let eval = EvaluationConfig {
+            guesses: 20,
+            ..EvaluationConfig::default()
+        };
+        let outcomes = evaluate_part(&mesh, &views[..3], &candidates, &eval).unwrap();
+        assert_eq!(outcomes.len(), 20);
+        let s = summarise(&outcomes);
+        // The best analytic jaw grasp closes across the block's 30 mm depth, far from the
+        // ends: the robust check keeps nearly all of it.
+        assert!(s.success[0].0 > 0.8, "raw success {:?}", s.success[0]);
+        assert!(s.distance_m[1].0 < s.distance_m[0].0);
+        for o in &outcomes {
+            assert!(o.ugm.ugm >= o.raw.ugm - 1e-12);
+        }
+    }
+}

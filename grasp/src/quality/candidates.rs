@@ -1,0 +1,537 @@
+//! Grasp candidates of one view: ray-cast the part on its table with parry3d at the
+//! FC-GQ-CNN output grid (pixel (4w + 48, 4h + 48)) and rate every surface point.
+//!
+//! Quality at this stage is an analytic suction score on the mesh itself: a 16-point seal
+//! ring of the cup radius is cast along the approach axis and must touch the surface
+//! within a deformation limit (seal), and the sealed cup must hold the part's weight and
+//! its moment about the contact ([`crate::quality::weight`]). The learned FC-GQ-CNN quality
+//! replaces this score without changing the candidate layout.
+
+use crate::meshes::mesh::Mesh;
+use crate::quality::jaw_gripper::JawConfig;
+use crate::quality::weight::{
+    cup_load_ratio, safety_score, CupLimits, WeightWrench, DEFAULT_DENSITY_KG_M3,
+};
+use crate::rendering::views::View;
+use nalgebra::{Point3, Vector3};
+use parry3d::math::Vector as ParryVector;
+use parry3d::query::{PointQuery, Ray, RayCast};
+use parry3d::shape::TriMesh;
+use shm_types::{Gripper, Grippers};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Settings of candidate generation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CandidateConfig {
+    /// Grid stride (px) of the FC-GQ-CNN output.
+    pub stride_px: u32,
+    /// Pixel of the first output cell (px), half the 96 px receptive field.
+    pub first_px: u32,
+    /// Suction cup radius (m).
+    pub cup_radius_m: f64,
+    /// Largest deviation of the seal ring from the contact plane that still seals (m).
+    pub max_seal_deviation_m: f64,
+    /// Pressure difference across a sealed cup (Pa); 60 kPa, a usual vacuum ejector.
+    pub vacuum_pa: f64,
+    /// Friction coefficient between the cup's lip and the part.
+    pub cup_friction: f64,
+    /// Safety factor on the cup's holding force: a grasp scores full weight resistance
+    /// only when it holds this many times the part's weight ([`crate::quality::weight::safety_score`]).
+    pub safety_factor: f64,
+    /// Grippers to generate candidates for.
+    pub grippers: Grippers,
+    /// The parallel-jaw gripper.
+    pub jaw: JawConfig,
+}
+
+impl Default for CandidateConfig {
+    fn default() -> Self {
+        Self {
+            stride_px: 4,
+            first_px: 48,
+            cup_radius_m: 0.010,
+            max_seal_deviation_m: 0.0015,
+            vacuum_pa: 60_000.0,
+            cup_friction: 0.5,
+            safety_factor: 2.0,
+            grippers: Grippers::Suction,
+            jaw: JawConfig::default(),
+        }
+    }
+}
+
+/// One candidate grasp in the object frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    /// Contact point (m, object frame).
+    pub position: [f32; 3],
+    /// Unit approach direction (the gripper moves along it), object frame.
+    pub approach: [f32; 3],
+    /// Unit jaw closing axis, perpendicular to `approach` (parallel jaw); zero for suction.
+    pub axis: [f32; 3],
+    /// Quality Q, 0..1.
+    pub quality: f32,
+    /// Jaw opening (m), 0 for suction.
+    pub width: f32,
+    /// View index.
+    pub view: u32,
+    /// Pixel (u, v) in that view.
+    pub pixel: [f32; 2],
+    /// The gripper the candidate is for.
+    pub gripper: Gripper,
+}
+
+/// An output-grid pixel of a view whose ray meets the part (object frame unless named).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridHit {
+    /// Pixel (u, v) in the view (px).
+    pub pixel: [f32; 2],
+    /// Unit ray through the pixel in the view's camera frame.
+    pub ray_in_view: Vector3<f64>,
+    /// Depth of the hit along the camera's optical axis (m).
+    pub depth_m: f64,
+    /// The surface point hit (m).
+    pub point: Point3<f64>,
+    /// Unit surface normal there, facing the camera.
+    pub normal: Vector3<f64>,
+}
+
+/// The part and its table, ready for ray casting.
+pub struct Scene {
+    trimesh: TriMesh,
+    table_z: f64,
+    centre_of_mass: Point3<f64>,
+    density_kg_m3: f64,
+    volume_m3: f64,
+}
+
+/// Errors building a scene.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// parry3d refused the mesh.
+    #[error("mesh cannot be ray cast: {0}")]
+    Mesh(String),
+}
+
+impl Scene {
+    /// The part, of [`DEFAULT_DENSITY_KG_M3`], resting on a table plane at its lowest z.
+    pub fn new(mesh: &Mesh) -> Result<Self, SceneError> {
+        Self::with_density(mesh, DEFAULT_DENSITY_KG_M3)
+    }
+
+    /// The part, of uniform density `density_kg_m3` (kg/m³), resting on a table plane at
+    /// its lowest z. A mesh that encloses no volume weighs nothing.
+    pub fn with_density(mesh: &Mesh, density_kg_m3: f64) -> Result<Self, SceneError> {
+        let vertices = mesh
+            .vertices
+            .iter()
+            .map(|v| ParryVector::new(v[0] as f32, v[1] as f32, v[2] as f32))
+            .collect();
+        let trimesh = TriMesh::new(vertices, mesh.triangles.clone())
+            .map_err(|e| SceneError::Mesh(format!("{e:?}")))?;
+        let (lo, _) = mesh.bounds();
+        let (volume_m3, centre_of_mass) = mesh.mass_properties();
+        Ok(Self {
+            trimesh,
+            table_z: lo[2],
+            centre_of_mass,
+            density_kg_m3: density_kg_m3.max(0.0),
+            volume_m3: volume_m3.abs(),
+        })
+    }
+
+    /// First hit of a ray on the part: distance (m) and unit normal facing the ray origin.
+    pub fn cast_part(
+        &self,
+        origin: &Point3<f64>,
+        dir: &Vector3<f64>,
+        max_m: f64,
+    ) -> Option<(f64, Vector3<f64>)> {
+        let ray = Ray::new(
+            ParryVector::new(origin.x as f32, origin.y as f32, origin.z as f32),
+            ParryVector::new(dir.x as f32, dir.y as f32, dir.z as f32),
+        );
+        let hit = self
+            .trimesh
+            .cast_local_ray_and_get_normal(&ray, max_m as f32, true)?;
+        let mut normal = Vector3::new(
+            f64::from(hit.normal.x),
+            f64::from(hit.normal.y),
+            f64::from(hit.normal.z),
+        );
+        if normal.dot(dir) > 0.0 {
+            normal = -normal;
+        }
+        Some((f64::from(hit.time_of_impact), normal.normalize()))
+    }
+
+    /// Distance (m) from `point` (m, object frame) to the part's surface, inside or out.
+    pub fn distance_to_surface(&self, point: &Point3<f64>) -> f64 {
+        let p = ParryVector::new(point.x as f32, point.y as f32, point.z as f32);
+        f64::from(self.trimesh.distance_to_local_point(p, false))
+    }
+
+    /// Height of the table plane (m, object z): the part's lowest point.
+    pub fn table_z(&self) -> f64 {
+        self.table_z
+    }
+
+    /// Centre of mass of the part (m, object frame), for uniform density.
+    pub fn centre_of_mass(&self) -> Point3<f64> {
+        self.centre_of_mass
+    }
+
+    /// Density of the part (kg/m³).
+    pub fn density_kg_m3(&self) -> f64 {
+        self.density_kg_m3
+    }
+
+    /// Mass of the part (kg): density × enclosed volume.
+    pub fn mass_kg(&self) -> f64 {
+        self.density_kg_m3 * self.volume_m3
+    }
+
+    /// The part's weight seen at `point` (m, object frame).
+    pub fn weight_at(&self, point: &Point3<f64>) -> WeightWrench {
+        WeightWrench::at(point, &self.centre_of_mass, self.mass_kg())
+    }
+
+    /// Distance (m) along a ray to the table plane, if it reaches it.
+    pub fn cast_table(&self, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+        let t = (self.table_z - origin.z) / dir.z;
+        (dir.z.abs() > 1e-12 && t > 0.0).then_some(t)
+    }
+
+    /// Depth (m, along the optical axis) of pixel `(u, v)` in `view`, 0 where nothing is hit.
+    pub fn depth(&self, view: &View, u: f64, v: f64) -> f64 {
+        let ray_in_view = view.intrinsics.ray(u, v);
+        let origin = Point3::from(view.object_from_view.translation.vector);
+        let dir = view.object_from_view.rotation * ray_in_view;
+        let part = self.cast_part(&origin, &dir, 10.0).map(|(t, _)| t);
+        let table = self.cast_table(&origin, &dir);
+        let t = match (part, table) {
+            (Some(a), Some(b)) => a.min(b),
+            (a, b) => a.or(b).unwrap_or(0.0),
+        };
+        t * ray_in_view.z
+    }
+
+    /// Suction quality of a contact at `p` with outward normal `n` (both object frame): the
+    /// seal ([`Scene::seal_quality`]) times the resistance to the part's weight
+    /// ([`Scene::wrench_factor`]).
+    pub fn suction_quality(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        config: &CandidateConfig,
+    ) -> f64 {
+        self.seal_quality(p, n, config) * self.wrench_factor(p, n, config)
+    }
+
+    /// How well a cup at `p` with outward normal `n` seals, 0..1: a ring of 16 points at the
+    /// cup radius is projected onto the part along −n; 0 when a point misses the part (a
+    /// gap), else 1 − (largest deviation from the contact plane) / (allowed deviation).
+    pub fn seal_quality(&self, p: &Point3<f64>, n: &Vector3<f64>, config: &CandidateConfig) -> f64 {
+        const RING_POINTS: usize = 16;
+        let standoff = 0.02;
+        let (u, v) = tangent_basis(n);
+        let mut worst = 0.0f64;
+        for k in 0..RING_POINTS {
+            let phi = core::f64::consts::TAU * k as f64 / RING_POINTS as f64;
+            let q = p + config.cup_radius_m * (phi.cos() * u + phi.sin() * v) + standoff * n;
+            match self.cast_part(&q, &(-n), 2.0 * standoff) {
+                Some((t, _)) => worst = worst.max((t - standoff).abs()),
+                None => return 0.0,
+            }
+        }
+        (1.0 - worst / config.max_seal_deviation_m).max(0.0)
+    }
+
+    /// Resistance of a sealed cup at `p` with outward normal `n` to the part's weight and
+    /// its moment about `p`, 0..1: [`crate::quality::weight::safety_score`] of the cup's load ratio
+    /// ([`crate::quality::weight::cup_load_ratio`]).
+    pub fn wrench_factor(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        config: &CandidateConfig,
+    ) -> f64 {
+        let cup = CupLimits {
+            radius_m: config.cup_radius_m,
+            vacuum_pa: config.vacuum_pa,
+            friction: config.cup_friction,
+        };
+        safety_score(
+            cup_load_ratio(&self.weight_at(p), n, &cup),
+            config.safety_factor,
+        )
+    }
+
+    /// Probability that a seal at `p`, `n` holds under pose error: the fraction of
+    /// `samples` perturbations (contact moved up to `shift_m` in the tangent plane, normal
+    /// tilted up to `tilt_rad`, deterministic from `seed`) whose seal quality exceeds 0.5.
+    pub fn robust_seal(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        config: &CandidateConfig,
+        perturbation: (f64, f64),
+        samples: usize,
+        seed: u64,
+    ) -> f64 {
+        let (shift_m, tilt_rad) = perturbation;
+        let (u, v) = tangent_basis(n);
+        let mut random = crate::xorshift::XorShift::new(seed);
+        let mut uniform = move || random.symmetric();
+        let mut held = 0usize;
+        for _ in 0..samples.max(1) {
+            let moved = p + shift_m * (uniform() * u + uniform() * v);
+            let tilted = (n + tilt_rad * (uniform() * u + uniform() * v)).normalize();
+            // Put the moved contact back on the surface along the original approach.
+            let Some((t, surface_normal)) = self.cast_part(&(moved + 0.02 * n), &(-n), 0.04) else {
+                continue;
+            };
+            let contact = moved + 0.02 * n - t * n;
+            let approach = if surface_normal.dot(&tilted) > 0.0 {
+                tilted
+            } else {
+                *n
+            };
+            if self.seal_quality(&contact, &approach, config) > 0.5 {
+                held += 1;
+            }
+        }
+        held as f64 / samples.max(1) as f64
+    }
+
+    /// The candidates of one view: suction at every output-grid pixel that sees the part,
+    /// then parallel jaw ([`Scene::jaw_view_candidates`]), as `config.grippers` asks.
+    pub fn view_candidates(
+        &self,
+        view: &View,
+        view_index: u32,
+        config: &CandidateConfig,
+    ) -> Vec<Candidate> {
+        let hits = self.grid_hits(view, config.stride_px, config.first_px);
+        let mut out = Vec::new();
+        if config.grippers.suction() {
+            for hit in &hits {
+                let (p, normal) = (hit.point, hit.normal);
+                let quality = self.suction_quality(&p, &normal, config);
+                out.push(Candidate {
+                    position: [p.x as f32, p.y as f32, p.z as f32],
+                    approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                    axis: [0.0; 3],
+                    quality: quality as f32,
+                    width: 0.0,
+                    view: view_index,
+                    pixel: hit.pixel,
+                    gripper: Gripper::Suction,
+                });
+            }
+        }
+        if config.grippers.parallel_jaw() {
+            out.extend(self.jaw_view_candidates(view, view_index, &hits, &config.jaw));
+        }
+        out
+    }
+
+    /// Every pixel of the output grid of `view` (stride `stride_px`, first pixel `first_px`)
+    /// whose ray meets the part before the table, in row order.
+    pub fn grid_hits(&self, view: &View, stride_px: u32, first_px: u32) -> Vec<GridHit> {
+        let k = view.intrinsics;
+        let origin = Point3::from(view.object_from_view.translation.vector);
+        let mut out = Vec::new();
+        let mut v_px = first_px;
+        while v_px + first_px <= k.height {
+            let mut u_px = first_px;
+            while u_px + first_px <= k.width {
+                let ray_in_view = k.ray(f64::from(u_px), f64::from(v_px));
+                let dir = view.object_from_view.rotation * ray_in_view;
+                if let Some((t, normal)) = self.cast_part(&origin, &dir, 10.0) {
+                    if self
+                        .cast_table(&origin, &dir)
+                        .is_none_or(|t_table| t <= t_table)
+                    {
+                        out.push(GridHit {
+                            pixel: [u_px as f32, v_px as f32],
+                            depth_m: t * ray_in_view.z,
+                            ray_in_view,
+                            point: origin + t * dir,
+                            normal,
+                        });
+                    }
+                }
+                u_px += stride_px;
+            }
+            v_px += stride_px;
+        }
+        out
+    }
+
+    /// Candidates of all views, computed on `threads` threads; `progress(done, total)` is
+    /// called after each view. Output is ordered by view whatever the thread count.
+    pub fn all_candidates(
+        &self,
+        views: &[View],
+        config: &CandidateConfig,
+        threads: usize,
+        progress: &(dyn Fn(usize, usize) + Sync),
+    ) -> Vec<Candidate> {
+        let next = AtomicUsize::new(0);
+        let done = AtomicUsize::new(0);
+        let mut per_view: Vec<Vec<Candidate>> = vec![Vec::new(); views.len()];
+        let slots: Vec<std::sync::Mutex<&mut Vec<Candidate>>> =
+            per_view.iter_mut().map(std::sync::Mutex::new).collect();
+        std::thread::scope(|scope| {
+            for _ in 0..threads.max(1) {
+                scope.spawn(|| loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(view) = views.get(i) else { break };
+                    let candidates = self.view_candidates(view, i as u32, config);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        **slot = candidates;
+                    }
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, views.len());
+                });
+            }
+        });
+        drop(slots);
+        per_view.into_iter().flatten().collect()
+    }
+}
+
+/// Two unit vectors that with the unit normal `n` form a right-handed orthonormal frame
+/// (u × v = n).
+fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = n.cross(&helper).normalize();
+    (u, n.cross(&u))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meshes::part::TestBlock;
+    use crate::rendering::views::ViewSphere;
+
+    #[test]
+    fn depth_of_the_top_face_is_exact() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let sphere = ViewSphere {
+            rings: vec![(0.5, 0.0)],
+            azimuths: 1,
+            ..ViewSphere::dexnet_default()
+        };
+        let view = sphere.views()[0];
+        // The camera is 0.5 m above the target at z = 0.02; the tall part's top is at 0.04.
+        let depth = scene.depth(&view, 255.5, 191.75);
+        assert!((depth - 0.48).abs() < 1e-5, "depth {depth}");
+        // Far off to the side the ray hits the table at z = 0: 0.52 m along the axis.
+        let corner = scene.depth(&view, 5.0, 5.0);
+        assert!(corner > 0.52 - 1e-6, "corner depth {corner}");
+    }
+
+    #[test]
+    fn flat_top_seals_and_edges_do_not() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let config = CandidateConfig::default();
+        let up = Vector3::z();
+        let centre = scene.suction_quality(&Point3::new(-0.01, 0.0, 0.04), &up, &config);
+        assert!(centre > 0.8, "centre {centre}");
+        let edge = scene.suction_quality(&Point3::new(-0.01, 0.012, 0.04), &up, &config);
+        assert_eq!(edge, 0.0, "a ring hanging over the edge cannot seal");
+    }
+
+    #[test]
+    fn heavier_parts_need_the_cup_nearer_their_centre_of_mass() {
+        let mesh = TestBlock::default().mesh();
+        let aluminium = Scene::new(&mesh).unwrap();
+        let steel = Scene::with_density(&mesh, 7850.0).unwrap();
+        // Profile area × depth (see part.rs): 78.4 cm³, 0.212 kg of aluminium.
+        let volume = (0.075 * 0.040 - 0.025 * 0.015 - 0.5 * 0.005 * 0.005) * 0.030;
+        assert!((aluminium.mass_kg() - 2700.0 * volume).abs() < 1e-9);
+        let config = CandidateConfig::default();
+        let com = aluminium.centre_of_mass();
+        let up = Vector3::z();
+        let on_top = |dx: f64| Point3::new(com.x + dx, 0.0, 0.04);
+        // The cup holds F = 60 kPa · π (10 mm)² = 18.85 N; the score is full up to F/2.
+        let vacuum = 60_000.0 * core::f64::consts::PI * 0.01 * 0.01;
+        let score = |weight: f64, lever: f64| {
+            let ratio = (weight + 2.0 * weight * lever / 0.01) / vacuum;
+            (2.0 * (1.0 - ratio)).clamp(0.0, 1.0)
+        };
+        for (scene, density) in [(&aluminium, 2700.0), (&steel, 7850.0)] {
+            let weight = density * volume * 9.81;
+            for dx in [0.0, -0.006, -0.016] {
+                let got = scene.wrench_factor(&on_top(dx), &up, &config);
+                let want = score(weight, dx.abs());
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "{density} kg/m³, {dx} m: {got} vs {want}"
+                );
+            }
+        }
+        // Aluminium holds 16 mm off the centre of mass with margin; steel tears off there.
+        assert_eq!(aluminium.wrench_factor(&on_top(-0.016), &up, &config), 1.0);
+        assert_eq!(steel.wrench_factor(&on_top(-0.016), &up, &config), 0.0);
+        let partial = steel.wrench_factor(&on_top(-0.006), &up, &config);
+        assert!((0.3..0.9).contains(&partial), "{partial}");
+    }
+
+    #[test]
+    fn robust_seal_ranks_flat_face_over_edge_over_corner() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let config = CandidateConfig::default();
+        let robust = |p: Point3<f64>, n: Vector3<f64>| {
+            scene.robust_seal(&p, &n, &config, (0.002, 2f64.to_radians()), 32, 5)
+        };
+        // The tall top face spans x −37.5..12.5 mm (chamfer at −x), y ±15 mm, z = 40 mm.
+        let flat = robust(Point3::new(-0.012, 0.0, 0.04), Vector3::z());
+        // The cup's ring reaches the long edge at y = 15 mm: half the perturbations lose it.
+        let edge = robust(Point3::new(-0.012, 0.0045, 0.04), Vector3::z());
+        // At the corner of the top and the step (x = 12.5 mm, y = 15 mm), tilted 45°.
+        let corner = robust(
+            Point3::new(0.0125, 0.015, 0.04),
+            Vector3::new(1.0, 1.0, 1.0).normalize(),
+        );
+        assert!(flat >= 0.95, "flat {flat}");
+        assert!((0.1..0.9).contains(&edge), "edge {edge}");
+        assert!(corner <= 0.05, "corner {corner}");
+    }
+
+    #[test]
+    fn candidates_lie_on_the_part_and_face_the_camera() {
+        let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
+        let views = ViewSphere::dexnet_default().views();
+        let candidates =
+            scene.all_candidates(&views[..4], &CandidateConfig::default(), 2, &|_, _| {});
+        assert!(candidates.len() > 400, "{} candidates", candidates.len());
+        for c in &candidates {
+            let [x, y, z] = c.position;
+            assert!(
+                x.abs() <= 0.0376 && y.abs() <= 0.0151 && (-1e-4..=0.0401).contains(&z),
+                "{:?}",
+                c.position
+            );
+            let view = &views[c.view as usize];
+            let to_camera = view.object_from_view.translation.vector
+                - Vector3::new(f64::from(x), f64::from(y), f64::from(z));
+            let a = Vector3::new(
+                f64::from(c.approach[0]),
+                f64::from(c.approach[1]),
+                f64::from(c.approach[2]),
+            );
+            assert!(
+                a.dot(&to_camera) < 0.0,
+                "approach points away from the camera"
+            );
+            assert!((0.0..=1.0).contains(&c.quality));
+        }
+        assert!(candidates.windows(2).all(|w| w[0].view <= w[1].view));
+    }
+}

@@ -1,0 +1,467 @@
+//! Analytic parallel-jaw grasp quality on the mesh itself (DESIGN §5).
+//!
+//! A grasp is a centre, a jaw closing axis and an approach direction in the object frame,
+//! the way Dex-Net 4.0 deprojects a 2-D grasp (centre pixel, angle, gripper depth) from a
+//! view: the gripper comes down the view's optical axis with its jaws open at the largest
+//! width, closes along the axis, and must
+//! - reach its depth without a finger or the palm touching the part, and without a
+//!   fingertip going through the table;
+//! - find a contact on each side within the gripper's opening, and
+//! - push along its closing axis inside the friction cone of both contacts (antipodal).
+//!
+//! The score is the antipodal margin times the resistance to the part's weight
+//! ([`crate::quality::weight::jaw_load_ratio`]: the grip's friction against the weight and its
+//! moment about the contacts, the twist about the contact line above all); the robust score is the fraction of small pose perturbations that still
+//! give an antipodal, collision-free grasp.
+
+use crate::quality::candidates::{Candidate, GridHit, Scene};
+use crate::quality::jaw_gripper::JawConfig;
+use crate::quality::weight::{jaw_load_ratio, safety_score, JawLimits};
+use crate::rendering::views::View;
+use nalgebra::{Point3, Vector3};
+use shm_types::Gripper;
+
+/// Angle bins over half a turn of the jaw axis about the approach, as the Dex-Net 4.0
+/// parallel-jaw FC-GQ-CNN ([`jaw_angle_rad`]).
+pub(crate) const ANGLE_BINS: usize = 16;
+
+/// A parallel-jaw grasp in the object frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JawGrasp {
+    /// Centre between the jaws on the closing plane (m, object frame).
+    pub centre: Point3<f64>,
+    /// Unit jaw closing axis, perpendicular to `approach`.
+    pub axis: Vector3<f64>,
+    /// Unit approach direction (the gripper moves along it towards the part).
+    pub approach: Vector3<f64>,
+}
+
+/// Where the jaws touch the part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JawContacts {
+    /// Contact points on the +axis and the −axis side (m, object frame).
+    pub points: [Point3<f64>; 2],
+    /// Outward surface normals at the contacts.
+    pub normals: [Vector3<f64>; 2],
+    /// Closing width: distance between the contacts along the axis (m).
+    pub width_m: f64,
+    /// Angle between each contact's outward normal and the closing axis pointing out of
+    /// the grasp (rad); antipodal when both are within atan(friction).
+    pub cone_angles_rad: [f64; 2],
+}
+
+/// Why a jaw grasp fails.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JawFailure {
+    /// A finger meets the part on its way down.
+    FingerCollision,
+    /// The part reaches above the palm between the fingers.
+    PalmCollision,
+    /// A fingertip would go through the table.
+    Table,
+    /// Nothing between the jaws.
+    NoContact,
+    /// The jaws close to less than the smallest width.
+    TooNarrow,
+}
+
+impl JawGrasp {
+    /// Unit vector across the pads: approach × axis.
+    fn binormal(&self) -> Vector3<f64> {
+        self.approach.cross(&self.axis)
+    }
+}
+
+impl Scene {
+    /// Closes the gripper on the part: checks the fingers' and the palm's path and the
+    /// table, then returns where the pads touch.
+    pub fn jaw_contacts(
+        &self,
+        grasp: &JawGrasp,
+        config: &JawConfig,
+    ) -> Result<JawContacts, JawFailure> {
+        let a = grasp.approach;
+        let b = grasp.binormal();
+        let half_open = config.max_width_m / 2.0;
+        let tip = grasp.centre + config.tip_below_centre_m * a;
+        let reach = config.finger_length_m;
+        const ABOVE_M: f64 = 0.2;
+        let pad_offsets = [
+            -0.4 * config.finger_width_m,
+            0.0,
+            0.4 * config.finger_width_m,
+        ];
+        // Fingers: columns from far above down to the fingertip must be free.
+        for side in [1.0, -1.0] {
+            for across in [half_open + 1e-4, half_open + config.finger_thickness_m] {
+                for &along in &pad_offsets {
+                    let bottom = tip + side * across * grasp.axis + along * b;
+                    if bottom.z < self.table_z() {
+                        return Err(JawFailure::Table);
+                    }
+                    let top = bottom - ABOVE_M * a;
+                    if self.cast_part(&top, &a, ABOVE_M).is_some() {
+                        return Err(JawFailure::FingerCollision);
+                    }
+                }
+            }
+        }
+        // Palm: nothing of the part above it between the fingers.
+        let palm = tip - reach * a;
+        for across in [-0.8 * half_open, 0.0, 0.8 * half_open] {
+            let bottom = palm + across * grasp.axis;
+            if self
+                .cast_part(&(bottom - ABOVE_M * a), &a, ABOVE_M)
+                .is_some()
+            {
+                return Err(JawFailure::PalmCollision);
+            }
+        }
+        // Close: each pad moves along ∓axis until it touches; the contact is where the
+        // closing line through the centre meets the surface (Dex-Net's line contact), or
+        // an off-centre pad point when that touches first.
+        let mut points = [grasp.centre; 2];
+        let mut normals = [Vector3::zeros(); 2];
+        for (k, side) in [1.0, -1.0].into_iter().enumerate() {
+            let dir = -side * grasp.axis;
+            let mut first: Option<(f64, Point3<f64>, Vector3<f64>)> = None;
+            for along in [0.0, pad_offsets[0], pad_offsets[2]] {
+                let start = grasp.centre + side * half_open * grasp.axis + along * b;
+                if let Some((t, n)) = self.cast_part(&start, &dir, config.max_width_m) {
+                    if first.is_none_or(|f| t < f.0 - 1e-4) {
+                        first = Some((t, start + t * dir, n));
+                    }
+                }
+            }
+            let (_, p, n) = first.ok_or(JawFailure::NoContact)?;
+            points[k] = p;
+            normals[k] = n;
+        }
+        let width_m = (points[0] - points[1]).dot(&grasp.axis);
+        if width_m < config.min_width_m {
+            return Err(JawFailure::TooNarrow);
+        }
+        // The pads push along ∓axis; each force must lie in its contact's friction cone.
+        let cone_angles_rad = [
+            normals[0].dot(&grasp.axis).clamp(-1.0, 1.0).acos(),
+            normals[1].dot(&(-grasp.axis)).clamp(-1.0, 1.0).acos(),
+        ];
+        Ok(JawContacts {
+            points,
+            normals,
+            width_m,
+            cone_angles_rad,
+        })
+    }
+
+    /// Resistance of a jaw grasp to the part's weight and its moment about the midpoint of
+    /// the contacts, 0..1: [`crate::quality::weight::safety_score`] of the grip's load ratio
+    /// ([`crate::quality::weight::jaw_load_ratio`] about the contact line). The pads hold a twist
+    /// about that line only by torsional friction, so a centre of mass far beside the line
+    /// makes the part swing out.
+    pub fn jaw_wrench_factor(&self, contacts: &JawContacts, config: &JawConfig) -> f64 {
+        let mid = Point3::from((contacts.points[0].coords + contacts.points[1].coords) / 2.0);
+        let line = (contacts.points[0] - contacts.points[1]).normalize();
+        let limits = JawLimits {
+            grip_force_n: config.grip_force_n,
+            friction: config.friction,
+            torsion_radius_m: config.pad_torsion_radius_m,
+        };
+        safety_score(
+            jaw_load_ratio(&self.weight_at(&mid), &line, contacts.width_m, &limits),
+            config.safety_factor,
+        )
+    }
+
+    /// Parallel-jaw quality, 0..1: the antipodal margin 1 − (larger cone angle)/atan(μ)
+    /// times [`Scene::jaw_wrench_factor`]; 0 when the grasp fails or is not antipodal.
+    pub fn jaw_quality(&self, grasp: &JawGrasp, config: &JawConfig) -> (f64, Option<JawContacts>) {
+        match self.jaw_contacts(grasp, config) {
+            Ok(contacts) => {
+                let cone = config.friction.atan();
+                let worst = contacts.cone_angles_rad[0].max(contacts.cone_angles_rad[1]);
+                let margin = (1.0 - worst / cone).max(0.0);
+                (
+                    margin * self.jaw_wrench_factor(&contacts, config),
+                    Some(contacts),
+                )
+            }
+            Err(_) => (0.0, None),
+        }
+    }
+
+    /// Probability that a jaw grasp holds under pose error: the fraction of `samples`
+    /// perturbations (centre moved up to `shift_m` along each grasp axis, approach and axis
+    /// turned up to `tilt_rad` about a random axis; deterministic from `seed`) that close
+    /// collision-free with both contacts inside their friction cones.
+    pub fn robust_jaw(
+        &self,
+        grasp: &JawGrasp,
+        config: &JawConfig,
+        perturbation: (f64, f64),
+        samples: usize,
+        seed: u64,
+    ) -> f64 {
+        let (shift_m, tilt_rad) = perturbation;
+        let b = grasp.binormal();
+        let mut random = crate::xorshift::XorShift::new(seed);
+        let mut uniform = move || random.symmetric();
+        let cone = config.friction.atan();
+        let mut held = 0usize;
+        for _ in 0..samples.max(1) {
+            let centre = grasp.centre
+                + shift_m * (uniform() * grasp.axis + uniform() * b + uniform() * grasp.approach);
+            let turn = Vector3::new(uniform(), uniform(), uniform());
+            let rotation = nalgebra::UnitQuaternion::from_scaled_axis(
+                turn.try_normalize(1e-9).unwrap_or_else(Vector3::z) * tilt_rad * uniform().abs(),
+            );
+            let moved = JawGrasp {
+                centre,
+                axis: rotation * grasp.axis,
+                approach: rotation * grasp.approach,
+            };
+            if let Ok(c) = self.jaw_contacts(&moved, config) {
+                if c.cone_angles_rad[0] <= cone && c.cone_angles_rad[1] <= cone {
+                    held += 1;
+                }
+            }
+        }
+        held as f64 / samples.max(1) as f64
+    }
+
+    /// Parallel-jaw candidates of one view at its output-grid `hits`
+    /// ([`Scene::grid_hits`]): the gripper comes down the view's optical axis to each depth
+    /// below the surface point and closes along each of the [`ANGLE_BINS`] image-plane
+    /// angles; the best of these becomes the cell's candidate (centre, axis, closing
+    /// width). Cells without an antipodal, collision-free grasp give none.
+    pub fn jaw_view_candidates(
+        &self,
+        view: &View,
+        view_index: u32,
+        hits: &[GridHit],
+        config: &JawConfig,
+    ) -> Vec<Candidate> {
+        let rotation = view.object_from_view.rotation;
+        let origin = Point3::from(view.object_from_view.translation.vector);
+        let approach = rotation * Vector3::z();
+        let axes: Vec<Vector3<f64>> = (0..ANGLE_BINS)
+            .map(|bin| {
+                let theta = jaw_angle_rad(bin, ANGLE_BINS);
+                rotation * Vector3::new(theta.cos(), theta.sin(), 0.0)
+            })
+            .collect();
+        let mut out = Vec::new();
+        for hit in hits {
+            let mut best: Option<(f64, Point3<f64>, Vector3<f64>, f64)> = None;
+            for &below in &config.depths_below_surface_m {
+                let depth = hit.depth_m + below;
+                let centre = origin + rotation * hit.ray_in_view * (depth / hit.ray_in_view.z);
+                for axis in &axes {
+                    let grasp = JawGrasp {
+                        centre,
+                        axis: *axis,
+                        approach,
+                    };
+                    if let (q, Some(c)) = self.jaw_quality(&grasp, config) {
+                        if q > 0.0 && best.is_none_or(|b| q > b.0) {
+                            best = Some((q, centre, *axis, c.width_m));
+                        }
+                    }
+                }
+            }
+            if let Some((q, centre, axis, width)) = best {
+                out.push(jaw_candidate(
+                    &centre, &axis, &approach, q, width, view_index, hit.pixel,
+                ));
+            }
+        }
+        out
+    }
+}
+
+/// Image-plane angle (rad) of the jaw axis for angle bin `bin` of `bins` over half a turn,
+/// measured from the image x axis towards y, with the jaw axis `(cos θ, sin θ)` in pixels
+/// as gqcnn's `Grasp2D`: θ = π/2 − (bin + ½)·π/bins, the angle of Dex-Net 4.0's
+/// parallel-jaw output channel `bin` (data/dexnet4/reference/README.md).
+pub(crate) fn jaw_angle_rad(bin: usize, bins: usize) -> f64 {
+    core::f64::consts::FRAC_PI_2 - (bin as f64 + 0.5) * core::f64::consts::PI / bins as f64
+}
+
+/// A parallel-jaw [`Candidate`] (object frame, f32).
+pub(crate) fn jaw_candidate(
+    centre: &Point3<f64>,
+    axis: &Vector3<f64>,
+    approach: &Vector3<f64>,
+    quality: f64,
+    width_m: f64,
+    view: u32,
+    pixel: [f32; 2],
+) -> Candidate {
+    Candidate {
+        position: [centre.x as f32, centre.y as f32, centre.z as f32],
+        approach: [approach.x as f32, approach.y as f32, approach.z as f32],
+        axis: [axis.x as f32, axis.y as f32, axis.z as f32],
+        quality: quality.clamp(0.0, 1.0) as f32,
+        width: width_m as f32,
+        view,
+        pixel,
+        gripper: Gripper::ParallelJaw,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meshes::part::TestBlock;
+    use crate::rendering::views::ViewSphere;
+
+    fn block() -> Scene {
+        Scene::new(&TestBlock::default().mesh()).unwrap()
+    }
+
+    /// From straight above (approach −z) with the centre 10 mm below the tall top face.
+    fn top_down(x: f64, y: f64, axis: Vector3<f64>) -> JawGrasp {
+        JawGrasp {
+            centre: Point3::new(x, y, 0.03),
+            axis,
+            approach: -Vector3::z(),
+        }
+    }
+
+    #[test]
+    fn across_the_block_is_antipodal_with_its_30_mm_width() {
+        let scene = block();
+        let config = JawConfig::default();
+        let contacts = scene
+            .jaw_contacts(&top_down(-0.012, 0.0, Vector3::y()), &config)
+            .unwrap();
+        assert!((contacts.width_m - 0.030).abs() < 1e-4, "{contacts:?}");
+        assert!(contacts.cone_angles_rad.iter().all(|a| *a < 1e-3));
+        assert!((contacts.points[0].y - 0.015).abs() < 1e-4);
+        assert!((contacts.points[1].y + 0.015).abs() < 1e-4);
+        let (q, _) = scene.jaw_quality(&top_down(-0.012, 0.0, Vector3::y()), &config);
+        assert!(q > 0.9, "quality {q}");
+    }
+
+    #[test]
+    fn too_wide_colliding_and_off_part_grasps_fail() {
+        let scene = block();
+        let config = JawConfig::default();
+        // Along the 75 mm length the open fingers stand on the part.
+        assert_eq!(
+            scene.jaw_contacts(&top_down(-0.012, 0.0, Vector3::x()), &config),
+            Err(JawFailure::FingerCollision)
+        );
+        // 45 mm below the top the fingertips would go 10 mm into the table.
+        let deep = JawGrasp {
+            centre: Point3::new(-0.012, 0.0, -0.005),
+            ..top_down(-0.012, 0.0, Vector3::y())
+        };
+        assert_eq!(scene.jaw_contacts(&deep, &config), Err(JawFailure::Table));
+        // Beside the part, nothing is between the jaws.
+        assert_eq!(
+            scene.jaw_contacts(&top_down(0.0, 0.06, Vector3::y()), &config),
+            Err(JawFailure::NoContact)
+        );
+        // Short fingers grasping 30 mm below the top: the palm meets the top face.
+        let short = JawConfig {
+            finger_length_m: 0.02,
+            ..config
+        };
+        let low = JawGrasp {
+            centre: Point3::new(-0.012, 0.0, 0.01),
+            ..top_down(-0.012, 0.0, Vector3::y())
+        };
+        assert_eq!(
+            scene.jaw_contacts(&low, &short),
+            Err(JawFailure::PalmCollision)
+        );
+    }
+
+    #[test]
+    fn a_contact_on_the_chamfer_is_outside_the_friction_cone() {
+        let scene = block();
+        let config = JawConfig::default();
+        // Closing along x over the 25 mm-long tall section cannot work (the step is lower),
+        // so grasp the chamfered end across x from the side: tilt the jaws so the +x pad
+        // meets the vertical face at x = 12.5 mm and the −x pad the 45° chamfer.
+        let grasp = JawGrasp {
+            centre: Point3::new(-0.0125, 0.0, 0.0375),
+            axis: Vector3::x(),
+            approach: -Vector3::z(),
+        };
+        let narrow = JawConfig {
+            max_width_m: 0.06,
+            ..config
+        };
+        let contacts = scene.jaw_contacts(&grasp, &narrow).unwrap();
+        // The −x contact is on the chamfer: 45° from the contact line, above atan 0.5.
+        assert!(
+            (contacts.cone_angles_rad[1] - core::f64::consts::FRAC_PI_4).abs() < 0.02,
+            "{contacts:?}"
+        );
+        assert_eq!(scene.jaw_quality(&grasp, &narrow).0, 0.0);
+    }
+
+    #[test]
+    fn robust_jaw_ranks_the_middle_of_a_face_over_its_top_edge() {
+        let scene = block();
+        let config = JawConfig::default();
+        let perturbation = (0.002, 2f64.to_radians());
+        let middle = scene.robust_jaw(
+            &top_down(-0.012, 0.0, Vector3::y()),
+            &config,
+            perturbation,
+            64,
+            3,
+        );
+        // Closing 0.5 mm below the top face: a perturbation that lifts the jaws more than
+        // that closes them on air.
+        let edge = scene.robust_jaw(
+            &JawGrasp {
+                centre: Point3::new(-0.012, 0.0, 0.0395),
+                axis: Vector3::y(),
+                approach: -Vector3::z(),
+            },
+            &config,
+            perturbation,
+            64,
+            3,
+        );
+        assert!(middle >= 0.95, "middle {middle}");
+        assert!((0.2..0.8).contains(&edge), "edge {edge}");
+    }
+
+    #[test]
+    fn view_candidates_close_across_the_narrow_side_of_the_block() {
+        let scene = block();
+        let config = JawConfig::default();
+        let sphere = ViewSphere {
+            rings: vec![(0.6, 0.0)],
+            azimuths: 1,
+            ..ViewSphere::dexnet_default()
+        };
+        let view = sphere.views()[0];
+        let hits = scene.grid_hits(&view, 4, 48);
+        let candidates = scene.jaw_view_candidates(&view, 0, &hits, &config);
+        assert!(candidates.len() > 30, "{} candidates", candidates.len());
+        for c in &candidates {
+            assert_eq!(c.gripper, Gripper::ParallelJaw);
+            assert!(c.width <= 0.05 && c.width >= 0.002);
+            let axis = Vector3::from(c.axis.map(f64::from));
+            let approach = Vector3::from(c.approach.map(f64::from));
+            assert!((axis.norm() - 1.0).abs() < 1e-5 && axis.dot(&approach).abs() < 1e-5);
+            assert!(c.quality > 0.0 && c.quality <= 1.0);
+        }
+        // On the tall section the only antipodal closing is across y, 30 mm wide.
+        let tall = candidates
+            .iter()
+            .filter(|c| (-0.030..0.010).contains(&c.position[0]) && c.position[2] > 0.025)
+            .collect::<Vec<_>>();
+        assert!(!tall.is_empty());
+        for c in tall {
+            assert!((0.0295..0.033).contains(&c.width), "{c:?}");
+            assert!(c.axis[1].abs() > 0.98, "{c:?}");
+        }
+    }
+}

@@ -1,0 +1,8 @@
+//! Rendering and views: Dex-Net-like virtual cameras ([`views`]), depth images
+//! ([`depth_image`]) rendered by ray casting ([`render`]), and a depth image's surface as a
+//! mesh ([`depth_mesh`]).
+
+pub(crate) mod depth_image;
+pub(crate) mod depth_mesh;
+pub(crate) mod render;
+pub(crate) mod views;

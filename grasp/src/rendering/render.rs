@@ -1,0 +1,343 @@
+//! Synthetic depth images of a view by ray casting the part and its table plane with
+//! parry3d, with the part's mask, optional Gaussian depth noise, and candidates read off an
+//! FC-GQ-CNN quality map of the rendered image.
+
+use crate::quality::candidates::{Candidate, Scene};
+use crate::quality::gqcnn::QualityMap;
+use crate::quality::jaw_gripper::JawConfig;
+use crate::quality::parallel_jaw::{jaw_angle_rad, jaw_candidate, JawGrasp};
+use crate::rendering::depth_image::DepthImage;
+use crate::rendering::views::View;
+use nalgebra::{Point3, Vector3};
+use shm_types::Gripper;
+
+/// A rendered view: depth (m, camera z) and which pixels see the part (not the table).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderedView {
+    /// Depth image; 0 where a ray hits nothing.
+    pub depth: DepthImage,
+    /// Whether each pixel sees the part, row-major.
+    pub part_mask: Vec<bool>,
+}
+
+/// Renders `view` of `scene`; `noise_m` is the standard deviation of Gaussian depth noise
+/// (m; 0 for none), drawn from `seed`.
+pub fn render(scene: &Scene, view: &View, noise_m: f64, seed: u64) -> RenderedView {
+    let k = view.intrinsics;
+    let (width, height) = (k.width as usize, k.height as usize);
+    let origin = Point3::from(view.object_from_view.translation.vector);
+    let mut depth = DepthImage::filled(width, height, 0.0);
+    let mut part_mask = vec![false; width * height];
+    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
+    let mut gaussian = move || {
+        // Box–Muller on a 64-bit LCG: reproducible, cheap.
+        let mut uniform = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (uniform(), uniform());
+        (-2.0 * a.ln()).sqrt() * (core::f64::consts::TAU * b).cos()
+    };
+    for v in 0..height {
+        for u in 0..width {
+            let ray_in_view = k.ray(u as f64, v as f64);
+            let dir = view.object_from_view.rotation * ray_in_view;
+            let part = scene.cast_part(&origin, &dir, 10.0).map(|(t, _)| t);
+            let table = scene.cast_table(&origin, &dir);
+            let (t, on_part) = match (part, table) {
+                (Some(p), Some(t)) if p <= t => (p, true),
+                (Some(p), None) => (p, true),
+                (_, Some(t)) => (t, false),
+                (None, None) => (0.0, false),
+            };
+            let mut d = t * ray_in_view.z;
+            if d > 0.0 && noise_m > 0.0 {
+                d += noise_m * gaussian();
+            }
+            depth.depth_m[v * width + u] = d as f32;
+            part_mask[v * width + u] = on_part;
+        }
+    }
+    RenderedView { depth, part_mask }
+}
+
+/// Largest angle between a suction network candidate's approach and its view's optical
+/// axis (rad): 30°, gqcnn's `max_suction_dir_optical_axis_angle` for its Dex-Net suction
+/// policies. A depth image cannot show a face seen more obliquely (at the part's
+/// silhouette it is a few pixels wide), so a network cannot rate a cup placed on it: the
+/// patch there is mostly the surface behind, often the flat table.
+pub(crate) const MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD: f64 =
+    30.0 * core::f64::consts::PI / 180.0;
+
+/// Whether a cup approaching a surface of unit outward `normal` (facing the camera) along
+/// −normal lies within [`MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD`] of `view`'s optical
+/// axis: the cells a suction network may rate, for candidates and training patches alike.
+pub(crate) fn suction_approach_in_view(view: &View, normal: &Vector3<f64>) -> bool {
+    (-normal).dot(&view.optical_axis()) >= MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD.cos()
+}
+
+/// Suction candidates of a view from the network's quality map: every output cell whose
+/// pixel sees the part becomes a candidate at the ray's hit, approaching along −normal,
+/// with the network's P(success) as its quality, unless its approach is more than
+/// [`MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD`] from the optical axis.
+pub fn suction_candidates(
+    scene: &Scene,
+    view: &View,
+    view_index: u32,
+    rendered: &RenderedView,
+    map: &QualityMap,
+) -> Vec<Candidate> {
+    let k = view.intrinsics;
+    let origin = Point3::from(view.object_from_view.translation.vector);
+    let width = rendered.depth.width;
+    let mut out = Vec::new();
+    for h in 0..map.rows {
+        for w in 0..map.cols {
+            let (u, v) = map.pixel(h, w);
+            if u >= width || v >= rendered.depth.height || !rendered.part_mask[v * width + u] {
+                continue;
+            }
+            let dir = view.object_from_view.rotation * k.ray(u as f64, v as f64);
+            let Some((t, normal)) = scene.cast_part(&origin, &dir, 10.0) else {
+                continue;
+            };
+            if !suction_approach_in_view(view, &normal) {
+                continue;
+            }
+            let p = origin + t * dir;
+            out.push(Candidate {
+                position: [p.x as f32, p.y as f32, p.z as f32],
+                approach: [-normal.x as f32, -normal.y as f32, -normal.z as f32],
+                axis: [0.0; 3],
+                quality: map.at(0, h, w).clamp(0.0, 1.0),
+                width: 0.0,
+                view: view_index,
+                pixel: [u as f32, v as f32],
+                gripper: Gripper::Suction,
+            });
+        }
+    }
+    out
+}
+
+/// Gripper depths (m, camera z) at which a parallel-jaw FC-GQ-CNN is evaluated, as the
+/// Dex-Net 4.0 reference does (data/dexnet4/reference/README.md): `bins` bin centres
+/// between the part's nearest depth and the farthest depth of the whole image.
+pub fn gripper_depths(rendered: &RenderedView, bins: usize) -> Vec<f64> {
+    let depth = &rendered.depth.depth_m;
+    let near = depth
+        .iter()
+        .zip(&rendered.part_mask)
+        .filter(|(d, on)| **on && **d > 0.0)
+        .map(|(d, _)| *d)
+        .fold(f32::INFINITY, f32::min);
+    let far = depth.iter().copied().fold(0.0f32, f32::max);
+    if !near.is_finite() || far <= near {
+        return Vec::new();
+    }
+    let (near, far) = (f64::from(near), f64::from(far));
+    let step = (far - near) / bins.max(1) as f64;
+    (0..bins).map(|i| near + (i as f64 + 0.5) * step).collect()
+}
+
+/// Parallel-jaw candidates of a view from a parallel-jaw network's maps, one per gripper
+/// depth: every output cell whose pixel sees the part becomes the grasp of its best angle
+/// bin and depth, centred on the pixel's ray at that depth, approaching along the view's
+/// optical axis, its jaw axis at the bin's image angle ([`jaw_angle_rad`]). The width is
+/// where the jaws close on the mesh, or the full opening when they find no contact.
+pub fn jaw_candidates(
+    scene: &Scene,
+    view: &View,
+    view_index: u32,
+    rendered: &RenderedView,
+    maps: &[(f64, QualityMap)],
+    jaw: &JawConfig,
+) -> Vec<Candidate> {
+    let Some((_, first)) = maps.first() else {
+        return Vec::new();
+    };
+    let k = view.intrinsics;
+    let rotation = view.object_from_view.rotation;
+    let origin = Point3::from(view.object_from_view.translation.vector);
+    let approach = rotation * Vector3::z();
+    let width = rendered.depth.width;
+    let mut out = Vec::new();
+    for h in 0..first.rows {
+        for w in 0..first.cols {
+            let (u, v) = first.pixel(h, w);
+            if u >= width || v >= rendered.depth.height || !rendered.part_mask[v * width + u] {
+                continue;
+            }
+            let mut best: Option<(f32, usize, f64)> = None;
+            for (depth, map) in maps {
+                for bin in 0..map.bins {
+                    let q = map.at(bin, h, w);
+                    if best.is_none_or(|b| q > b.0) {
+                        best = Some((q, bin, *depth));
+                    }
+                }
+            }
+            let Some((q, bin, depth)) = best else {
+                continue;
+            };
+            let ray_in_view = k.ray(u as f64, v as f64);
+            let centre = origin + rotation * ray_in_view * (depth / ray_in_view.z);
+            let theta = jaw_angle_rad(bin, first.bins);
+            let axis = rotation * Vector3::new(theta.cos(), theta.sin(), 0.0);
+            let grasp = JawGrasp {
+                centre,
+                axis,
+                approach,
+            };
+            let width_m = scene
+                .jaw_contacts(&grasp, jaw)
+                .map_or(jaw.max_width_m, |c| c.width_m);
+            out.push(jaw_candidate(
+                &centre,
+                &axis,
+                &approach,
+                f64::from(q),
+                width_m,
+                view_index,
+                [u as f32, v as f32],
+            ));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meshes::mesh::Mesh;
+    use crate::rendering::views::ViewSphere;
+
+    /// A 60 × 40 × 30 mm box resting on the table, its bottom at z = 0.
+    fn box_mesh() -> Mesh {
+        let (a, b, c) = (0.03, 0.02, 0.03);
+        crate::meshes::part::extrude(&[[-a, 0.0], [a, 0.0], [a, c], [-a, c]], 2.0 * b)
+    }
+
+    /// The one view 0.6 m from the target, `tilt_deg` from vertical.
+    fn view_tilted(tilt_deg: f64) -> View {
+        ViewSphere {
+            rings: vec![(0.6, tilt_deg.to_radians())],
+            azimuths: 1,
+            ..ViewSphere::dexnet_default()
+        }
+        .views()[0]
+    }
+
+    #[test]
+    fn network_suction_candidates_keep_to_the_optical_axis_cone() {
+        // A view 40° from vertical: the box's top (40° from the optical axis) and the side
+        // facing the camera (50°) are both seen, the other side faces at grazing angles.
+        let scene = Scene::new(&box_mesh()).unwrap();
+        let view = view_tilted(40.0);
+        let rendered = render(&scene, &view, 0.0, 1);
+        let k = view.intrinsics;
+        let (rows, cols) = (k.height as usize / 4, k.width as usize / 4);
+        // A network that rates every cell 1.
+        let map = QualityMap {
+            rows,
+            cols,
+            bins: 1,
+            q: vec![1.0; rows * cols],
+            stride_px: 4,
+            offset_px: 0,
+        };
+        let optical_axis = view.optical_axis();
+        let tilt = |normal: &Vector3<f64>| (-normal).angle(&optical_axis);
+        // The grid sees faces both inside and outside the cone, so the test can fail.
+        let hits = scene.grid_hits(&view, 4, 0);
+        let oblique = hits
+            .iter()
+            .filter(|h| tilt(&h.normal) > MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD)
+            .count();
+        assert!(oblique > 20, "{oblique} oblique hits of {}", hits.len());
+        let candidates = suction_candidates(&scene, &view, 0, &rendered, &map);
+        assert_eq!(candidates.len(), 0, "no face of this view is within 30°");
+        // Seen from 20° the top face is inside the cone and keeps its cells; the side
+        // faces (70° and more) do not.
+        let steep = view_tilted(20.0);
+        let rendered = render(&scene, &steep, 0.0, 1);
+        let candidates = suction_candidates(&scene, &steep, 0, &rendered, &map);
+        let top_hits = scene
+            .grid_hits(&steep, 4, 0)
+            .iter()
+            .filter(|h| h.normal.z > 0.999)
+            .count();
+        assert!(top_hits > 100, "{top_hits} top-face hits");
+        assert_eq!(
+            candidates.len(),
+            top_hits,
+            "every top-face cell, nothing else"
+        );
+        for c in &candidates {
+            let approach = Vector3::from(c.approach.map(f64::from));
+            assert!((approach.z + 1.0).abs() < 1e-3, "{:?}", c.approach);
+            assert!((c.position[2] - 0.03).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn rendered_depth_of_a_box_matches_the_analytic_depth() {
+        let scene = Scene::new(&box_mesh()).unwrap();
+        // A tilted view, so that top face, side faces and table all appear.
+        let view = view_tilted(12.0);
+        let rendered = render(&scene, &view, 0.0, 1);
+        let camera_from_object = view.object_from_view.inverse();
+        let k = view.intrinsics;
+        let (mut top, mut table, mut worst) = (0, 0, 0.0f64);
+        for v in 0..k.height as usize {
+            for u in 0..k.width as usize {
+                // Analytic: intersect the pixel's ray with the top plane z = 0.03 and the
+                // table z = 0, in the object frame.
+                let dir = view.object_from_view.rotation * k.ray(u as f64, v as f64);
+                let o = view.object_from_view.translation.vector;
+                let hit = |z: f64| {
+                    let t = (z - o.z) / dir.z;
+                    let p = o + t * dir;
+                    (t, p)
+                };
+                let (t_top, p_top) = hit(0.03);
+                let on_top = p_top.x.abs() < 0.0299 && p_top.y.abs() < 0.0199;
+                let (t_table, p_table) = hit(0.0);
+                let beside = p_table.x.abs() > 0.0301 || p_table.y.abs() > 0.0201;
+                let depth = f64::from(rendered.depth.at(u, v));
+                let expected = if on_top {
+                    top += 1;
+                    Some(t_top)
+                } else if beside && !rendered.part_mask[v * k.width as usize + u] {
+                    table += 1;
+                    Some(t_table)
+                } else {
+                    None
+                };
+                if let Some(t) = expected {
+                    let analytic = (camera_from_object * Point3::from(o + t * dir)).z;
+                    worst = worst.max((depth - analytic).abs());
+                }
+            }
+        }
+        assert!(
+            top > 2000 && table > 100_000,
+            "{top} top pixels, {table} table pixels"
+        );
+        assert!(worst < 1e-4, "worst depth error {worst} m");
+        // Noise has the requested spread.
+        let noisy = render(&scene, &view, 0.001, 7);
+        let differences: Vec<f64> = noisy
+            .depth
+            .depth_m
+            .iter()
+            .zip(&rendered.depth.depth_m)
+            .map(|(a, b)| f64::from(a - b))
+            .collect();
+        let rms =
+            (differences.iter().map(|d| d * d).sum::<f64>() / differences.len() as f64).sqrt();
+        assert!((rms - 0.001).abs() < 1e-4, "noise rms {rms}");
+    }
+}

@@ -1,0 +1,666 @@
+//! The `.ppc` candidate store: one little-endian binary file per part (DESIGN §5).
+//!
+//! Layout (byte offsets):
+//! ```text
+//!   0  magic "PPCAND01"             8  format version u32     12  object id u32
+//!  16  candidate count u64         24  view count u32         28  part density f32
+//!                                                             (kg/m³; 0: not recorded)
+//!  32  mesh hash u64               40  model hash u64         48  model name [u8; 32]
+//!  80  fx, fy, cx, cy f64         112  width u32, height u32
+//! 120  per view: object_from_view_k translation [f64; 3] (m), quaternion [x, y, z, w]
+//!      then structure-of-arrays over the n candidates, object frame:
+//!      position x, y, z f32 (m) · approach x, y, z f32 (unit) · jaw axis x, y, z f32
+//!      (unit and ⊥ approach for parallel jaw, 0 for suction) · quality f32 · width f32 (m)
+//!      · pixel u, v f32 (px) · view u32 · gripper u8
+//! end  CRC-32 (IEEE) u32 of every byte before it
+//! ```
+
+use crate::quality::candidates::Candidate;
+use crate::rendering::views::Intrinsics;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+use shm_types::Gripper;
+use std::path::Path;
+
+/// File magic, which also names the format generation.
+pub(crate) const MAGIC: [u8; 8] = *b"PPCAND01";
+
+/// Current format version (2 added the jaw axis column).
+pub(crate) const FORMAT_VERSION: u32 = 2;
+
+const HEADER_LEN: usize = 120;
+
+/// Farthest a candidate may be from the part's origin, and the widest jaw opening (m): a
+/// part a pen teaches is at most a few metres across, so 1e30 m is damage, not a part.
+pub(crate) const MAX_PART_EXTENT_M: f64 = 10.0;
+const VIEW_LEN: usize = 7 * 8;
+/// f32 columns per candidate.
+const F32_COLUMNS: usize = 13;
+/// Bytes per candidate: thirteen f32, one u32, one u8.
+const CANDIDATE_LEN: usize = F32_COLUMNS * 4 + 4 + 1;
+
+/// Metadata of a store.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoreMeta {
+    /// Part identifier, checked against the cell's.
+    pub object_id: u32,
+    /// `Mesh::content_hash` of the part.
+    pub mesh_hash: u64,
+    /// Hash of the quality model (0 for the analytic score).
+    pub model_hash: u64,
+    /// Name of the quality model (at most 32 bytes of UTF-8).
+    pub model_name: String,
+    /// Density of the part the weight resistance was computed for (kg/m³); 0 when not
+    /// recorded (stores written before it was, in the then reserved field).
+    pub density_kg_m3: f32,
+    /// Intrinsics of the views.
+    pub intrinsics: Intrinsics,
+    /// `object_from_view_k` of every view.
+    pub object_from_view: Vec<Isometry3<f64>>,
+}
+
+/// Candidates as structure of arrays, object frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Candidates {
+    /// Contact points (m).
+    pub position: Vec<[f32; 3]>,
+    /// Unit approach directions.
+    pub approach: Vec<[f32; 3]>,
+    /// Unit jaw closing axes (parallel jaw), zero for suction.
+    pub axis: Vec<[f32; 3]>,
+    /// Quality Q, 0..1.
+    pub quality: Vec<f32>,
+    /// Jaw opening (m), 0 for suction.
+    pub width: Vec<f32>,
+    /// Pixel (u, v) in the candidate's view (px).
+    pub pixel: Vec<[f32; 2]>,
+    /// View index.
+    pub view: Vec<u32>,
+    /// Gripper code (1 suction, 2 parallel jaw).
+    pub gripper: Vec<Gripper>,
+}
+
+impl Candidates {
+    /// Number of candidates.
+    pub fn len(&self) -> usize {
+        self.quality.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.quality.is_empty()
+    }
+
+    /// Appends one candidate.
+    pub fn push(&mut self, c: &Candidate) {
+        self.position.push(c.position);
+        self.approach.push(c.approach);
+        self.axis.push(c.axis);
+        self.quality.push(c.quality);
+        self.width.push(c.width);
+        self.pixel.push(c.pixel);
+        self.view.push(c.view);
+        self.gripper.push(c.gripper);
+    }
+}
+
+/// A part's candidates with their metadata.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CandidateStore {
+    /// Metadata.
+    pub meta: StoreMeta,
+    /// The candidates.
+    pub candidates: Candidates,
+}
+
+/// Errors reading a `.ppc` file; each names the file and, where it applies, the byte offset.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// File path.
+        path: String,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// Not a `.ppc` file.
+    #[error(
+        "{path}: byte 0: not a Pinpoint candidate store (magic {found:?}, expected \"PPCAND01\")"
+    )]
+    BadMagic {
+        /// File path.
+        path: String,
+        /// The first bytes found.
+        found: String,
+    },
+    /// A version this build cannot read.
+    #[error("{path}: byte 8: format version {found}, this build reads version {FORMAT_VERSION}; re-run `pinpoint precompute`")]
+    Version {
+        /// File path.
+        path: String,
+        /// Version found.
+        found: u32,
+    },
+    /// The file is shorter or longer than its header says.
+    #[error("{path}: {len} bytes, but the header (byte 16: {count} candidates, byte 24: {views} views) needs {expected}; the file is truncated or corrupt")]
+    Size {
+        /// File path.
+        path: String,
+        /// Actual length.
+        len: usize,
+        /// Length implied by the header.
+        expected: usize,
+        /// Candidate count in the header.
+        count: u64,
+        /// View count in the header.
+        views: u32,
+    },
+    /// The checksum does not match.
+    #[error("{path}: byte {offset}: checksum {stored:#010x} does not match the content ({computed:#010x}); the file is corrupt")]
+    Checksum {
+        /// File path.
+        path: String,
+        /// Offset of the checksum.
+        offset: usize,
+        /// Stored value.
+        stored: u32,
+        /// Computed value.
+        computed: u32,
+    },
+    /// A value is out of range.
+    #[error("{path}: byte {offset}: {field} of candidate {index} is {value}: {reason}")]
+    Invalid {
+        /// File path.
+        path: String,
+        /// Byte offset of the value.
+        offset: usize,
+        /// Field name.
+        field: &'static str,
+        /// Candidate (or view) index.
+        index: usize,
+        /// The value, formatted.
+        value: String,
+        /// What is required.
+        reason: &'static str,
+    },
+}
+
+impl CandidateStore {
+    /// Serialises the store.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let n = self.candidates.len();
+        let views = self.meta.object_from_view.len();
+        let mut out = Vec::with_capacity(HEADER_LEN + views * VIEW_LEN + n * CANDIDATE_LEN + 4);
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&self.meta.object_id.to_le_bytes());
+        out.extend_from_slice(&(n as u64).to_le_bytes());
+        out.extend_from_slice(&(views as u32).to_le_bytes());
+        out.extend_from_slice(&self.meta.density_kg_m3.to_le_bytes());
+        out.extend_from_slice(&self.meta.mesh_hash.to_le_bytes());
+        out.extend_from_slice(&self.meta.model_hash.to_le_bytes());
+        let mut name = [0u8; 32];
+        let bytes = self.meta.model_name.as_bytes();
+        let len = bytes.len().min(32);
+        name[..len].copy_from_slice(&bytes[..len]);
+        out.extend_from_slice(&name);
+        let k = &self.meta.intrinsics;
+        for v in [k.fx, k.fy, k.cx, k.cy] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&k.width.to_le_bytes());
+        out.extend_from_slice(&k.height.to_le_bytes());
+        for pose in &self.meta.object_from_view {
+            let t = pose.translation.vector;
+            let q = pose.rotation.quaternion();
+            for v in [t.x, t.y, t.z, q.i, q.j, q.k, q.w] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let c = &self.candidates;
+        let f32s: [Box<dyn Fn(usize) -> f32 + '_>; F32_COLUMNS] = [
+            Box::new(|i| c.position[i][0]),
+            Box::new(|i| c.position[i][1]),
+            Box::new(|i| c.position[i][2]),
+            Box::new(|i| c.approach[i][0]),
+            Box::new(|i| c.approach[i][1]),
+            Box::new(|i| c.approach[i][2]),
+            Box::new(|i| c.axis[i][0]),
+            Box::new(|i| c.axis[i][1]),
+            Box::new(|i| c.axis[i][2]),
+            Box::new(|i| c.quality[i]),
+            Box::new(|i| c.width[i]),
+            Box::new(|i| c.pixel[i][0]),
+            Box::new(|i| c.pixel[i][1]),
+        ];
+        for column in &f32s {
+            for i in 0..n {
+                out.extend_from_slice(&column(i).to_le_bytes());
+            }
+        }
+        for &v in &c.view {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend(c.gripper.iter().map(|g| g.code()));
+        let crc = crc32fast::hash(&out);
+        out.extend_from_slice(&crc.to_le_bytes());
+        out
+    }
+
+    /// Reads and validates a store file.
+    pub fn read(path: &Path) -> Result<Self, StoreError> {
+        let name = path.display().to_string();
+        // The magic first: a file that is no store is refused before it is read whole.
+        let bytes =
+            files::read_bounded_if_magic(path, &MAGIC, files::DATA_LIMIT).map_err(|source| {
+                StoreError::Io {
+                    path: name.clone(),
+                    source,
+                }
+            })?;
+        Self::from_bytes(&bytes, &name)
+    }
+
+    /// Parses and validates store bytes; `name` is used in error messages.
+    pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Self, StoreError> {
+        let path = || name.to_string();
+        if bytes.len() < HEADER_LEN + 4 || bytes[..8] != MAGIC {
+            let found = String::from_utf8_lossy(&bytes[..bytes.len().min(8)]).into_owned();
+            return Err(StoreError::BadMagic {
+                path: path(),
+                found,
+            });
+        }
+        let u32_at =
+            |o: usize| u32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap_or([0; 8]));
+        let f64_at = |o: usize| f64::from_le_bytes(bytes[o..o + 8].try_into().unwrap_or([0; 8]));
+        let f32_at =
+            |o: usize| f32::from_le_bytes([bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]]);
+        let version = u32_at(8);
+        if version != FORMAT_VERSION {
+            return Err(StoreError::Version {
+                path: path(),
+                found: version,
+            });
+        }
+        let count = u64_at(16);
+        let views = u32_at(24);
+        let expected = (count as u128) * CANDIDATE_LEN as u128
+            + u128::from(views) * VIEW_LEN as u128
+            + HEADER_LEN as u128
+            + 4;
+        if expected != bytes.len() as u128 {
+            return Err(StoreError::Size {
+                path: path(),
+                len: bytes.len(),
+                expected: expected.min(usize::MAX as u128) as usize,
+                count,
+                views,
+            });
+        }
+        let body = bytes.len() - 4;
+        let stored = u32_at(body);
+        let computed = crc32fast::hash(&bytes[..body]);
+        if stored != computed {
+            return Err(StoreError::Checksum {
+                path: path(),
+                offset: body,
+                stored,
+                computed,
+            });
+        }
+        let n = count as usize;
+        let invalid = |offset, field, index, value: String, reason| StoreError::Invalid {
+            path: path(),
+            offset,
+            field,
+            index,
+            value,
+            reason,
+        };
+        if views == 0 {
+            return Err(invalid(
+                24,
+                "views",
+                0,
+                "0".into(),
+                "a store has at least one view",
+            ));
+        }
+        if count == 0 {
+            return Err(invalid(
+                16,
+                "candidates",
+                0,
+                "0".into(),
+                "a store has at least one candidate",
+            ));
+        }
+        let density_kg_m3 = f32_at(28);
+        if !density_kg_m3.is_finite() || density_kg_m3 < 0.0 {
+            return Err(invalid(
+                28,
+                "density",
+                0,
+                density_kg_m3.to_string(),
+                "must be finite and ≥ 0",
+            ));
+        }
+        let name_bytes = &bytes[48..80];
+        let end = name_bytes.iter().position(|&b| b == 0).unwrap_or(32);
+        let model_name = String::from_utf8_lossy(&name_bytes[..end]).into_owned();
+        let intrinsics = Intrinsics {
+            fx: f64_at(80),
+            fy: f64_at(88),
+            cx: f64_at(96),
+            cy: f64_at(104),
+            width: u32_at(112),
+            height: u32_at(116),
+        };
+        for (offset, field, value) in [
+            (80, "fx", intrinsics.fx),
+            (88, "fy", intrinsics.fy),
+            (96, "cx", intrinsics.cx),
+            (104, "cy", intrinsics.cy),
+        ] {
+            if !value.is_finite() || (field.starts_with('f') && value <= 0.0) {
+                return Err(invalid(
+                    offset,
+                    field,
+                    0,
+                    value.to_string(),
+                    "intrinsics must be finite, focal lengths positive",
+                ));
+            }
+        }
+        let mut object_from_view = Vec::with_capacity(views as usize);
+        for k in 0..views as usize {
+            let o = HEADER_LEN + k * VIEW_LEN;
+            let v: Vec<f64> = (0..7).map(|j| f64_at(o + 8 * j)).collect();
+            let norm = (v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]).sqrt();
+            if v.iter().any(|x| !x.is_finite()) || (norm - 1.0).abs() > 1e-6 {
+                return Err(invalid(
+                    o,
+                    "object_from_view",
+                    k,
+                    format!("{v:?}"),
+                    "must be finite with a unit quaternion",
+                ));
+            }
+            object_from_view.push(Isometry3::from_parts(
+                Translation3::new(v[0], v[1], v[2]),
+                UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5])),
+            ));
+        }
+        let arrays = HEADER_LEN + views as usize * VIEW_LEN;
+        let column = |c: usize, i: usize| arrays + (c * n + i) * 4;
+        let mut candidates = Candidates {
+            position: Vec::with_capacity(n),
+            approach: Vec::with_capacity(n),
+            axis: Vec::with_capacity(n),
+            quality: Vec::with_capacity(n),
+            width: Vec::with_capacity(n),
+            pixel: Vec::with_capacity(n),
+            view: Vec::with_capacity(n),
+            gripper: Vec::with_capacity(n),
+        };
+        for i in 0..n {
+            let f: [f32; F32_COLUMNS] = core::array::from_fn(|c| f32_at(column(c, i)));
+            if let Some(c) = f.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(
+                    column(c, i),
+                    "value",
+                    i,
+                    f[c].to_string(),
+                    "must be finite",
+                ));
+            }
+            let distance = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+            if f64::from(distance) > MAX_PART_EXTENT_M {
+                return Err(invalid(
+                    column(0, i),
+                    "position",
+                    i,
+                    distance.to_string(),
+                    "must lie within 10 m of the part's origin",
+                ));
+            }
+            let approach_norm = (f[3] * f[3] + f[4] * f[4] + f[5] * f[5]).sqrt();
+            if (approach_norm - 1.0).abs() > 1e-3 {
+                return Err(invalid(
+                    column(3, i),
+                    "approach",
+                    i,
+                    approach_norm.to_string(),
+                    "must be a unit vector",
+                ));
+            }
+            if !(0.0..=1.0).contains(&f[9]) {
+                return Err(invalid(
+                    column(9, i),
+                    "quality",
+                    i,
+                    f[9].to_string(),
+                    "must lie in 0..1",
+                ));
+            }
+            if !(0.0..=MAX_PART_EXTENT_M as f32).contains(&f[10]) {
+                return Err(invalid(
+                    column(10, i),
+                    "width",
+                    i,
+                    f[10].to_string(),
+                    "must lie in 0..10 m",
+                ));
+            }
+            let view_offset = column(F32_COLUMNS, i);
+            let view = u32_at(view_offset);
+            if view >= views {
+                return Err(invalid(
+                    view_offset,
+                    "view",
+                    i,
+                    view.to_string(),
+                    "must name one of the file's views",
+                ));
+            }
+            let gripper_offset = arrays + n * (F32_COLUMNS * 4 + 4) + i;
+            let code = bytes[gripper_offset];
+            let Some(gripper) = Gripper::from_code(u32::from(code)) else {
+                return Err(invalid(
+                    gripper_offset,
+                    "gripper",
+                    i,
+                    code.to_string(),
+                    "must be 1 (suction) or 2 (parallel jaw)",
+                ));
+            };
+            if gripper == Gripper::ParallelJaw {
+                let axis_norm = (f[6] * f[6] + f[7] * f[7] + f[8] * f[8]).sqrt();
+                let across = (f[3] * f[6] + f[4] * f[7] + f[5] * f[8]).abs();
+                if (axis_norm - 1.0).abs() > 1e-3 || across > 1e-3 {
+                    return Err(invalid(
+                        column(6, i),
+                        "axis",
+                        i,
+                        format!("{:?}", [f[6], f[7], f[8]]),
+                        "a parallel-jaw axis must be a unit vector perpendicular to the approach",
+                    ));
+                }
+            }
+            candidates.position.push([f[0], f[1], f[2]]);
+            candidates.approach.push([f[3], f[4], f[5]]);
+            candidates.axis.push([f[6], f[7], f[8]]);
+            candidates.quality.push(f[9]);
+            candidates.width.push(f[10]);
+            candidates.pixel.push([f[11], f[12]]);
+            candidates.view.push(view);
+            candidates.gripper.push(gripper);
+        }
+        let meta = StoreMeta {
+            object_id: u32_at(12),
+            mesh_hash: u64_at(32),
+            model_hash: u64_at(40),
+            model_name,
+            density_kg_m3,
+            intrinsics,
+            object_from_view,
+        };
+        Ok(Self { meta, candidates })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> CandidateStore {
+        let mut candidates = Candidates::default();
+        for i in 0..5 {
+            candidates.push(&Candidate {
+                position: [0.01 * i as f32, -0.002, 0.04],
+                approach: [0.0, 0.0, -1.0],
+                axis: [0.0; 3],
+                quality: 0.2 * i as f32,
+                width: 0.0,
+                view: i % 2,
+                pixel: [48.0 + 4.0 * i as f32, 60.0],
+                gripper: Gripper::Suction,
+            });
+        }
+        candidates.push(&Candidate {
+            position: [0.0, 0.0, 0.03],
+            approach: [0.0, 0.0, -1.0],
+            axis: [0.0, 1.0, 0.0],
+            quality: 0.9,
+            width: 0.03,
+            view: 1,
+            pixel: [100.0, 80.0],
+            gripper: Gripper::ParallelJaw,
+        });
+        let meta = StoreMeta {
+            object_id: 7,
+            mesh_hash: 0x1234_5678_9abc_def0,
+            model_hash: 0,
+            model_name: "analytic-suction".to_string(),
+            density_kg_m3: 2700.0,
+            intrinsics: Intrinsics::PHOXI,
+            object_from_view: vec![Isometry3::identity(), Isometry3::translation(0.0, 0.0, 0.6)],
+        };
+        CandidateStore { meta, candidates }
+    }
+
+    #[test]
+    fn round_trips_exactly() {
+        let store = sample();
+        let bytes = store.to_bytes();
+        assert_eq!(
+            bytes.len(),
+            HEADER_LEN + 2 * VIEW_LEN + 6 * CANDIDATE_LEN + 4
+        );
+        assert_eq!(CandidateStore::from_bytes(&bytes, "s.ppc").unwrap(), store);
+    }
+
+    #[test]
+    fn corruption_is_reported_with_offsets() {
+        let bytes = sample().to_bytes();
+        let mut flipped = bytes.clone();
+        flipped[200] ^= 0x40;
+        let e = CandidateStore::from_bytes(&flipped, "s.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("checksum") && e.contains(&format!("byte {}", bytes.len() - 4)),
+            "{e}"
+        );
+        let e = CandidateStore::from_bytes(&bytes[..bytes.len() - 3], "s.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("truncated"), "{e}");
+        let e = CandidateStore::from_bytes(b"hello world, this is not a store at all, not even close; more bytes are needed here to pass the length check......", "x.ppc").unwrap_err().to_string();
+        assert!(e.contains("byte 0") && e.contains("x.ppc"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_are_refused() {
+        let mut store = sample();
+        store.candidates.quality[3] = 1.5;
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "q.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("quality of candidate 3"), "{e}");
+        let mut store = sample();
+        store.candidates.position[1][2] = f32::NAN;
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "n.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("must be finite"), "{e}");
+        // Finite but absurd: a position 1e30 m away, no candidates, no views.
+        let mut store = sample();
+        store.candidates.position[2][0] = 1e30;
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "far.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("position of candidate 2") && e.contains("10 m"),
+            "{e}"
+        );
+        let mut store = sample();
+        store.candidates = Candidates::default();
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "empty.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at least one candidate"), "{e}");
+        let mut store = sample();
+        store.meta.object_from_view.clear();
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "noviews.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at least one view"), "{e}");
+    }
+
+    #[test]
+    fn the_part_density_is_kept_and_checked() {
+        let bytes = sample().to_bytes();
+        assert_eq!(
+            f32::from_le_bytes(bytes[28..32].try_into().unwrap()),
+            2700.0
+        );
+        // A store written before the density was recorded has 0 in that field.
+        let mut store = sample();
+        store.meta.density_kg_m3 = 0.0;
+        let back = CandidateStore::from_bytes(&store.to_bytes(), "old.ppc").unwrap();
+        assert_eq!(back.meta.density_kg_m3, 0.0);
+        for bad in [-1.0, f32::NAN, f32::INFINITY] {
+            store.meta.density_kg_m3 = bad;
+            let e = CandidateStore::from_bytes(&store.to_bytes(), "d.ppc")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("byte 28: density"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_jaw_axis_that_is_not_unit_and_perpendicular_is_refused() {
+        let mut store = sample();
+        store.candidates.axis[5] = [0.0, 0.6, -0.8];
+        let e = CandidateStore::from_bytes(&store.to_bytes(), "a.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("axis of candidate 5"), "{e}");
+    }
+
+    #[test]
+    fn a_version_1_file_is_refused_by_name() {
+        let mut bytes = sample().to_bytes();
+        bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
+        let e = CandidateStore::from_bytes(&bytes, "old.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("byte 8: format version 1") && e.contains("re-run `pinpoint precompute`"),
+            "{e}"
+        );
+    }
+}
