@@ -176,3 +176,48 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
     drop(pty);
     assert!(driver.terminate(), "driver exits cleanly on SIGTERM");
 }
+
+/// The demo measures the bare one-way hop before the pen starts and splits the end-to-end
+/// latency by stage. Each stage is a part of every preview's latency, so each stage's
+/// median is at most the latency's median; a stamp taken at the wrong place breaks that.
+#[test]
+fn demo_reports_the_bare_hop_and_the_latency_by_stage() {
+    let prefix = unique_prefix("demohop");
+    let out = std::process::Command::new(common::exe())
+        .args([
+            "--prefix",
+            &prefix,
+            "demo",
+            "--seconds",
+            "1",
+            "--rate",
+            "200",
+        ])
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let summary: serde_json::Value = stdout
+        .lines()
+        .rev()
+        .find_map(|line| serde_json::from_str(line).ok())
+        .unwrap_or_else(|| panic!("no JSON summary in {stdout}"));
+    let hop = &summary["hop_us"];
+    assert!(hop["samples"].as_u64().unwrap() >= 1_000, "{summary}");
+    let (hop_p50, hop_p99) = (hop["p50"].as_f64().unwrap(), hop["p99"].as_f64().unwrap());
+    assert!(hop_p50 > 0.0 && hop_p99 >= hop_p50, "{summary}");
+    assert!(summary["previews"].as_u64().unwrap() > 50, "{summary}");
+    let latency_p50 = summary["latency_us"]["p50"].as_f64().unwrap();
+    let split = summary["split_us"].as_object().unwrap();
+    assert_eq!(split.len(), 4, "{summary}");
+    for (stage, median) in split {
+        let median = median.as_f64().unwrap();
+        assert!(
+            (0.0..=latency_p50 + 0.01).contains(&median),
+            "{stage}: median {median} µs against a latency median of {latency_p50} µs"
+        );
+    }
+    assert!(stderr.contains("bare iceoryx2 hop"), "{stderr}");
+}

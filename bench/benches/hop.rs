@@ -12,13 +12,14 @@ use std::time::{Duration, Instant};
 fn hop(c: &mut Criterion) {
     let prefix = format!("pinpoint-bench-hop-{}", std::process::id());
     let node = ipc::node("hop-bench").unwrap();
-    let ping = Outbox::<PenSample>::open(&node, &format!("{prefix}/ping")).unwrap();
-    let pong = Inbox::<PenSample>::open(&node, &format!("{prefix}/pong")).unwrap();
+    let ping = Outbox::<PenSample>::open(&node, &ipc::hop::ping_service(&prefix)).unwrap();
+    let pong = Inbox::<PenSample>::open(&node, &ipc::hop::pong_service(&prefix)).unwrap();
     let mut peer = Command::new(env!("CARGO_BIN_EXE_hop-peer"))
         .arg(&prefix)
         .spawn()
         .unwrap();
-    while ipc::subscriber_count::<PenSample>(&node, &format!("{prefix}/ping")).unwrap() == 0 {
+    while ipc::subscriber_count::<PenSample>(&node, &ipc::hop::ping_service(&prefix)).unwrap() == 0
+    {
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(200));

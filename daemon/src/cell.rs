@@ -58,35 +58,7 @@ pub struct Cell {
 }
 
 /// Errors reading a cell file; each names the file and the field.
-#[derive(Debug, thiserror::Error)]
-pub enum CellError {
-    /// The file could not be read or written.
-    #[error("{path}: {source}")]
-    Io {
-        /// File path.
-        path: String,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// TOML syntax, a missing field or a wrong type.
-    #[error("{path}: {message}")]
-    Syntax {
-        /// File path.
-        path: String,
-        /// The parser's message (line, column and key).
-        message: String,
-    },
-    /// A value that parses but makes no sense.
-    #[error("{path}: field `{field}`: {message}")]
-    Invalid {
-        /// File path.
-        path: String,
-        /// Field name.
-        field: String,
-        /// What is wrong.
-        message: String,
-    },
-}
+pub type CellError = files::ConfigError;
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

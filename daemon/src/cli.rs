@@ -52,6 +52,9 @@ pub enum Command {
     Figure(cmd::evaluate::FigureArgs),
     /// Write a bundled, procedurally generated part as OBJ.
     Part(cmd::part::PartArgs),
+    /// Echo pings to pongs (the demo's hop measurement peer).
+    #[command(hide = true)]
+    HopEcho,
 }
 
 /// Parses the command line and runs it; errors are printed with their context chain.
@@ -82,6 +85,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Figure(args) => cmd::evaluate::run_figure(args),
         Command::Grasps(args) => cmd::grasps::run(args),
         Command::Part(args) => cmd::part::run(args),
+        Command::HopEcho => cmd::hop_echo::run(&cli.prefix),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -24,6 +24,56 @@ pub struct WatchOptions {
     pub print_hz: f64,
     /// Stop after this many seconds.
     pub seconds: Option<f64>,
+    /// The bare hop `[p50 µs, p99 µs, samples]` to report beside the latency.
+    pub hop_us: Option<[f64; 3]>,
+}
+
+/// Times of each stage of a preview's path (µs): light → driver publish, driver
+/// publish → selector receive, selector receive → selector publish, selector publish →
+/// watcher receive. One value per preview, preallocated.
+struct StageTimes {
+    stages_us: [Vec<f32>; 4],
+}
+
+impl StageTimes {
+    fn new(capacity: usize) -> Self {
+        Self {
+            stages_us: std::array::from_fn(|_| Vec::with_capacity(capacity)),
+        }
+    }
+
+    /// Adds the stages of `preview`, received at `t_now_ns`.
+    fn add(&mut self, preview: &GraspPreview, t_now_ns: u64) {
+        let marks = [
+            preview.t_sample_ns,
+            preview.t_pen_publish_ns,
+            preview.t_receive_ns,
+            preview.t_publish_ns,
+            t_now_ns,
+        ];
+        for (stage, pair) in self.stages_us.iter_mut().zip(marks.windows(2)) {
+            if stage.len() < stage.capacity() {
+                stage.push((pair[1].saturating_sub(pair[0]) as f64 / 1e3) as f32);
+            }
+        }
+    }
+
+    /// The medians as the summary's `split_us` object.
+    fn medians_json(&mut self) -> Value {
+        let names = [
+            "light_to_driver_publish",
+            "driver_publish_to_selector_receive",
+            "selector_receive_to_publish",
+            "selector_publish_to_watcher_receive",
+        ];
+        let mut split = serde_json::Map::new();
+        for (name, stage) in names.iter().zip(self.stages_us.iter_mut()) {
+            stage.sort_by(f32::total_cmp);
+            let median = nearest_rank(stage.len(), 50.0).map_or(0.0, |i| stage[i]);
+            split.insert(name.to_string(), json!(median));
+        }
+        Value::Object(split)
+    }
 }
 
 fn readable(p: &GraspPreview, latency_us: f64) -> String {
@@ -53,13 +103,15 @@ fn readable(p: &GraspPreview, latency_us: f64) -> String {
     line
 }
 
-/// Percentile (nearest rank) of sorted values.
+/// Index of the `p`-th percentile (nearest rank) among `len` sorted values.
+fn nearest_rank(len: usize, p: f64) -> Option<usize> {
+    let rank = ((p / 100.0) * len as f64).ceil() as usize;
+    (len > 0).then(|| rank.clamp(1, len) - 1)
+}
+
+/// Percentile (nearest rank) of sorted values; 0 without any.
 pub fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
+    nearest_rank(sorted.len(), p).map_or(0.0, |i| sorted[i])
 }
 
 /// Watches the previews of `prefix` until SIGINT/SIGTERM or the options' deadline.
@@ -85,7 +137,10 @@ pub fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
     let deadline_ns = args.seconds.map(|s| start_ns + (s * 1e9) as u64);
     let print_interval_ns = (1e9 / args.print_hz.max(0.1)) as u64;
     let mut last_print_ns = 0u64;
-    let mut latencies_us: Vec<f64> = Vec::with_capacity(1 << 20);
+    // Only a summary needs the times of every preview.
+    let capacity = if args.summary { 1 << 20 } else { 0 };
+    let mut latencies_us: Vec<f64> = Vec::with_capacity(capacity);
+    let mut stages = StageTimes::new(capacity);
     let (mut pen_samples, mut preview_count) = (0u64, 0u64);
     let mut last = GraspPreview::default();
     let stdout = std::io::stdout();
@@ -102,7 +157,10 @@ pub fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
             while let Some(p) = previews.receive()? {
                 let now = monotonic_ns();
                 let latency_us = now.saturating_sub(p.t_sample_ns) as f64 / 1e3;
-                latencies_us.push(latency_us);
+                if latencies_us.len() < latencies_us.capacity() {
+                    latencies_us.push(latency_us);
+                }
+                stages.add(&p, now);
                 preview_count += 1;
                 let mut out = stdout.lock();
                 if args.json {
@@ -119,7 +177,7 @@ pub fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
     crate::wait_loop::serve_events(&waitset, &mut handle)?;
     if args.summary {
         latencies_us.sort_by(f64::total_cmp);
-        let summary = json!({
+        let mut summary = json!({
             "pen_samples": pen_samples,
             "previews": preview_count,
             "latency_us": {
@@ -127,8 +185,12 @@ pub fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
                 "p99": percentile(&latencies_us, 99.0),
                 "max": latencies_us.last().copied().unwrap_or(0.0),
             },
+            "split_us": stages.medians_json(),
             "best": if last.best.gripper == 0 { Value::Null } else { grasp_json(&last.best) },
         });
+        if let Some([p50, p99, samples]) = args.hop_us {
+            summary["hop_us"] = json!({"p50": p50, "p99": p99, "samples": samples as u64});
+        }
         println!("{summary}");
     }
     Ok(())

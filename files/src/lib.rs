@@ -18,6 +18,38 @@ pub const LIBRARY_LIMIT: u64 = 64 << 20;
 /// Meshes, candidate stores, `.npy` arrays, images and models: 2 GiB.
 pub const DATA_LIMIT: u64 = 2 << 30;
 
+/// Errors reading a TOML configuration file (a pen profile, a cell); each names the file
+/// and, for a value that makes no sense, the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// File path.
+        path: String,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// TOML syntax, a missing field or a wrong type.
+    #[error("{path}: {message}")]
+    Syntax {
+        /// File path.
+        path: String,
+        /// The parser's message (line, column and key).
+        message: String,
+    },
+    /// A value that parses but makes no sense.
+    #[error("{path}: field `{field}`: {message}")]
+    Invalid {
+        /// File path.
+        path: String,
+        /// Field name.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
 /// Opens `path` for reading, refusing folders with a message that says so.
 fn open(path: &Path) -> std::io::Result<std::fs::File> {
     let file = std::fs::File::open(path)?;

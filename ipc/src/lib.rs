@@ -26,6 +26,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
+pub mod hop;
 mod services;
 
 pub use services::{ServiceNames, DEFAULT_PREFIX};

@@ -7,6 +7,7 @@ pub mod decode;
 pub mod demo;
 pub mod evaluate;
 pub mod grasps;
+pub mod hop_echo;
 pub mod inspect;
 pub mod part;
 pub mod precompute;

@@ -19,6 +19,10 @@ pub struct WatchArgs {
     /// Stop after this many seconds.
     #[arg(long, value_parser = crate::options::positive(1e6))]
     pub seconds: Option<f64>,
+    /// The bare hop measured before the pen started, `p50,p99,samples` (µs, µs, count),
+    /// reported in the summary beside the latency (the demo passes it).
+    #[arg(long, hide = true, value_parser = crate::options::point3)]
+    pub hop_us: Option<[f64; 3]>,
 }
 
 /// Runs the watcher until SIGINT/SIGTERM or `--seconds`.
@@ -28,6 +32,7 @@ pub fn run(prefix: &str, args: WatchArgs) -> Result<()> {
         summary: args.summary,
         print_hz: args.print_hz,
         seconds: args.seconds,
+        hop_us: args.hop_us,
     };
     watch(prefix, &options)
 }

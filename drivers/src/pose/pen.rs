@@ -21,35 +21,7 @@ pub const MAX_PEN_SENSORS: usize = 8;
 pub(crate) const MAX_PEN_EXTENT_M: f64 = 1.0;
 
 /// Errors reading a pen profile file; each names the file and field.
-#[derive(Debug, thiserror::Error)]
-pub enum PenProfileError {
-    /// The file could not be read.
-    #[error("{path}: {source}")]
-    Io {
-        /// File path.
-        path: String,
-        /// OS error.
-        source: std::io::Error,
-    },
-    /// TOML syntax, a missing field or a wrong type.
-    #[error("{path}: {message}")]
-    Syntax {
-        /// File path.
-        path: String,
-        /// The parser's message (line, column and key).
-        message: String,
-    },
-    /// A value that parses but makes no sense.
-    #[error("{path}: field `{field}`: {message}")]
-    Invalid {
-        /// File path.
-        path: String,
-        /// Field name.
-        field: String,
-        /// What is wrong.
-        message: String,
-    },
-}
+pub(crate) type PenProfileError = files::ConfigError;
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
