@@ -23,6 +23,7 @@ pub mod cmd;
 pub mod decode_listing;
 pub mod driver_loop;
 pub mod evaluation_run;
+pub mod hop_floor;
 pub mod interrupt;
 pub use pinpoint_ipc as ipc;
 pub mod library;

@@ -9,7 +9,6 @@ use crate::children::{wait_until_connected, Daemon};
 use crate::offline::compute_store;
 use crate::parts::BUNDLED_TEST_BLOCK_OBJ;
 use crate::pen_player::{demo_path, play_pen_while};
-use crate::preview_watch::percentile;
 use crate::private_dir::PrivateDir;
 use anyhow::Result;
 use drivers::Pty;
@@ -65,48 +64,6 @@ fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
     Ok(path)
 }
 
-/// One-way pings the demo sends to measure the bare hop before the pen starts.
-const HOP_PINGS: usize = 2_000;
-
-/// The bare one-way iceoryx2 hop between the demo and a `hop-echo` child: the floor of
-/// every process hop of the pipeline, measured on the same machine in the same run.
-fn measure_hop(prefix: &str) -> Result<HopSummary> {
-    let echo = Daemon::spawn_quiet("hop-echo", prefix, &["hop-echo"])?;
-    let node = crate::ipc::node("pinpoint-demo-hop")?;
-    let times = crate::ipc::hop::measure(
-        &node,
-        prefix,
-        HOP_PINGS,
-        Duration::from_secs(5),
-        drivers::monotonic_ns,
-    )?;
-    echo.stop()?;
-    anyhow::ensure!(
-        times.one_way_ns.len() * 2 >= HOP_PINGS,
-        "hop measurement: {} of {HOP_PINGS} pings answered",
-        times.one_way_ns.len()
-    );
-    let mut one_way_us: Vec<f64> = times.one_way_ns.iter().map(|&ns| ns as f64 / 1e3).collect();
-    one_way_us.sort_by(f64::total_cmp);
-    let summary = HopSummary {
-        p50_us: percentile(&one_way_us, 50.0),
-        p99_us: percentile(&one_way_us, 99.0),
-        samples: one_way_us.len(),
-    };
-    eprintln!(
-        "demo: bare iceoryx2 hop one way p50 {:.1} µs, p99 {:.1} µs over {} pings",
-        summary.p50_us, summary.p99_us, summary.samples
-    );
-    Ok(summary)
-}
-
-/// The hop measurement as the watcher's summary reports it.
-struct HopSummary {
-    p50_us: f64,
-    p99_us: f64,
-    samples: usize,
-}
-
 /// Runs the demo.
 pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     let prefix = if prefix == pinpoint_ipc::DEFAULT_PREFIX {
@@ -135,7 +92,7 @@ pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         args.rate, args.seconds
     );
 
-    let hop = measure_hop(&prefix)?;
+    let hop = crate::hop_floor::measure_hop(&prefix)?;
     let hop_arg = format!("{:.3},{:.3},{}", hop.p50_us, hop.p99_us, hop.samples);
     let mut watch_args = vec!["watch", "--summary", "--hop-us", &hop_arg];
     if args.json {
