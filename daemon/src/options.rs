@@ -79,13 +79,17 @@ pub fn grippers(
         .map(|name: String| Grippers::parse(&name).unwrap_or_default())
 }
 
+/// The comma-separated numbers of `value`; `None` when one of them is not a number.
+fn comma_numbers(value: &str) -> Option<Vec<f64>> {
+    value
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().ok())
+        .collect()
+}
+
 /// A point `x,y,z` of three finite numbers (the unit is the option's).
 pub fn point3(value: &str) -> Result<[f64; 3], String> {
-    let numbers: Vec<f64> = value
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("`{value}`: expected x,y,z"))?;
+    let numbers = comma_numbers(value).ok_or_else(|| format!("`{value}`: expected x,y,z"))?;
     match numbers[..] {
         [x, y, z] if numbers.iter().all(|v| v.is_finite()) => Ok([x, y, z]),
         _ => Err(format!("`{value}`: expected three finite numbers x,y,z")),
@@ -95,11 +99,7 @@ pub fn point3(value: &str) -> Result<[f64; 3], String> {
 /// A pose of the pen, `x,y,z` (m, tracker frame) or `x,y,z,qx,qy,qz,qw`, within the
 /// stations' reach, the quaternion unit.
 pub fn resting_pose(text: &str) -> Result<Pose, String> {
-    let values: Vec<f64> = text
-        .split(',')
-        .map(|v| v.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("`{text}`: not numbers"))?;
+    let values = comma_numbers(text).ok_or_else(|| format!("`{text}`: not numbers"))?;
     if values.iter().any(|v| !v.is_finite()) {
         return Err(format!("`{text}`: values must be finite"));
     }
