@@ -132,6 +132,38 @@ fn bad_inputs_get_clear_errors() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
     assert!(stderr.contains("no selector"), "{stderr}");
+
+    // Grippers are one enumerated option: a figure is of one gripper, not of `both`, and
+    // an unknown name is refused with the list (exit status 2, nothing written).
+    let figure = dir.join("figure.png");
+    for (name, choices) in [
+        ("both", "[possible values: suction, parallel-jaw]"),
+        ("laser", "[possible values: suction, parallel-jaw]"),
+    ] {
+        let out = pinpoint(&[
+            "figure",
+            "--mesh",
+            obj.to_str().unwrap(),
+            "--gripper",
+            name,
+            "--out",
+            figure.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains("--gripper") && stderr.contains(choices),
+            "{stderr}"
+        );
+        assert!(!figure.exists());
+    }
+    let out = pinpoint(&["evaluate", "--gripper", "laser"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("[possible values: suction, parallel-jaw, both]"),
+        "{stderr}"
+    );
 }
 
 #[test]

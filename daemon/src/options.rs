@@ -64,21 +64,6 @@ pub fn count32(lo: u32, hi: u32) -> impl Fn(&str) -> Result<u32, String> + Clone
     move |value: &str| count(u64::from(lo), u64::from(hi))(value).map(|n| n as u32)
 }
 
-/// `--gripper`: `suction`, `parallel-jaw`, or (with `both_allowed`) `both`, parsed once by
-/// clap into [`shm_types::Grippers`]; any other name is refused with the list.
-pub fn grippers(
-    both_allowed: bool,
-) -> impl clap::builder::TypedValueParser<Value = shm_types::Grippers> {
-    use clap::builder::TypedValueParser;
-    use shm_types::Grippers;
-    let choices: Vec<Grippers> = Grippers::ALL
-        .into_iter()
-        .filter(|&g| both_allowed || g != Grippers::Both)
-        .collect();
-    clap::builder::PossibleValuesParser::new(choices.iter().map(|g| g.name()))
-        .map(|name: String| Grippers::parse(&name).unwrap_or_default())
-}
-
 /// The comma-separated numbers of `value`; `None` when one of them is not a number.
 fn comma_numbers(value: &str) -> Option<Vec<f64>> {
     value

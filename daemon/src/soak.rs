@@ -9,13 +9,13 @@ use crate::ipc::{self, Inbox};
 use crate::offline::compute_store;
 use crate::pen_player::demo_path;
 use anyhow::{Context, Result};
+use base::rng::XorShift64;
 use drivers::monotonic_ns;
 use drivers::PenProfile;
 use drivers::Pty;
 use drivers::StationSet;
 use drivers::{Faults, PenSimulator, SimConfig};
 use grasp::Mesh;
-use grasp::XorShift;
 use pinpoint_ipc::ServiceNames;
 use serde_json::json;
 use shm_types::{GraspPreview, PenSample, PenStatus};
@@ -194,7 +194,7 @@ pub fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Value> {
     let mut latencies_us: Vec<f32> =
         Vec::with_capacity((args.rate * args.minutes * 60.0) as usize + 1024);
     let mut faults = [0u64; 6];
-    let mut rng = XorShift::new(args.seed);
+    let mut rng = XorShift64::new(args.seed);
     let mut next_random = move || rng.unit();
     let end_ns = monotonic_ns() + (args.minutes * 60e9) as u64;
     let mut next_fault_ns =

@@ -20,7 +20,6 @@ mod quality;
 mod rendering;
 mod selection;
 mod storage;
-mod xorshift;
 
 pub use evaluation::agreement::{suction_cell_scores, suction_cell_scores_on_image, CellScores};
 pub use evaluation::experiment::{
@@ -45,4 +44,3 @@ pub use selection::index::{brute_force_top_k, CandidateIndex, Hit, TopK};
 pub use selection::ugm::DEFAULT_EPSILON_M;
 pub use storage::npy::{encode_f32, parse_npy, read_npy, NpyArray};
 pub use storage::store::{CandidateStore, Candidates, StoreMeta};
-pub use xorshift::XorShift;

@@ -133,6 +133,40 @@ impl Grippers {
     }
 }
 
+impl From<Gripper> for Grippers {
+    /// The set holding `gripper` alone.
+    fn from(gripper: Gripper) -> Self {
+        match gripper {
+            Gripper::Suction => Self::Suction,
+            Gripper::ParallelJaw => Self::ParallelJaw,
+        }
+    }
+}
+
+/// Options name a gripper as [`Gripper::option_name`] spells it.
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for Gripper {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.option_name()))
+    }
+}
+
+/// Options name a set as [`Grippers::name`] spells it.
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for Grippers {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,5 +195,9 @@ mod tests {
         assert_eq!(Grippers::from_mask(0), None);
         assert_eq!(Grippers::from_mask(1), None);
         assert_eq!(Grippers::parse("laser"), None);
+        for g in Gripper::ALL {
+            assert!(Grippers::from(g).contains(g));
+            assert_eq!(Grippers::from(g).mask(), g.bit());
+        }
     }
 }

@@ -17,7 +17,7 @@ use grasp::ViewSphere;
 use grasp::{describe_choice, guess_panel};
 use grasp::{evaluate_part, EvaluationConfig, Evaluator};
 use serde_json::json;
-use shm_types::Grippers;
+use shm_types::{Gripper, Grippers};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint evaluate`.
@@ -38,7 +38,7 @@ pub struct EvaluateArgs {
     pub density: f64,
     /// Gripper: `suction`, `parallel-jaw`, or `both` (one experiment per gripper, as the
     /// paper's Fig. 8).
-    #[arg(long, default_value = "suction", value_parser = crate::options::grippers(true))]
+    #[arg(long, value_enum, default_value_t = Grippers::Suction)]
     pub gripper: Grippers,
     /// Candidate quality: `shipped` (the project's suction FC-GQ-CNN), `analytic`, or an
     /// FC-GQ-CNN ONNX file; a gripper the model does not rate gets the analytic score.
@@ -69,8 +69,8 @@ pub struct FigureArgs {
     #[arg(long, default_value = "shipped")]
     pub model: String,
     /// Gripper: `suction` or `parallel-jaw`.
-    #[arg(long, default_value = "suction", value_parser = crate::options::grippers(false))]
-    pub gripper: Grippers,
+    #[arg(long, value_enum, default_value_t = Gripper::Suction)]
+    pub gripper: Gripper,
     /// Density of the part (kg/m³), for the weight a grasp must hold: aluminium 2700,
     /// steel 7850, ABS 1050.
     #[arg(long, default_value_t = grasp::DEFAULT_DENSITY_KG_M3, value_parser = crate::options::density)]
@@ -89,7 +89,7 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
     let views = ViewSphere::dexnet_default().views();
     let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
     let scene = Scene::with_density(&mesh, args.density)?;
-    let candidates = scene_candidates(&scene, &views, model.as_ref(), args.gripper, 2)?;
+    let candidates = scene_candidates(&scene, &views, model.as_ref(), args.gripper.into(), 2)?;
     let config = EvaluationConfig {
         guesses: 1,
         density_kg_m3: args.density,

@@ -46,7 +46,7 @@ pub struct PrecomputeArgs {
     pub model: String,
     /// Gripper: `suction`, `parallel-jaw` or `both`; a gripper the model does not rate gets
     /// the analytic score.
-    #[arg(long, default_value = "suction", value_parser = crate::options::grippers(true))]
+    #[arg(long, value_enum, default_value_t = Grippers::Suction)]
     pub gripper: Grippers,
     /// Gripper depths per view at which a parallel-jaw network is run (gqcnn samples 16).
     #[arg(long, default_value_t = 16, value_parser = crate::options::size(1, 64))]

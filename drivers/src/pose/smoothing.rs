@@ -177,23 +177,9 @@ impl PoseSmoother {
 mod tests {
     use super::*;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn gaussian(&mut self) -> f64 {
-            // Sum of 12 uniforms minus 6: close enough to a standard normal for this test.
-            (0..12)
-                .map(|_| {
-                    self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1);
-                    (self.0 >> 11) as f64 / (1u64 << 53) as f64
-                })
-                .sum::<f64>()
-                - 6.0
-        }
-    }
-
     /// Variance ratios (raw / smoothed) of position and orientation for a still, noisy pen.
     fn still_pen_variance_ratios(config: SmootherConfig) -> (f64, f64) {
-        let mut rng = Lcg(5);
+        let mut rng = base::rng::Rng::new(5);
         let mut smoother = PoseSmoother::new(config);
         let truth = Pose::new(Vector3::new(0.1, 0.2, 0.3), Vector3::new(0.1, 0.0, 0.2));
         let (sigma_p, sigma_r) = (2e-3, 0.1);

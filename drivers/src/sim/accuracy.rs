@@ -11,8 +11,9 @@ use crate::pose::pen::PenProfile;
 use crate::pose::solver::SolverConfig;
 use crate::pose::stations::StationSet;
 use crate::pose::tracker::PenTracker;
-use crate::sim::pen_sim::{PenSimulator, SimConfig, SplitMix64};
+use crate::sim::pen_sim::{PenSimulator, SimConfig};
 use base::frames::Pose;
+use base::rng::Rng;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 use shm_types::PenStatus;
 
@@ -93,14 +94,14 @@ fn percentiles(values: &mut [f64]) -> [f64; 3] {
 
 /// A random pose: position uniform in the volume, tilt uniform up to the limit about a
 /// random horizontal axis, heading uniform.
-fn random_pose(study: &AccuracyStudy, rng: &mut SplitMix64) -> Pose {
+fn random_pose(study: &AccuracyStudy, rng: &mut Rng) -> Pose {
     let mut offset = [0.0; 3];
     for (o, h) in offset.iter_mut().zip(study.half_extent_m) {
-        *o = (2.0 * rng.uniform() - 1.0) * h;
+        *o = (2.0 * rng.unit() - 1.0) * h;
     }
-    let heading = core::f64::consts::TAU * rng.uniform();
-    let tilt_axis = core::f64::consts::TAU * rng.uniform();
-    let tilt = study.max_tilt_rad * rng.uniform();
+    let heading = core::f64::consts::TAU * rng.unit();
+    let tilt_axis = core::f64::consts::TAU * rng.unit();
+    let tilt = study.max_tilt_rad * rng.unit();
     let axis = Vector3::new(tilt_axis.cos(), tilt_axis.sin(), 0.0);
     let rotation = UnitQuaternion::from_scaled_axis(axis * tilt)
         * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), heading);
@@ -124,7 +125,7 @@ pub fn run_accuracy_study(study: &AccuracyStudy) -> AccuracyReport {
         ..SimConfig::clean(study.stations.clone(), study.profile.clone())
     });
     let mut tracker = PenTracker::new(study.profile.clone(), &study.stations, study.solver);
-    let mut rng = SplitMix64(study.seed ^ 0x5eed);
+    let mut rng = Rng::new(study.seed ^ 0x5eed);
     let (mut position, mut orientation, mut tip) = (Vec::new(), Vec::new(), Vec::new());
     let (mut position_sigma, mut orientation_sigma) = (Vec::new(), Vec::new());
     let (mut scored, mut bytes) = (0usize, Vec::new());

@@ -28,6 +28,7 @@ use crate::lighthouse::uart::{PulseFrame, SYNC_FRAME};
 use crate::pose::pen::PenProfile;
 use crate::pose::stations::{Station, StationSet};
 use base::frames::Pose;
+use base::rng::Rng;
 use nalgebra::{Point3, UnitQuaternion, Vector3};
 
 /// Interval between all-0xFF frames (ns); the deck sends two per second.
@@ -200,7 +201,7 @@ pub struct PenSimulator {
     lh1_cycle: u64,
     lh1_start_ticks: Option<u64>,
     last_sync_ns: Option<u64>,
-    rng: SplitMix64,
+    rng: Rng,
     counters: SimCounters,
     scratch: Vec<u8>,
 }
@@ -236,7 +237,7 @@ impl PenSimulator {
                 }
             })
             .collect();
-        let rng = SplitMix64(config.seed);
+        let rng = Rng::new(config.seed);
         Self {
             config,
             stations,
@@ -293,7 +294,7 @@ impl PenSimulator {
         if normal_in_tracker.dot(&(station_in_tracker - p_in_tracker)) <= 0.0 {
             return None;
         }
-        if self.config.occlusion > 0.0 && self.rng.uniform() < self.config.occlusion {
+        if self.config.occlusion > 0.0 && self.rng.unit() < self.config.occlusion {
             return None;
         }
         let p = station
@@ -389,7 +390,7 @@ impl PenSimulator {
             let (Some((t0, _)), Some((t1, _))) = (block[order[i]], block[order[i + 1]]) else {
                 continue;
             };
-            if t1 - t0 <= MAX_DISORDER_TICKS && self.rng.uniform() < deck.disorder {
+            if t1 - t0 <= MAX_DISORDER_TICKS && self.rng.unit() < deck.disorder {
                 order.swap(i, i + 1);
             }
         }
@@ -403,9 +404,9 @@ impl PenSimulator {
             } else {
                 deck.later_without_channel
             };
-            let has_channel = self.rng.uniform() >= without_channel;
+            let has_channel = self.rng.unit() >= without_channel;
             let sends_offset =
-                has_channel && (!offset_sent || self.rng.uniform() < deck.later_with_offset);
+                has_channel && (!offset_sent || self.rng.unit() < deck.later_with_offset);
             let (n_poly, beam_word) = if has_channel {
                 let table = self.stations[index].tables[slow_bit as usize].as_ref();
                 let beam_word = table.and_then(|t| t.state_after(offset)).unwrap_or(0);
@@ -515,11 +516,11 @@ impl PenSimulator {
         }
         for i in 0..self.scratch.len() {
             let mut byte = self.scratch[i];
-            if self.rng.uniform() < faults.drop_byte {
+            if self.rng.unit() < faults.drop_byte {
                 self.counters.dropped_bytes += 1;
                 continue;
             }
-            if self.rng.uniform() < faults.flip_byte {
+            if self.rng.unit() < faults.flip_byte {
                 byte ^= 1 << (self.rng.next_u64() % 8);
                 self.counters.flipped_bytes += 1;
             }
@@ -601,30 +602,5 @@ impl PivotPath {
             (self.pivot_in_tracker.coords - rotation * tip_in_pen.coords).into(),
             rotation,
         )
-    }
-}
-
-/// A small deterministic generator (SplitMix64) for reproducible noise.
-#[derive(Debug, Clone)]
-pub(crate) struct SplitMix64(pub(crate) u64);
-
-impl SplitMix64 {
-    pub(crate) fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    pub(crate) fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Standard normal sample (Box–Muller).
-    pub(crate) fn gaussian(&mut self) -> f64 {
-        let u1 = self.uniform().max(f64::MIN_POSITIVE);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (core::f64::consts::TAU * u2).cos()
     }
 }

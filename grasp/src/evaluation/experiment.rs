@@ -228,7 +228,7 @@ pub fn evaluate_part(
 ) -> Option<Vec<GuessOutcome>> {
     let evaluator = Evaluator::new(mesh, candidates, config)?;
     let sampler = SurfaceSampler::new(mesh)?;
-    let mut random = crate::xorshift::XorShift::new(config.seed);
+    let mut random = base::rng::XorShift64::new(config.seed);
     let mut uniform = move || random.unit();
     let mut out = Vec::with_capacity(config.guesses);
     let mut tries = 0;

@@ -6,50 +6,11 @@
 
 use crate::meshes::mesh::Mesh;
 use crate::meshes::part::extrude;
+use base::rng::Rng;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// Families of assemblies, listed after the extruded families in `procedural::all_families`.
 pub(crate) const ASSEMBLY_FAMILIES: [&str; 4] = ["primitive-soup", "frame", "crossed-bars", "dome"];
-
-/// The SplitMix64 sequence of a seed ([`crate::xorshift::splitmix64`] of a counter).
-struct Draw(u64);
-
-impl Draw {
-    fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    fn next(&mut self) -> u64 {
-        let out = crate::xorshift::splitmix64(self.0);
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        out
-    }
-
-    /// Uniform in `[low, high)`.
-    fn uniform(&mut self, low: f64, high: f64) -> f64 {
-        low + (high - low) * crate::xorshift::unit_from_bits(self.next())
-    }
-
-    /// Uniform in `0..n`.
-    fn pick(&mut self, n: usize) -> usize {
-        (self.uniform(0.0, n as f64) as usize).min(n.saturating_sub(1))
-    }
-
-    /// A uniformly random rotation.
-    fn rotation(&mut self) -> UnitQuaternion<f64> {
-        let axis = Vector3::new(
-            self.uniform(-1.0, 1.0),
-            self.uniform(-1.0, 1.0),
-            self.uniform(-1.0, 1.0),
-        );
-        let axis = if axis.norm() < 1e-6 {
-            Vector3::z()
-        } else {
-            axis.normalize()
-        };
-        UnitQuaternion::from_scaled_axis(axis * self.uniform(0.0, core::f64::consts::PI))
-    }
-}
 
 /// A box of full sides `x`, `y`, `z` (m) centred on the origin.
 pub(crate) fn cuboid(x: f64, y: f64, z: f64) -> Mesh {
@@ -132,7 +93,7 @@ fn rest(part: &mut Mesh) {
 
 /// A random member: a box, a cylinder or a sphere, of sizes between `small` and `large`
 /// (m).
-fn member(draw: &mut Draw, small: f64, large: f64) -> Mesh {
+fn member(draw: &mut Rng, small: f64, large: f64) -> Mesh {
     match draw.pick(3) {
         0 => cuboid(
             draw.uniform(small, large),
@@ -155,7 +116,7 @@ fn member(draw: &mut Draw, small: f64, large: f64) -> Mesh {
 /// The assembly of `family` (an [`ASSEMBLY_FAMILIES`] name) from `seed`, resting on z = 0;
 /// `None` for another name.
 pub(crate) fn assembly(family: &str, seed: u64) -> Option<Mesh> {
-    let mut draw = Draw::new(seed ^ 0xA55E_4B1E);
+    let mut draw = Rng::new(seed ^ 0xA55E_4B1E);
     // Scale spread: a part's members are drawn relative to a size of 3–10 cm.
     let scale = draw.uniform(0.03, 0.10);
     let mut part = Mesh::default();

@@ -5,27 +5,7 @@
 
 use crate::meshes::mesh::Mesh;
 use crate::meshes::part::extrude;
-
-/// A small deterministic generator (xorshift64*).
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Self(seed.wrapping_mul(0x2545_F491_4F6C_DD1D) | 1)
-    }
-
-    fn uniform(&mut self, low: f64, high: f64) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let u = (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
-        low + (high - low) * u
-    }
-
-    fn pick(&mut self, n: usize) -> usize {
-        (self.uniform(0.0, n as f64) as usize).min(n - 1)
-    }
-}
+use base::rng::XorShift64Star;
 
 /// Families of generated parts.
 pub const FAMILIES: [&str; 7] = [
@@ -89,7 +69,7 @@ fn rest(mut profile: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
 /// A random part of `family` (index into [`FAMILIES`], taken modulo) from `seed`; returns
 /// its name and mesh.
 pub fn family_part(family: usize, seed: u64) -> (String, Mesh) {
-    let mut r = Rng::new(seed ^ (family as u64) << 32);
+    let mut r = XorShift64Star::new(seed ^ (family as u64) << 32);
     let family = family % FAMILIES.len();
     let depth = r.uniform(0.02, 0.08);
     let profile = match FAMILIES[family] {

@@ -281,7 +281,7 @@ impl Scene {
     ) -> f64 {
         let (shift_m, tilt_rad) = perturbation;
         let (u, v) = tangent_basis(n);
-        let mut random = crate::xorshift::XorShift::new(seed);
+        let mut random = base::rng::XorShift64::new(seed);
         let mut uniform = move || random.symmetric();
         let mut held = 0usize;
         for _ in 0..samples.max(1) {

@@ -7,7 +7,7 @@ use crate::meshes::procedural::{all_families, training_part, HELD_OUT_FAMILIES};
 use crate::quality::candidates::{CandidateConfig, Scene};
 use crate::rendering::render::{render, suction_approach_in_view};
 use crate::rendering::views::{Intrinsics, ViewSphere};
-use crate::xorshift::{splitmix64 as mix, unit_from_bits as unit};
+use base::rng::{splitmix64 as mix, unit_from_bits as unit};
 use nalgebra::{Point3, Vector3};
 
 /// Side of a patch (px): the receptive field of the project's network.

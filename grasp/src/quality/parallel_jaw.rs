@@ -204,7 +204,7 @@ impl Scene {
     ) -> f64 {
         let (shift_m, tilt_rad) = perturbation;
         let b = grasp.binormal();
-        let mut random = crate::xorshift::XorShift::new(seed);
+        let mut random = base::rng::XorShift64::new(seed);
         let mut uniform = move || random.symmetric();
         let cone = config.friction.atan();
         let mut held = 0usize;
