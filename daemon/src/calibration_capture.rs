@@ -22,7 +22,7 @@ fn pen_time_s(t_ticks: u64) -> f64 {
 
 /// The solved `tracker_from_pen` poses of `input` (a pivot swing), up to `seconds` of pen
 /// time after the first sample when given.
-pub fn pivot_poses(
+pub(crate) fn pivot_poses(
     input: &PenInputArgs,
     profile: &PenProfile,
     stations: &StationSet,
@@ -53,7 +53,7 @@ const PICK_UP_S: f64 = 0.5;
 
 /// The recording of a station calibration: the pen lying still, then moving.
 #[derive(Debug)]
-pub struct StationCapture {
+pub(crate) struct StationCapture {
     /// The angles of the still phase, averaged per station and sensor.
     pub survey: StationSurvey,
     /// The observations after the still phase (and the pick-up), which choose between
@@ -67,7 +67,7 @@ pub struct StationCapture {
 
 /// Reads a station calibration's recording: the first `still_seconds` of pen time are the
 /// still phase, the rest (after the pick-up, up to `seconds` when given) the motion.
-pub fn capture_stations(
+pub(crate) fn capture_stations(
     input: &PenInputArgs,
     profile: &PenProfile,
     base: &StationSet,
@@ -117,7 +117,7 @@ pub fn capture_stations(
 
 /// One resting place of the pen, as its recording showed it.
 #[derive(Debug, Clone, Copy)]
-pub struct Place {
+pub(crate) struct Place {
     /// Corrected sweeps in the recording.
     pub sweeps: u64,
     /// Of those, sweeps solved `ok`.
@@ -129,7 +129,7 @@ pub struct Place {
 /// Tracks one place's recording: the averaged angles of its corrected sweeps, and how far
 /// its solved positions spread. A station calibration `base` lacks that the recording
 /// broadcasts (OOTX) is added to it.
-pub fn survey_place(
+pub(crate) fn survey_place(
     input: &PenInputArgs,
     profile: &PenProfile,
     base: &mut StationSet,

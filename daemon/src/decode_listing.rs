@@ -201,7 +201,11 @@ impl Printer {
 /// sweep with its angles, corrected by `stations`' calibrations where given (else by the
 /// stations' broadcast once received), one JSON object per line with `json`; ends with the
 /// counters.
-pub fn list_decoded(source: ByteSource, stations: Option<&StationSet>, json: bool) -> Result<()> {
+pub(crate) fn list_decoded(
+    source: ByteSource,
+    stations: Option<&StationSet>,
+    json: bool,
+) -> Result<()> {
     let mut file = [None; CHANNELS];
     let mut channels = Vec::new();
     let mut generation = None;

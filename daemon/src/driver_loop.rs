@@ -23,7 +23,7 @@ use std::ops::ControlFlow;
 
 /// What the tracking loop does with each sample.
 #[derive(Debug, Clone, Copy)]
-pub struct TrackOptions {
+pub(crate) struct TrackOptions {
     /// Print one JSON object per sample and a closing summary (else a text line).
     pub json: bool,
     /// Also print samples that did not solve.
@@ -38,7 +38,7 @@ pub struct TrackOptions {
 
 /// Tracks the pen of `profile` with `stations` from `input` until the input ends or
 /// SIGINT/SIGTERM (or, publishing, the iceoryx2 termination request).
-pub fn track(
+pub(crate) fn track(
     prefix: &str,
     input: &PenInputArgs,
     profile: PenProfile,

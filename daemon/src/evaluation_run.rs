@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 /// How an experiment runs.
 #[derive(Debug, Clone)]
-pub struct ExperimentConfig {
+pub(crate) struct ExperimentConfig {
     /// The guesses, their seed, the density and the search radius.
     pub evaluation: EvaluationConfig,
     /// Worker threads for rendering.
@@ -32,7 +32,7 @@ pub struct ExperimentConfig {
 
 /// One experiment: every part with candidates for one gripper.
 #[derive(Debug)]
-pub struct Experiment {
+pub(crate) struct Experiment {
     /// The gripper whose candidates were rated.
     pub gripper: Grippers,
     /// Each part's name and summary (parts without candidates are left out).
@@ -42,7 +42,7 @@ pub struct Experiment {
 }
 
 /// The candidates of `scene` in `views` for `grippers`, rendered on `threads` threads.
-pub fn scene_candidates(
+pub(crate) fn scene_candidates(
     scene: &Scene,
     views: &[View],
     model: Option<&Gqcnn>,
@@ -57,7 +57,7 @@ pub fn scene_candidates(
 }
 
 /// Writes `canvas` as a PNG at `path`, atomically.
-pub fn write_png(path: &Path, canvas: &Canvas) -> Result<()> {
+pub(crate) fn write_png(path: &Path, canvas: &Canvas) -> Result<()> {
     let bytes = canvas
         .to_png()
         .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -84,7 +84,7 @@ fn figure_stem(name: &str) -> String {
 
 /// Runs the experiment for `gripper` over `parts`, writing figures whose names end in
 /// `suffix`. Progress goes to stderr.
-pub fn run_experiment(
+pub(crate) fn run_experiment(
     parts: &[(String, Mesh)],
     gripper: Grippers,
     model: Option<&Gqcnn>,
@@ -152,7 +152,7 @@ pub fn run_experiment(
 
 /// The experiments `grippers` asks for, one per gripper, with the figure-name suffixes
 /// EVALUATION.md uses.
-pub fn run_experiments(
+pub(crate) fn run_experiments(
     parts: &[(String, Mesh)],
     grippers: Grippers,
     model: Option<&Gqcnn>,
@@ -200,7 +200,7 @@ fn reliability_json(table: &[grasp::ReliabilityBin]) -> Value {
 }
 
 /// One experiment as the JSON object `pinpoint evaluate --json` prints.
-pub fn experiment_json(e: &Experiment, config: &ExperimentConfig) -> Value {
+pub(crate) fn experiment_json(e: &Experiment, config: &ExperimentConfig) -> Value {
     let parts: Vec<Value> = e
         .rows
         .iter()
@@ -220,7 +220,7 @@ fn rows_and_overall(e: &Experiment) -> impl Iterator<Item = (&str, &Summary)> {
 
 /// The experiment's three Markdown tables (UGM, distance and success with their tests;
 /// mean Q against mean success; the reliability of Q), as EVALUATION.md shows them.
-pub fn markdown_tables(e: &Experiment) -> String {
+pub(crate) fn markdown_tables(e: &Experiment) -> String {
     let mut out = String::new();
     let g = e.gripper.name();
     let p = |t: &Option<grasp::MannWhitney>| {

@@ -12,7 +12,7 @@ const HOP_PINGS: usize = 2_000;
 
 /// The bare one-way iceoryx2 hop between the demo and a `hop-echo` child: the floor of
 /// every process hop of the pipeline, measured on the same machine in the same run.
-pub fn measure_hop(prefix: &str) -> Result<HopSummary> {
+pub(crate) fn measure_hop(prefix: &str) -> Result<HopSummary> {
     let echo = Daemon::spawn_quiet("hop-echo", prefix, &["hop-echo"])?;
     let node = crate::ipc::node("pinpoint-demo-hop")?;
     let times = crate::ipc::hop::measure(
@@ -43,7 +43,7 @@ pub fn measure_hop(prefix: &str) -> Result<HopSummary> {
 }
 
 /// The hop measurement as the watcher's summary reports it.
-pub struct HopSummary {
+pub(crate) struct HopSummary {
     /// Median one-way time (µs).
     pub p50_us: f64,
     /// 99th percentile one-way time (µs).

@@ -10,7 +10,7 @@ extern "C" fn on_interrupt(_: nix::libc::c_int) {
 }
 
 /// Installs the handler for SIGINT and SIGTERM.
-pub fn install() {
+pub(crate) fn install() {
     use nix::sys::signal::{sigaction, SaFlags, SigAction, SigHandler, SigSet, Signal};
     let action = SigAction::new(
         SigHandler::Handler(on_interrupt),
@@ -24,6 +24,6 @@ pub fn install() {
 }
 
 /// Whether SIGINT or SIGTERM arrived since [`install`].
-pub fn requested() -> bool {
+pub(crate) fn requested() -> bool {
     INTERRUPTED.load(Ordering::Relaxed)
 }

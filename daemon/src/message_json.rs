@@ -5,7 +5,7 @@ use serde_json::{json, Value};
 use shm_types::{Grasp, GraspPreview, Gripper, PreviewFlags};
 
 /// A grasp as JSON (mm and degrees are for people; JSON keeps SI units).
-pub fn grasp_json(g: &Grasp) -> Value {
+pub(crate) fn grasp_json(g: &Grasp) -> Value {
     json!({
         "gripper": Gripper::from_code(g.gripper).map_or("unknown", Gripper::name),
         "position_in_object": g.position_in_object,
@@ -23,7 +23,7 @@ pub fn grasp_json(g: &Grasp) -> Value {
 }
 
 /// A preview as JSON, with the watcher's receive time and the end-to-end latency.
-pub fn preview_json(p: &GraspPreview, t_watch_ns: u64) -> Value {
+pub(crate) fn preview_json(p: &GraspPreview, t_watch_ns: u64) -> Value {
     json!({
         "seq": p.seq,
         "pen_seq": p.pen_seq,

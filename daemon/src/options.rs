@@ -25,22 +25,22 @@ fn real(lo: f64, hi: f64, lo_open: bool) -> impl Fn(&str) -> Result<f64, String>
 }
 
 /// A real number in `(0, hi]`.
-pub fn positive(hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
+pub(crate) fn positive(hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
     real(0.0, hi, true)
 }
 
 /// A real number in `[lo, hi]`.
-pub fn between(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
+pub(crate) fn between(lo: f64, hi: f64) -> impl Fn(&str) -> Result<f64, String> + Clone {
     real(lo, hi, false)
 }
 
 /// A probability in `[0, 1]`.
-pub fn probability(value: &str) -> Result<f64, String> {
+pub(crate) fn probability(value: &str) -> Result<f64, String> {
     between(0.0, 1.0)(value)
 }
 
 /// A whole number in `[lo, hi]`.
-pub fn count(lo: u64, hi: u64) -> impl Fn(&str) -> Result<u64, String> + Clone {
+pub(crate) fn count(lo: u64, hi: u64) -> impl Fn(&str) -> Result<u64, String> + Clone {
     move |value: &str| {
         let n: u64 = value
             .trim()
@@ -55,12 +55,12 @@ pub fn count(lo: u64, hi: u64) -> impl Fn(&str) -> Result<u64, String> + Clone {
 }
 
 /// A whole number in `[lo, hi]`, as `usize`.
-pub fn size(lo: usize, hi: usize) -> impl Fn(&str) -> Result<usize, String> + Clone {
+pub(crate) fn size(lo: usize, hi: usize) -> impl Fn(&str) -> Result<usize, String> + Clone {
     move |value: &str| count(lo as u64, hi as u64)(value).map(|n| n as usize)
 }
 
 /// A whole number in `[lo, hi]`, as `u32`.
-pub fn count32(lo: u32, hi: u32) -> impl Fn(&str) -> Result<u32, String> + Clone {
+pub(crate) fn count32(lo: u32, hi: u32) -> impl Fn(&str) -> Result<u32, String> + Clone {
     move |value: &str| count(u64::from(lo), u64::from(hi))(value).map(|n| n as u32)
 }
 
@@ -73,7 +73,7 @@ fn comma_numbers(value: &str) -> Option<Vec<f64>> {
 }
 
 /// A point `x,y,z` of three finite numbers (the unit is the option's).
-pub fn point3(value: &str) -> Result<[f64; 3], String> {
+pub(crate) fn point3(value: &str) -> Result<[f64; 3], String> {
     let numbers = comma_numbers(value).ok_or_else(|| format!("`{value}`: expected x,y,z"))?;
     match numbers[..] {
         [x, y, z] if numbers.iter().all(|v| v.is_finite()) => Ok([x, y, z]),
@@ -83,7 +83,7 @@ pub fn point3(value: &str) -> Result<[f64; 3], String> {
 
 /// A pose of the pen, `x,y,z` (m, tracker frame) or `x,y,z,qx,qy,qz,qw`, within the
 /// stations' reach, the quaternion unit.
-pub fn resting_pose(text: &str) -> Result<Pose, String> {
+pub(crate) fn resting_pose(text: &str) -> Result<Pose, String> {
     let values = comma_numbers(text).ok_or_else(|| format!("`{text}`: not numbers"))?;
     if values.iter().any(|v| !v.is_finite()) {
         return Err(format!("`{text}`: values must be finite"));
@@ -110,10 +110,10 @@ pub fn resting_pose(text: &str) -> Result<Pose, String> {
 }
 
 /// Densest material a part can be made of (kg/m³): osmium is 22 590.
-pub const MAX_DENSITY_KG_M3: f64 = 23_000.0;
+pub(crate) const MAX_DENSITY_KG_M3: f64 = 23_000.0;
 
 /// Parses a part density (kg/m³): finite, positive, at most [`MAX_DENSITY_KG_M3`].
-pub fn density(value: &str) -> Result<f64, String> {
+pub(crate) fn density(value: &str) -> Result<f64, String> {
     match value.parse::<f64>() {
         Ok(d) if d.is_finite() && d > 0.0 && d <= MAX_DENSITY_KG_M3 => Ok(d),
         _ => Err(format!(
@@ -124,7 +124,7 @@ pub fn density(value: &str) -> Result<f64, String> {
 
 /// Parses `PATH` arguments that must name an existing regular file; a folder or a device
 /// is refused as what it is.
-pub fn existing_file(value: &str) -> Result<PathBuf, String> {
+pub(crate) fn existing_file(value: &str) -> Result<PathBuf, String> {
     let path = PathBuf::from(value);
     match std::fs::metadata(&path) {
         Ok(m) if m.is_file() => Ok(path),

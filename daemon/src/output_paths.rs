@@ -54,7 +54,11 @@ impl Identity {
 /// Refuses `outputs` that are one of `inputs` or of each other (by inode, so links and
 /// other spellings count), or whose folder does not exist. Outputs that are folders (the
 /// views a command exports) are only checked against the others.
-pub fn check(inputs: &[PathArg], outputs: &[PathArg], output_folders: &[PathArg]) -> Result<()> {
+pub(crate) fn check(
+    inputs: &[PathArg],
+    outputs: &[PathArg],
+    output_folders: &[PathArg],
+) -> Result<()> {
     let ids_in: Vec<Identity> = inputs.iter().map(|a| identity(a.path)).collect();
     let all_out: Vec<&PathArg> = outputs.iter().chain(output_folders).collect();
     let ids_out: Vec<Identity> = all_out.iter().map(|a| identity(a.path)).collect();
@@ -112,7 +116,7 @@ pub fn check(inputs: &[PathArg], outputs: &[PathArg], output_folders: &[PathArg]
 
 /// A string argument that names a file when one exists at it (`--pen` and `--stations`
 /// also take built-in names): the path to check, if any.
-pub fn if_file(value: &str) -> Option<&Path> {
+pub(crate) fn if_file(value: &str) -> Option<&Path> {
     let path = Path::new(value);
     path.is_file().then_some(path)
 }

@@ -50,7 +50,7 @@ pub struct PenInputArgs {
 }
 
 impl PenInputArgs {
-    /// The files these arguments read (for [`crate::output_paths::check`]).
+    /// The files these arguments read (for `output_paths::check`).
     pub fn input_paths(&self) -> Vec<PathArg<'_>> {
         let mut paths = Vec::new();
         if let Some(p) = &self.input {

@@ -10,7 +10,7 @@ use std::path::Path;
 
 /// A point seen by the pen (tracker frame) and by the robot (robot base frame), m.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PointPair {
+pub(crate) struct PointPair {
     /// The point in the tracker frame (m).
     pub in_tracker: Point3<f64>,
     /// The same point in the robot base frame (m).
@@ -21,7 +21,7 @@ pub struct PointPair {
 
 /// An error reading a pairs file; names the file, line and column.
 #[derive(Debug, thiserror::Error)]
-pub enum PairsError {
+pub(crate) enum PairsError {
     /// The file could not be read.
     #[error("{path}: {source}")]
     Io {
@@ -45,7 +45,7 @@ pub enum PairsError {
 }
 
 /// Reads the pairs of a CSV file.
-pub fn load(path: &Path) -> Result<Vec<PointPair>, PairsError> {
+pub(crate) fn load(path: &Path) -> Result<Vec<PointPair>, PairsError> {
     let name = path.display().to_string();
     let text =
         files::read_text_bounded(path, files::CONFIG_LIMIT).map_err(|source| PairsError::Io {
@@ -56,7 +56,7 @@ pub fn load(path: &Path) -> Result<Vec<PointPair>, PairsError> {
 }
 
 /// Parses CSV text; `name` is used in error messages.
-pub fn parse(text: &str, name: &str) -> Result<Vec<PointPair>, PairsError> {
+pub(crate) fn parse(text: &str, name: &str) -> Result<Vec<PointPair>, PairsError> {
     let mut pairs = Vec::new();
     let mut first = true;
     for (i, raw) in text.lines().enumerate() {
@@ -105,7 +105,7 @@ pub fn parse(text: &str, name: &str) -> Result<Vec<PointPair>, PairsError> {
 
 /// `robot_from_tracker` fitted to point pairs, with the reason it should not be written.
 #[derive(Debug, Clone)]
-pub struct RobotFit {
+pub(crate) struct RobotFit {
     /// The fit over the inliers, and every pair's residual.
     pub robust: RobustRigidFit,
     /// Lines of `source` whose pairs are outliers.
@@ -118,7 +118,7 @@ pub struct RobotFit {
 /// Fits `robot_from_tracker` to `pairs` read from `source` (Kabsch, ignoring pairs farther
 /// than `outlier_mm` from the fit of the others), refusing outliers and an rms over
 /// `max_rms_mm`.
-pub fn fit_robot_from_tracker(
+pub(crate) fn fit_robot_from_tracker(
     pairs: &[PointPair],
     source: &Path,
     outlier_mm: f64,

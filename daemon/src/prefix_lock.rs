@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 /// Held while the process runs.
 #[derive(Debug)]
-pub struct PrefixLock {
+pub(crate) struct PrefixLock {
     _file: nix::fcntl::Flock<std::fs::File>,
 }
 
@@ -37,7 +37,7 @@ fn lock_folder() -> Result<PathBuf> {
 
 /// Opens (creating, mode 0600, never through a link) the lock file at `path` for `flock`;
 /// its content is left as it is. Shared by the prefix lock and the grasp library's lock.
-pub fn open_lock_file(path: &Path) -> Result<std::fs::File> {
+pub(crate) fn open_lock_file(path: &Path) -> Result<std::fs::File> {
     use std::os::unix::fs::OpenOptionsExt;
     std::fs::OpenOptions::new()
         .read(true)
@@ -52,7 +52,7 @@ pub fn open_lock_file(path: &Path) -> Result<std::fs::File> {
 
 impl PrefixLock {
     /// Takes the lock of `role` on `prefix`, or says which process holds it.
-    pub fn acquire(role: &str, prefix: &str) -> Result<Self> {
+    pub(crate) fn acquire(role: &str, prefix: &str) -> Result<Self> {
         let path = lock_folder()?.join(format!("{role}-{prefix}.lock"));
         let file = open_lock_file(&path)?;
         match nix::fcntl::Flock::lock(file, nix::fcntl::FlockArg::LockExclusiveNonblock) {

@@ -15,7 +15,7 @@ use std::time::Duration;
 
 /// What the watcher prints and for how long.
 #[derive(Debug, Clone, Copy)]
-pub struct WatchOptions {
+pub(crate) struct WatchOptions {
     /// One JSON object per preview instead of a readable line.
     pub json: bool,
     /// On exit, print one JSON summary line.
@@ -110,12 +110,12 @@ fn nearest_rank(len: usize, p: f64) -> Option<usize> {
 }
 
 /// Percentile (nearest rank) of sorted values; 0 without any.
-pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+pub(crate) fn percentile(sorted: &[f64], p: f64) -> f64 {
     nearest_rank(sorted.len(), p).map_or(0.0, |i| sorted[i])
 }
 
 /// Watches the previews of `prefix` until SIGINT/SIGTERM or the options' deadline.
-pub fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
+pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
     let names = ServiceNames::new(prefix);
     let node = ipc::node("pinpoint-watch")?;
     let previews = Inbox::<GraspPreview>::open(&node, &names.preview)?;

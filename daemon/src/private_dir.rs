@@ -8,14 +8,14 @@ use std::path::{Path, PathBuf};
 
 /// A private folder, removed when dropped unless [`PrivateDir::keep`] was called.
 #[derive(Debug)]
-pub struct PrivateDir {
+pub(crate) struct PrivateDir {
     path: PathBuf,
     keep: bool,
 }
 
 impl PrivateDir {
     /// Creates `TMPDIR/STEM-PID-N` with the first N that does not exist yet.
-    pub fn create(stem: &str) -> Result<Self> {
+    pub(crate) fn create(stem: &str) -> Result<Self> {
         use std::os::unix::fs::DirBuilderExt;
         let parent = std::env::temp_dir();
         for n in 0..1000 {
@@ -36,12 +36,12 @@ impl PrivateDir {
     }
 
     /// The folder.
-    pub fn path(&self) -> &Path {
+    pub(crate) fn path(&self) -> &Path {
         &self.path
     }
 
     /// Keeps the folder and its files when this is dropped.
-    pub fn keep(&mut self) {
+    pub(crate) fn keep(&mut self) {
         self.keep = true;
     }
 }

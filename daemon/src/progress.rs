@@ -11,7 +11,7 @@ fn shown() -> bool {
 }
 
 /// Replaces the progress line with `message` (terminal only).
-pub fn line(message: &str) {
+pub(crate) fn line(message: &str) {
     if shown() {
         eprint!("\r{message:<72}");
         let _ = std::io::stderr().flush();
@@ -19,7 +19,7 @@ pub fn line(message: &str) {
 }
 
 /// A line that stays, printed below the progress line (always shown).
-pub fn note(message: &str) {
+pub(crate) fn note(message: &str) {
     if shown() {
         eprintln!();
     }
@@ -27,7 +27,7 @@ pub fn note(message: &str) {
 }
 
 /// Ends the progress with `message` in its place (always shown).
-pub fn done(message: &str) {
+pub(crate) fn done(message: &str) {
     if shown() {
         eprintln!("\r{message:<72}");
     } else {
@@ -36,7 +36,7 @@ pub fn done(message: &str) {
 }
 
 /// Ends the progress line without a message (terminal only).
-pub fn clear() {
+pub(crate) fn clear() {
     if shown() {
         eprintln!();
     }

@@ -25,7 +25,7 @@ struct Ports {
 
 /// Serves the services of `prefix` with `selector` until SIGINT/SIGTERM, appending
 /// commits to `library`.
-pub fn serve(prefix: &str, mut selector: Selector, library: &LibraryFile) -> Result<()> {
+pub(crate) fn serve(prefix: &str, mut selector: Selector, library: &LibraryFile) -> Result<()> {
     let names = ServiceNames::new(prefix);
     let node = ipc::node("pinpoint-selector")?;
     let ports = Ports {

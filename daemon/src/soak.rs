@@ -26,7 +26,7 @@ use std::time::Duration;
 
 /// How long and how hard the soak runs.
 #[derive(Debug, Clone, Copy)]
-pub struct SoakConfig {
+pub(crate) struct SoakConfig {
     /// Duration (minutes).
     pub minutes: f64,
     /// Pen sample rate (Hz).
@@ -72,7 +72,7 @@ fn relink(link: &Path, pty: &Pty) -> Result<()> {
 }
 
 /// Runs the soak test under `prefix` (its own when the default) and returns its report.
-pub fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Value> {
+pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Value> {
     let prefix = if prefix == pinpoint_ipc::DEFAULT_PREFIX {
         format!("pinpoint-soak-{}", std::process::id())
     } else {

@@ -8,7 +8,7 @@ use serde_json::{json, Value};
 /// Every counter of the decoding stages: bytes and frames, how the LH2 frames were
 /// completed (channel from the workspace, offsets derived or from the beam word) and why
 /// sweeps were rejected.
-pub fn counters_json(c: &DecoderCounters) -> Value {
+pub(crate) fn counters_json(c: &DecoderCounters) -> Value {
     let lh2 = &c.lh2;
     json!({
         "bytes": c.uart.bytes_in,
@@ -36,7 +36,7 @@ pub fn counters_json(c: &DecoderCounters) -> Value {
 }
 
 /// Samples by solve status.
-pub fn status_json(s: &StatusCounts) -> Value {
+pub(crate) fn status_json(s: &StatusCounts) -> Value {
     json!({
         "ok": s.ok,
         "occluded": s.occluded,
@@ -48,7 +48,7 @@ pub fn status_json(s: &StatusCounts) -> Value {
 
 /// One station's health: sweeps, sweeps per second, the sensors that saw it and, where
 /// solved, the fraction of its sweeps solved `ok` and their median RMS residual (rad).
-pub fn station_json(s: &StationSummary) -> Value {
+pub(crate) fn station_json(s: &StationSummary) -> Value {
     let sensors: Vec<u32> = (0..32).filter(|i| s.sensors_seen & (1 << i) != 0).collect();
     let mut v = json!({
         "station": s.station,

@@ -7,7 +7,7 @@ use iceoryx2::prelude::*;
 
 /// Calls `handle` for every event of `waitset` until it returns `Ok(true)` (done) or an
 /// error, which is returned; a termination request ends the loop with `Ok`.
-pub fn serve_events(
+pub(crate) fn serve_events(
     waitset: &WaitSet<Ipc>,
     mut handle: impl FnMut(WaitSetAttachmentId<Ipc>) -> Result<bool>,
 ) -> Result<()> {

@@ -18,7 +18,7 @@ pub struct CommitArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(prefix: &str, args: CommitArgs) -> Result<()> {
+pub(crate) fn run(prefix: &str, args: CommitArgs) -> Result<()> {
     let names = ServiceNames::new(prefix);
     let node = ipc::node("pinpoint-commit")?;
     let taught = Inbox::<TaughtGrasp>::open(&node, &names.taught)?;

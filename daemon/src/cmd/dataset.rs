@@ -32,7 +32,7 @@ pub struct DatasetArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(args: DatasetArgs) -> Result<()> {
+pub(crate) fn run(args: DatasetArgs) -> Result<()> {
     let mut config = DatasetConfig {
         first_seed: args.first_seed,
         parts: args.parts,

@@ -29,7 +29,7 @@ pub struct DecodeArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(args: DecodeArgs) -> Result<()> {
+pub(crate) fn run(args: DecodeArgs) -> Result<()> {
     let stations = args.stations.as_deref().map(StationSet::load).transpose()?;
     let source = match (&args.serial, &args.input) {
         (Some(path), _) => ByteSource::Serial(SerialSettings {

@@ -65,7 +65,7 @@ fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
 }
 
 /// Runs the demo.
-pub fn run(prefix: &str, args: DemoArgs) -> Result<()> {
+pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     let prefix = if prefix == pinpoint_ipc::DEFAULT_PREFIX {
         format!("pinpoint-demo-{}", std::process::id())
     } else {

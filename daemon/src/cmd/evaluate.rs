@@ -81,7 +81,7 @@ pub struct FigureArgs {
 }
 
 /// Runs `pinpoint figure`.
-pub fn run_figure(args: FigureArgs) -> Result<()> {
+pub(crate) fn run_figure(args: FigureArgs) -> Result<()> {
     let mut inputs = vec![PathArg::new("--mesh", &args.mesh)];
     inputs.extend(if_file(&args.model).map(|p| PathArg::new("--model", p)));
     output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &[])?;
@@ -137,7 +137,7 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
 }
 
 /// Runs the subcommand.
-pub fn run(args: EvaluateArgs) -> Result<()> {
+pub(crate) fn run(args: EvaluateArgs) -> Result<()> {
     let parts = if args.mesh.is_empty() {
         crate::parts::bundled_meshes()?
     } else {

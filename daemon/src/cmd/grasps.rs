@@ -33,7 +33,7 @@ pub enum GraspsAction {
 }
 
 /// Runs the subcommand.
-pub fn run(args: GraspsArgs) -> Result<()> {
+pub(crate) fn run(args: GraspsArgs) -> Result<()> {
     match args.action {
         GraspsAction::List { library } => {
             let lib = GraspLibrary::load(&library)?;

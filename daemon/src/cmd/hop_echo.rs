@@ -4,7 +4,7 @@
 use anyhow::Result;
 
 /// Runs the echo until SIGINT/SIGTERM.
-pub fn run(prefix: &str) -> Result<()> {
+pub(crate) fn run(prefix: &str) -> Result<()> {
     let node = crate::ipc::node("pinpoint-hop-echo")?;
     crate::ipc::hop::echo(&node, prefix, drivers::monotonic_ns)?;
     Ok(())

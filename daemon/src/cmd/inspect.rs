@@ -17,7 +17,7 @@ pub struct InspectArgs {
 }
 
 /// Runs the subcommand: reading validates the header, sizes, values and checksum.
-pub fn run(args: InspectArgs) -> Result<()> {
+pub(crate) fn run(args: InspectArgs) -> Result<()> {
     let store = CandidateStore::read(&args.store)?;
     let c = &store.candidates;
     let m = &store.meta;

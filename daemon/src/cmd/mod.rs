@@ -1,18 +1,18 @@
 //! One module per subcommand.
 
-pub mod calibrate;
-pub mod commit;
-pub mod dataset;
-pub mod decode;
-pub mod demo;
-pub mod evaluate;
-pub mod grasps;
-pub mod hop_echo;
-pub mod inspect;
-pub mod part;
-pub mod precompute;
-pub mod select;
-pub mod simulate;
-pub mod soak;
-pub mod track;
-pub mod watch;
+pub(crate) mod calibrate;
+pub(crate) mod commit;
+pub(crate) mod dataset;
+pub(crate) mod decode;
+pub(crate) mod demo;
+pub(crate) mod evaluate;
+pub(crate) mod grasps;
+pub(crate) mod hop_echo;
+pub(crate) mod inspect;
+pub(crate) mod part;
+pub(crate) mod precompute;
+pub(crate) mod select;
+pub(crate) mod simulate;
+pub(crate) mod soak;
+pub(crate) mod track;
+pub(crate) mod watch;

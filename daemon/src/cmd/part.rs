@@ -21,7 +21,7 @@ pub struct PartArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(args: PartArgs) -> Result<()> {
+pub(crate) fn run(args: PartArgs) -> Result<()> {
     crate::output_paths::check(
         &[],
         &[crate::output_paths::PathArg::new("--out", &args.out)],

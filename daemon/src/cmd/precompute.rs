@@ -76,7 +76,7 @@ fn render_options(args: &PrecomputeArgs) -> RenderOptions {
 }
 
 /// Runs the subcommand.
-pub fn run(args: PrecomputeArgs) -> Result<()> {
+pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
     let mut inputs = vec![PathArg::new("--mesh", &args.mesh)];
     inputs.extend(if_file(&args.model).map(|p| PathArg::new("--model", p)));
     let folders: Vec<PathArg> = [("--export-views", &args.export_views), ("--npy", &args.npy)]

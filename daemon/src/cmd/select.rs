@@ -24,7 +24,7 @@ pub struct SelectArgs {
 }
 
 /// Runs the selector until SIGINT/SIGTERM.
-pub fn run(prefix: &str, args: SelectArgs) -> Result<()> {
+pub(crate) fn run(prefix: &str, args: SelectArgs) -> Result<()> {
     let _only_selector = crate::prefix_lock::PrefixLock::acquire("selector", prefix)?;
     let store = CandidateStore::read(&args.candidates)?;
     let cell = match &args.cell {

@@ -135,7 +135,7 @@ fn deck_effects(args: &SimulateArgs) -> Result<DeckEffects> {
 }
 
 /// Runs the subcommand.
-pub fn run(args: SimulateArgs) -> Result<()> {
+pub(crate) fn run(args: SimulateArgs) -> Result<()> {
     let inputs: Vec<PathArg> = if_file(&args.pen)
         .map(|p| PathArg::new("--pen", p))
         .into_iter()

@@ -22,7 +22,7 @@ pub struct SoakArgs {
 }
 
 /// Runs the soak test and prints its report (one JSON object).
-pub fn run(prefix: &str, args: SoakArgs) -> Result<()> {
+pub(crate) fn run(prefix: &str, args: SoakArgs) -> Result<()> {
     let config = SoakConfig {
         minutes: args.minutes,
         rate: args.rate,

@@ -47,7 +47,7 @@ pub struct DriverArgs {
 }
 
 /// Runs the driver until SIGINT/SIGTERM (or the end of an input file).
-pub fn run_driver(prefix: &str, args: DriverArgs) -> Result<()> {
+pub(crate) fn run_driver(prefix: &str, args: DriverArgs) -> Result<()> {
     run(
         prefix,
         TrackArgs {
@@ -71,7 +71,7 @@ pub enum MethodArg {
 }
 
 /// Runs the subcommand.
-pub fn run(prefix: &str, args: TrackArgs) -> Result<()> {
+pub(crate) fn run(prefix: &str, args: TrackArgs) -> Result<()> {
     let profile = args.input.profile()?;
     let stations = args.input.station_set()?;
     if profile.sensors_in_pen.len() > drivers::MAX_SENSORS {

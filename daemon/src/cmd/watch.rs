@@ -26,7 +26,7 @@ pub struct WatchArgs {
 }
 
 /// Runs the watcher until SIGINT/SIGTERM or `--seconds`.
-pub fn run(prefix: &str, args: WatchArgs) -> Result<()> {
+pub(crate) fn run(prefix: &str, args: WatchArgs) -> Result<()> {
     let options = WatchOptions {
         json: args.json,
         summary: args.summary,

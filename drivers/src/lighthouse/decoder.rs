@@ -66,7 +66,7 @@ impl LighthouseDecoder {
     /// builds tables on first use, as a bring-up tool may.
     ///
     /// A frame without a channel is, in an LH2 system, an LH2 frame whose polynomial the
-    /// FPGA did not identify (see [`crate::lighthouse::lh2_assembler`]), and an LH1 pulse otherwise.
+    /// FPGA did not identify (see `lighthouse::lh2_assembler`), and an LH1 pulse otherwise.
     pub fn new(expected_sensors: u32, generation: Option<Generation>, lh2_channels: &[u8]) -> Self {
         let mut lh2 = SweepAssembler::new(expected_sensors);
         for &channel in lh2_channels {

@@ -102,7 +102,7 @@ const SAMPLED_TRIPLES: usize = 4000;
 const EXHAUSTIVE_PAIRS: usize = 40;
 
 /// Fits `a_from_b` like [`fit_rigid`], but robust to pairs that were measured wrong: every
-/// triple of pairs (or [`SAMPLED_TRIPLES`] of them, drawn deterministically, for many pairs)
+/// triple of pairs (or `SAMPLED_TRIPLES` of them, drawn deterministically, for many pairs)
 /// proposes a transform; the one under which most pairs lie within `inlier_m` (ties: the
 /// smallest squared residual) wins, and the least-squares fit over its inliers is refined
 /// until the inlier set no longer changes.

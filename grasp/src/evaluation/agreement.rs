@@ -129,7 +129,7 @@ pub fn suction_cell_scores(
 
 /// Scores every suction cell of `model` that lies on `objects` in a real depth image (m,
 /// holes already filled) from a camera of `intrinsics`: the image's surface, meshed with
-/// [`MAX_DEPTH_STEP_M`] and seen from that camera, is the scene whose robust seal each
+/// `MAX_DEPTH_STEP_M` and seen from that camera, is the scene whose robust seal each
 /// cell gets. The scene's frame has z towards the camera, so its table lies beneath.
 pub fn suction_cell_scores_on_image(
     depth: &DepthImage,

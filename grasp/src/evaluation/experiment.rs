@@ -260,7 +260,7 @@ pub struct Summary {
     pub success: [(f64, f64); 2],
     /// Two-sided Mann–Whitney U tests raw vs UGM: UGM, distance, success.
     pub tests: [Option<MannWhitney>; 3],
-    /// Reliability tables of (raw, ugm) choices: success by Q decile ([`reliability`]).
+    /// Reliability tables of (raw, ugm) choices: success by Q decile (`reliability`).
     pub reliability: [Vec<ReliabilityBin>; 2],
 }
 

@@ -70,6 +70,55 @@ pub struct MeshReport {
     pub implausible_size: bool,
 }
 
+impl MeshError {
+    /// A [`MeshError::Parse`] of line `line` (1-based) of the file `path`.
+    pub(crate) fn at_line(path: &str, line: usize, message: String) -> Self {
+        Self::Parse {
+            path: path.to_string(),
+            line,
+            message,
+        }
+    }
+}
+
+/// The records of a line-based mesh text (OBJ, ASCII STL): for each line that is not
+/// blank, its 1-based number, its first word and the words after it.
+pub(crate) fn text_records(
+    text: &str,
+) -> impl Iterator<Item = (usize, &str, std::str::SplitWhitespace<'_>)> {
+    text.lines().enumerate().filter_map(|(number, raw)| {
+        let mut fields = raw.split_whitespace();
+        fields.next().map(|keyword| (number + 1, keyword, fields))
+    })
+}
+
+/// A polygon fan-triangulated as its corners arrive: each corner after the second closes
+/// the triangle (first, previous, this).
+#[derive(Debug, Default)]
+pub(crate) struct Fan {
+    first: u32,
+    previous: u32,
+    corners: usize,
+}
+
+impl Fan {
+    /// Adds the corner of vertex `index`, pushing the triangle it closes to `triangles`.
+    pub(crate) fn push(&mut self, index: u32, triangles: &mut Vec<[u32; 3]>) {
+        match self.corners {
+            0 => self.first = index,
+            1 => {}
+            _ => triangles.push([self.first, self.previous, index]),
+        }
+        self.previous = index;
+        self.corners += 1;
+    }
+
+    /// How many corners were added.
+    pub(crate) fn corners(&self) -> usize {
+        self.corners
+    }
+}
+
 /// Three finite coordinates from a text record's fields, scaled (OBJ `v`, STL `vertex`);
 /// the error says what is wrong.
 pub(crate) fn parse_vertex<'a>(
@@ -98,36 +147,22 @@ impl Mesh {
     /// `name` is used in error messages.
     pub fn parse_obj(text: &str, name: &str, scale: f64) -> Result<Self, MeshError> {
         let mut mesh = Mesh::default();
-        let err = |line: usize, message: String| MeshError::Parse {
-            path: name.to_string(),
-            line,
-            message,
-        };
-        for (number, raw) in text.lines().enumerate() {
-            let line = number + 1;
-            let mut fields = raw.split_whitespace();
-            match fields.next() {
-                Some("v") => {
+        let err = |line: usize, message: String| MeshError::at_line(name, line, message);
+        for (line, keyword, mut fields) in text_records(text) {
+            match keyword {
+                "v" => {
                     let p = parse_vertex(&mut fields, scale).map_err(|m| err(line, m))?;
                     mesh.vertices.push(p);
                 }
-                Some("f") => {
-                    let mut corners = [0u32; 3];
-                    let mut count = 0usize;
+                "f" => {
+                    let mut fan = Fan::default();
                     for field in fields {
                         let index = parse_face_index(field, mesh.vertices.len()).ok_or_else(|| {
                             err(line, format!("face index `{field}` does not name one of the {} vertices so far", mesh.vertices.len()))
                         })?;
-                        match count {
-                            0 | 1 => corners[count] = index,
-                            _ => {
-                                corners[2] = index;
-                                mesh.triangles.push(corners);
-                                corners[1] = index;
-                            }
-                        }
-                        count += 1;
+                        fan.push(index, &mut mesh.triangles);
                     }
+                    let count = fan.corners();
                     if count < 3 {
                         return Err(err(
                             line,

@@ -118,21 +118,15 @@ fn looks_like_stl(bytes: &[u8]) -> bool {
 fn parse_stl_ascii(text: &str, name: &str, scale: f64) -> Result<Mesh, MeshError> {
     let mut welder = Welder::default();
     let mut corners = Vec::with_capacity(3);
-    let err = |line: usize, message: String| MeshError::Parse {
-        path: name.to_string(),
-        line,
-        message,
-    };
-    for (number, raw) in text.lines().enumerate() {
-        let line = number + 1;
-        let mut fields = raw.split_whitespace();
-        match fields.next() {
-            Some("vertex") => {
+    let err = |line: usize, message: String| MeshError::at_line(name, line, message);
+    for (line, keyword, mut fields) in crate::meshes::mesh::text_records(text) {
+        match keyword {
+            "vertex" => {
                 let p = crate::meshes::mesh::parse_vertex(&mut fields, scale)
                     .map_err(|m| err(line, m))?;
                 corners.push(p);
             }
-            Some("endloop") => {
+            "endloop" => {
                 if corners.len() < 3 {
                     return Err(err(
                         line,

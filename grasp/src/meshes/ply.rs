@@ -3,7 +3,7 @@
 //! index list (`vertex_indices` or `vertex_index`); skips other elements. Errors name the
 //! header line or the byte offset.
 
-use crate::meshes::mesh::{Mesh, MeshError};
+use crate::meshes::mesh::{Fan, Mesh, MeshError};
 
 /// Most elements of one kind accepted before allocating (a file's own counts are checked
 /// against its size as well).
@@ -133,11 +133,7 @@ impl Body<'_> {
 }
 
 fn header(bytes: &[u8], name: &str) -> Result<(Encoding, Vec<Element>, usize), MeshError> {
-    let err = |line: usize, message: String| MeshError::Parse {
-        path: name.to_string(),
-        line,
-        message,
-    };
+    let err = |line: usize, message: String| MeshError::at_line(name, line, message);
     let end = bytes
         .windows(10)
         .position(|w| w == b"end_header")
@@ -288,8 +284,8 @@ pub(crate) fn parse(bytes: &[u8], name: &str, scale: f64) -> Result<Mesh, MeshEr
                                         ),
                                     });
                                 }
-                                let mut corners = [0u32; 3];
-                                for k in 0..count as usize {
+                                let mut fan = Fan::default();
+                                for _ in 0..count as usize {
                                     let at = body.pos;
                                     let index = body.value(*i)?;
                                     if !(index >= 0.0
@@ -302,15 +298,7 @@ pub(crate) fn parse(bytes: &[u8], name: &str, scale: f64) -> Result<Mesh, MeshEr
                                             message: format!("face index {index} does not name one of the {} vertices", mesh.vertices.len()),
                                         });
                                     }
-                                    let index = index as u32;
-                                    match k {
-                                        0 | 1 => corners[k] = index,
-                                        _ => {
-                                            corners[2] = index;
-                                            mesh.triangles.push(corners);
-                                            corners[1] = index;
-                                        }
-                                    }
+                                    fan.push(index as u32, &mut mesh.triangles);
                                 }
                             }
                             Property::List(_, c, i) => {

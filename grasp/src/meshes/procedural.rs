@@ -19,7 +19,7 @@ pub const FAMILIES: [&str; 7] = [
 ];
 
 /// Every family of training and test parts: the extruded [`FAMILIES`], then the
-/// [`crate::meshes::assemblies::ASSEMBLY_FAMILIES`].
+/// `meshes::assemblies::ASSEMBLY_FAMILIES`.
 pub fn all_families() -> impl Iterator<Item = &'static str> + Clone {
     FAMILIES
         .iter()

@@ -36,7 +36,7 @@ pub struct CandidateConfig {
     /// Friction coefficient between the cup's lip and the part.
     pub cup_friction: f64,
     /// Safety factor on the cup's holding force: a grasp scores full weight resistance
-    /// only when it holds this many times the part's weight ([`crate::quality::weight::safety_score`]).
+    /// only when it holds this many times the part's weight (`quality::weight::safety_score`).
     pub safety_factor: f64,
     /// Grippers to generate candidates for.
     pub grippers: Grippers,
@@ -248,8 +248,8 @@ impl Scene {
     }
 
     /// Resistance of a sealed cup at `p` with outward normal `n` to the part's weight and
-    /// its moment about `p`, 0..1: [`crate::quality::weight::safety_score`] of the cup's load ratio
-    /// ([`crate::quality::weight::cup_load_ratio`]).
+    /// its moment about `p`, 0..1: `quality::weight::safety_score` of the cup's load ratio
+    /// (`quality::weight::cup_load_ratio`).
     pub fn wrench_factor(
         &self,
         p: &Point3<f64>,

@@ -155,8 +155,8 @@ impl Scene {
     }
 
     /// Resistance of a jaw grasp to the part's weight and its moment about the midpoint of
-    /// the contacts, 0..1: [`crate::quality::weight::safety_score`] of the grip's load ratio
-    /// ([`crate::quality::weight::jaw_load_ratio`] about the contact line). The pads hold a twist
+    /// the contacts, 0..1: `quality::weight::safety_score` of the grip's load ratio
+    /// (`quality::weight::jaw_load_ratio` about the contact line). The pads hold a twist
     /// about that line only by torsional friction, so a centre of mass far beside the line
     /// makes the part swing out.
     pub fn jaw_wrench_factor(&self, contacts: &JawContacts, config: &JawConfig) -> f64 {
@@ -231,7 +231,7 @@ impl Scene {
 
     /// Parallel-jaw candidates of one view at its output-grid `hits`
     /// ([`Scene::grid_hits`]): the gripper comes down the view's optical axis to each depth
-    /// below the surface point and closes along each of the [`ANGLE_BINS`] image-plane
+    /// below the surface point and closes along each of the `ANGLE_BINS` image-plane
     /// angles; the best of these becomes the cell's candidate (centre, axis, closing
     /// width). Cells without an antipodal, collision-free grasp give none.
     pub fn jaw_view_candidates(

@@ -65,7 +65,7 @@ impl DepthImage {
         npy::encode_f32(&[self.height, self.width], &self.depth_m)
     }
 
-    /// The image as a 16-bit grayscale PNG, 0.1 mm per count ([`PNG_METRES_PER_COUNT`]);
+    /// The image as a 16-bit grayscale PNG, 0.1 mm per count (`PNG_METRES_PER_COUNT`);
     /// holes stay 0.
     pub fn to_png16(&self) -> Result<Vec<u8>, png::EncodingError> {
         let mut out = Vec::new();

@@ -81,7 +81,7 @@ pub(crate) fn suction_approach_in_view(view: &View, normal: &Vector3<f64>) -> bo
 /// Suction candidates of a view from the network's quality map: every output cell whose
 /// pixel sees the part becomes a candidate at the ray's hit, approaching along −normal,
 /// with the network's P(success) as its quality, unless its approach is more than
-/// [`MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD`] from the optical axis.
+/// `MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD` from the optical axis.
 pub fn suction_candidates(
     scene: &Scene,
     view: &View,
@@ -145,7 +145,7 @@ pub fn gripper_depths(rendered: &RenderedView, bins: usize) -> Vec<f64> {
 /// Parallel-jaw candidates of a view from a parallel-jaw network's maps, one per gripper
 /// depth: every output cell whose pixel sees the part becomes the grasp of its best angle
 /// bin and depth, centred on the pixel's ray at that depth, approaching along the view's
-/// optical axis, its jaw axis at the bin's image angle ([`jaw_angle_rad`]). The width is
+/// optical axis, its jaw axis at the bin's image angle (`jaw_angle_rad`). The width is
 /// where the jaws close on the mesh, or the full opening when they find no contact.
 pub fn jaw_candidates(
     scene: &Scene,

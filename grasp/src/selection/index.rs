@@ -96,6 +96,17 @@ pub struct SearchStats {
     pub nearest_distance_m: f64,
 }
 
+impl SearchStats {
+    /// Empties `top` and returns the counts of a search that has examined nothing.
+    fn start<const K: usize>(top: &mut TopK<K>) -> Self {
+        top.clear();
+        Self {
+            examined: 0,
+            nearest_distance_m: f64::INFINITY,
+        }
+    }
+}
+
 fn distance(tip: &[f64; 3], p: &[f32; 3]) -> f64 {
     let dx = tip[0] - f64::from(p[0]);
     let dy = tip[1] - f64::from(p[1]);
@@ -112,11 +123,7 @@ pub fn brute_force_top_k<const K: usize>(
     gripper_mask: u32,
     top: &mut TopK<K>,
 ) -> SearchStats {
-    top.clear();
-    let mut stats = SearchStats {
-        examined: 0,
-        nearest_distance_m: f64::INFINITY,
-    };
+    let mut stats = SearchStats::start(top);
     for i in 0..candidates.len() {
         if gripper_mask & candidates.gripper[i].bit() == 0 {
             continue;
@@ -278,11 +285,7 @@ impl CandidateIndex {
         gripper_mask: u32,
         top: &mut TopK<K>,
     ) -> SearchStats {
-        top.clear();
-        let mut stats = SearchStats {
-            examined: 0,
-            nearest_distance_m: f64::INFINITY,
-        };
+        let mut stats = SearchStats::start(top);
         if let Some(range) = self.range(tip_in_object, epsilon_m) {
             // The tip's own cell first: its hits raise the threshold, so the bound then
             // prunes most other cells; then the rest of the range, skipping it.

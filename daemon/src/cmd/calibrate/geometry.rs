@@ -47,7 +47,7 @@ pub struct GeometryArgs {
 
 /// What one place's recording gave besides its survey.
 /// Runs the subcommand.
-pub fn run(args: GeometryArgs) -> Result<()> {
+pub(crate) fn run(args: GeometryArgs) -> Result<()> {
     let mut inputs: Vec<PathArg> = args
         .places
         .iter()

@@ -12,7 +12,7 @@
 //!
 //! Every file is written atomically; an earlier calibration is never half overwritten.
 
-pub mod geometry;
+pub(crate) mod geometry;
 
 use crate::atomic_file::write_atomically;
 use crate::calibration_capture::{capture_stations, pivot_poses};
@@ -131,7 +131,7 @@ pub struct TrackerRobotArgs {
 }
 
 /// Runs the subcommand.
-pub fn run(args: CalibrateArgs) -> Result<()> {
+pub(crate) fn run(args: CalibrateArgs) -> Result<()> {
     crate::interrupt::install();
     match args.what {
         CalibrateCommand::Pivot(a) => pivot(a),
