@@ -157,6 +157,14 @@ fn bad_inputs_get_clear_errors() {
         );
         assert!(!figure.exists());
     }
+    let part = dir.join("part.obj");
+    let out = pinpoint(&["part", "bolt", "--out", part.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("[possible values: test-block, l-bracket,") && !part.exists(),
+        "{stderr}"
+    );
     let out = pinpoint(&["evaluate", "--gripper", "laser"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
