@@ -681,15 +681,15 @@ fn messages_name_what_is_wrong_once_and_safely() {
     );
 }
 
-/// `decode … | head` stops when the pipe closes: the reader thread, blocked on its full
-/// channel, is woken instead of waited for forever (it was, before).
+/// `decode … | head` stops when the pipe closes, long before the stream ends (it once
+/// hung, when a reader thread blocked on its full channel was waited for).
 #[test]
 fn decode_exits_when_its_output_pipe_closes() {
     use std::io::{BufRead, BufReader};
     let dir = common::temp_dir("decode_pipe");
     let stream = dir.join("stream.bin");
-    // 30 s of two stations: more bytes than the reader's channel holds (256 chunks of
-    // 480 bytes), so the reader is still sending when the pipe closes.
+    // 30 s of two stations: far more bytes than one read takes, so reading is still
+    // going on when the pipe closes.
     let out = pinpoint(&[
         "simulate",
         "--out",

@@ -44,7 +44,7 @@ pub(crate) fn pivot_poses(
             poses.push(s.solution.tracker_from_pen);
         }
         ControlFlow::Continue(())
-    });
+    })?;
     Ok(poses)
 }
 
@@ -100,7 +100,7 @@ pub(crate) fn capture_stations(
             motion.push(s.observation);
         }
         ControlFlow::Continue(())
-    });
+    })?;
     // Stations whose calibration came from the broadcast get it written into the file.
     let mut out_set = base.clone();
     tracker.adopt_broadcast_calibrations(&mut out_set);
@@ -149,7 +149,7 @@ pub(crate) fn survey_place(
             }
         }
         ControlFlow::Continue(())
-    });
+    })?;
     tracker.adopt_broadcast_calibrations(base);
     if positions.is_empty() {
         bail!("no sweep was solved ({sweeps} corrected sweeps)");

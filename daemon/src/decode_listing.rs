@@ -4,19 +4,16 @@
 
 use crate::tracking_report::{counters_json, station_json};
 use anyhow::{Context, Result};
-use crossbeam_channel::RecvTimeoutError;
 use drivers::calibrations_differ;
 use drivers::StationSet;
+use drivers::{read_source, ByteSource, SourceEnd, SourceEvent};
 use drivers::{sensor_mask, TrackingHealth};
-use drivers::{spawn_reader, ByteSource, SourceCounters, SourceEvent};
 use drivers::{DecodedEvent, DecoderCounters, LighthouseDecoder};
 use drivers::{Generation, StationCalibration};
 use drivers::{CHANNELS, MAX_SENSORS};
 use serde_json::json;
 use std::io::Write;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::time::Duration;
+use std::ops::ControlFlow;
 
 /// Decoding state beyond the stream decoder: calibrations and the latest LH1 angles.
 struct Printer {
@@ -160,11 +157,7 @@ impl Printer {
         Ok(())
     }
 
-    fn finish(
-        &mut self,
-        counters: &DecoderCounters,
-        source: &SourceCounters,
-    ) -> std::io::Result<()> {
+    fn finish(&mut self, counters: &DecoderCounters) -> std::io::Result<()> {
         let stations: Vec<_> = self
             .health
             .summaries()
@@ -185,8 +178,7 @@ impl Printer {
                 v
             })
             .collect();
-        let mut counters = counters_json(counters);
-        counters["chunks_dropped"] = json!(source.chunks_dropped.load(Ordering::Relaxed));
+        let counters = counters_json(counters);
         let summary = json!({"counters": counters, "stations": stations});
         if self.json {
             writeln!(self.out, "{summary}")?;
@@ -219,13 +211,6 @@ pub(crate) fn list_decoded(
         }
     }
     crate::interrupt::install();
-    let (tx, rx) = crossbeam_channel::bounded::<SourceEvent>(256);
-    let stop = Arc::new(AtomicBool::new(false));
-    let source_counters = Arc::new(SourceCounters::default());
-    let reader = {
-        let (stop, counters) = (stop.clone(), source_counters.clone());
-        spawn_reader(source, tx, stop, counters)?
-    };
     let mut decoder = LighthouseDecoder::new(0b1111, generation, &channels);
     let mut printer = Printer {
         json,
@@ -236,33 +221,27 @@ pub(crate) fn list_decoded(
         out: std::io::BufWriter::new(std::io::stdout()),
     };
     let mut failure = None;
-    loop {
-        match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(SourceEvent::Bytes(chunk)) => decoder.feed(chunk.as_slice(), |event| {
+    let end = read_source(&source, crate::interrupt::requested, |event| {
+        if let SourceEvent::Bytes { bytes, .. } = event {
+            decoder.feed(bytes, |event| {
                 if failure.is_none() {
                     failure = printer.event(event).err();
                 }
-            }),
-            Ok(SourceEvent::Connected)
-            | Ok(SourceEvent::Disconnected)
-            | Err(RecvTimeoutError::Timeout) => {}
-            Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => break,
+            });
         }
-        if failure.is_some() || crate::interrupt::requested() {
-            break;
+        if failure.is_some() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
         }
-    }
-    if failure.is_none() && !crate::interrupt::requested() {
+    })?;
+    if failure.is_none() && end == SourceEnd::Ended {
         decoder.finish(|event| {
             if failure.is_none() {
                 failure = printer.event(event).err();
             }
         });
     }
-    stop.store(true, Ordering::Relaxed);
-    // A file reader may be blocked on the full channel: dropping the receiver wakes it.
-    drop(rx);
-    let _ = reader.join();
     if let Some(e) = failure {
         // A closed pipe (`| head`) is a normal way to stop reading.
         if e.kind() != std::io::ErrorKind::BrokenPipe {
@@ -271,7 +250,7 @@ pub(crate) fn list_decoded(
         return Ok(());
     }
     printer
-        .finish(&decoder.counters(), &source_counters)
+        .finish(&decoder.counters())
         .context("cannot write to stdout")?;
     Ok(())
 }

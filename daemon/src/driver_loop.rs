@@ -1,8 +1,8 @@
 //! The tracking loop of `pinpoint track` and of the driver process: the pen's byte stream
 //! solved sample by sample, each pose optionally smoothed, printed (one JSON object per line
-//! with `json`) and/or published as `PenSample`. A reader thread takes bytes from the serial
-//! port (or a file) and hands them over a bounded channel; this thread decodes, solves and
-//! publishes one `PenSample` per completed sweep. Neither waits for a consumer.
+//! with `json`) and/or published as `PenSample`. One thread reads the serial port (or a
+//! file), decodes, solves and publishes one `PenSample` per completed sweep, with no
+//! hand-off between threads; it never waits for a consumer.
 
 use crate::ipc::{self, Outbox};
 use crate::pen_input::{pen_sample, PenEvent, PenInputArgs, PenStream};
@@ -152,7 +152,7 @@ pub(crate) fn track(
                 }
             }
         },
-    );
+    )?;
     if let Some(e) = failure {
         // A closed pipe (`| head`) is a normal way to stop reading.
         if e.downcast_ref::<std::io::Error>()
@@ -164,7 +164,8 @@ pub(crate) fn track(
     }
     let counters = counters_json(&tracker.counters());
     if options.json {
-        let totals = json!({"samples": seq, "status": status_json(&statuses), "counters": counters, "chunks_dropped": stream.chunks_dropped()});
+        let totals =
+            json!({"samples": seq, "status": status_json(&statuses), "counters": counters});
         print_summary(&mut out, &health, totals).context("cannot write to stdout")?;
     }
     let _ = out.flush();
@@ -183,14 +184,13 @@ pub(crate) fn track(
         })
         .collect();
     tracing::info!(
-        "{seq} samples: {} ok, {} occluded, {} too few sensors, {} diverged, {} degenerate; {}; counters {counters}; {} chunks dropped",
+        "{seq} samples: {} ok, {} occluded, {} too few sensors, {} diverged, {} degenerate; {}; counters {counters}",
         statuses.ok,
         statuses.occluded,
         statuses.too_few_sensors,
         statuses.diverged,
         statuses.degenerate,
         stations.join("; "),
-        stream.chunks_dropped()
     );
     Ok(())
 }

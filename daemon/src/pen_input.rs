@@ -1,28 +1,20 @@
 //! The pen's byte source and tracker, shared by every command that reads the pen
 //! (`track`, `driver`, `calibrate pivot`, `calibrate stations`): the options that choose the
 //! source, the pen profile and the stations, and the loop that hands each tracked sample
-//! to the command, and the conversion of a tracked sample into its `PenSample` message. A
-//! reader thread takes the bytes (serial port or file) and passes them over a bounded
-//! channel; the caller's thread decodes and solves.
+//! to the command, and the conversion of a tracked sample into its `PenSample` message. The
+//! caller's thread reads the bytes (serial port or file), decodes, solves and hands each
+//! sample on: no thread hand-off between the device and the publish.
 
 use crate::output_paths::{if_file, PathArg};
 use anyhow::{Context, Result};
 use base::frames::{pose_to_parts, Pose};
-use crossbeam_channel::{Receiver, RecvTimeoutError};
 use drivers::PenProfile;
 use drivers::StationSet;
-use drivers::{spawn_reader, ByteSource, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD};
+use drivers::{read_source, ByteSource, SerialSettings, SourceEnd, SourceEvent, DECK_BAUD};
 use drivers::{PenTracker, TrackedSample};
 use shm_types::{PenSample, MESSAGE_VERSION};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
-use std::time::Duration;
-
-/// Chunks the reader may queue ahead of the decoder (~0.1 s of a 1 kHz pen).
-const CHANNEL_CHUNKS: usize = 256;
 
 /// Where the pen's bytes come from, and what pen and stations they describe.
 #[derive(Debug, Clone, clap::Args)]
@@ -118,84 +110,61 @@ pub enum PenEvent<'a> {
     Disconnected,
 }
 
-/// A running byte source.
+/// The pen's byte source, read in the caller's thread.
 #[derive(Debug)]
 pub struct PenStream {
-    rx: Receiver<SourceEvent>,
-    stop: Arc<AtomicBool>,
-    counters: Arc<SourceCounters>,
-    reader: Option<JoinHandle<()>>,
+    source: ByteSource,
 }
 
 impl PenStream {
-    /// Starts the reader thread of `args`' source.
+    /// The source of `args` (`--serial` or `--input`).
     pub fn open(args: &PenInputArgs) -> Result<Self> {
-        let (tx, rx) = crossbeam_channel::bounded::<SourceEvent>(CHANNEL_CHUNKS);
-        let stop = Arc::new(AtomicBool::new(false));
-        let counters = Arc::new(SourceCounters::default());
-        let reader = spawn_reader(args.source()?, tx, stop.clone(), counters.clone())
-            .context("cannot start the reader thread")?;
         Ok(Self {
-            rx,
-            stop,
-            counters,
-            reader: Some(reader),
+            source: args.source()?,
         })
     }
 
-    /// Chunks the reader dropped because the decoder lagged.
-    pub fn chunks_dropped(&self) -> u64 {
-        self.counters.chunks_dropped.load(Ordering::Relaxed)
-    }
-
-    /// Feeds the bytes to `tracker` and reports every event, until the source ends,
-    /// `should_stop` (polled at least every 100 ms) says so, or `on_event` breaks.
+    /// Reads the bytes, feeds them to `tracker` and reports every event, until the source
+    /// ends, `should_stop` (polled at least every 100 ms) says so, or `on_event` breaks.
+    /// At the end of a file the tracker's last workspace is solved too.
     pub fn run(
         &mut self,
         tracker: &mut PenTracker,
-        mut should_stop: impl FnMut() -> bool,
+        should_stop: impl FnMut() -> bool,
         mut on_event: impl FnMut(PenEvent) -> ControlFlow<()>,
-    ) {
+    ) -> Result<()> {
         let mut flow = ControlFlow::Continue(());
-        while flow.is_continue() {
-            match self.rx.recv_timeout(Duration::from_millis(100)) {
-                Ok(SourceEvent::Bytes(chunk)) => {
-                    tracker.feed(chunk.as_slice(), chunk.t_receive_ns, |sample| {
-                        if flow.is_continue() {
-                            flow = on_event(PenEvent::Sample(sample));
-                        }
-                    });
-                }
-                Ok(SourceEvent::Connected) => flow = on_event(PenEvent::Connected),
-                Ok(SourceEvent::Disconnected) => flow = on_event(PenEvent::Disconnected),
-                Ok(SourceEvent::Ended) | Err(RecvTimeoutError::Disconnected) => {
-                    // The file's last workspace has no successor to end it.
-                    tracker.finish(drivers::monotonic_ns(), |sample| {
-                        if flow.is_continue() {
-                            flow = on_event(PenEvent::Sample(sample));
-                        }
-                    });
-                    break;
-                }
-                Err(RecvTimeoutError::Timeout) => {}
+        let end = read_source(&self.source, should_stop, |event| {
+            match event {
+                SourceEvent::Bytes {
+                    bytes,
+                    t_receive_ns,
+                } => tracker.feed(bytes, t_receive_ns, |sample| {
+                    if flow.is_continue() {
+                        flow = on_event(PenEvent::Sample(sample));
+                    }
+                }),
+                SourceEvent::Connected => flow = on_event(PenEvent::Connected),
+                SourceEvent::Disconnected => flow = on_event(PenEvent::Disconnected),
             }
-            if should_stop() {
-                break;
-            }
+            flow
+        })
+        .with_context(|| self.source_name())?;
+        if end == SourceEnd::Ended && flow.is_continue() {
+            // The file's last workspace has no successor to end it.
+            tracker.finish(drivers::monotonic_ns(), |sample| {
+                if flow.is_continue() {
+                    flow = on_event(PenEvent::Sample(sample));
+                }
+            });
         }
+        Ok(())
     }
-}
 
-impl Drop for PenStream {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(reader) = self.reader.take() {
-            // A file reader may be blocked on a full channel: keep draining until it exits.
-            while !reader.is_finished() {
-                while self.rx.try_recv().is_ok() {}
-                std::thread::sleep(Duration::from_millis(1));
-            }
-            let _ = reader.join();
+    fn source_name(&self) -> String {
+        match &self.source {
+            ByteSource::Serial(settings) => format!("--serial {}", settings.path.display()),
+            ByteSource::File { path, .. } => format!("--input {}", path.display()),
         }
     }
 }

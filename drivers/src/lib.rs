@@ -19,7 +19,7 @@ mod pose;
 mod sim;
 
 pub use device::serial::{
-    spawn_reader, ByteSource, Pty, SerialSettings, SourceCounters, SourceEvent, DECK_BAUD,
+    read_source, ByteSource, Pty, SerialSettings, SourceEnd, SourceEvent, DECK_BAUD,
 };
 pub use lighthouse::calibration::{Generation, StationCalibration};
 pub use lighthouse::clock::monotonic_ns;

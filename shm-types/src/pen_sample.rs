@@ -61,7 +61,7 @@ pub struct PenSample {
     pub seq: u64,
     /// Light time of the newest hit used, mapped to the host's `CLOCK_MONOTONIC` (ns).
     pub t_sample_ns: u64,
-    /// Host time (ns) at which the reader thread received the bytes completing the sweep.
+    /// Host time (ns) at which the driver's read returned the bytes completing the sweep.
     pub t_receive_ns: u64,
     /// Host time (ns) just before the sample was published.
     pub t_publish_ns: u64,

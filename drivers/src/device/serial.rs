@@ -1,62 +1,46 @@
-//! Byte sources, the thin I/O edge of the driver: a serial port (reconnecting), a recorded
-//! byte file, and pseudo-terminals for tests and the demo.
+//! Byte sources, the thin I/O edge of the driver: a serial port (reconnecting) or a recorded
+//! byte file, read in the caller's thread, and pseudo-terminals for tests and the demo.
 
 use crate::lighthouse::clock::monotonic_ns;
-use crossbeam_channel::{Sender, TrySendError};
 use std::io::Read;
+use std::ops::ControlFlow;
 use std::os::fd::{AsFd, OwnedFd};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-/// Bytes per chunk handed from the reader thread to the decoder thread.
-pub(crate) const CHUNK_LEN: usize = 480;
+/// Bytes one read takes at most: 0.18 s of the deck's 230 400 baud, so a caller that fell
+/// behind catches up in one read.
+const READ_LEN: usize = 4096;
+
+/// How long a read waits for bytes before the caller's stop request is polled again.
+const POLL: Duration = Duration::from_millis(100);
 
 /// Baud rate of the Lighthouse-deck UART (DESIGN §4).
 pub const DECK_BAUD: u32 = 230_400;
 
-/// A chunk of received bytes, passed by value so the channel allocates nothing per chunk.
+/// What a byte source reports to its reader.
 #[derive(Debug, Clone, Copy)]
-pub struct ByteChunk {
-    /// Host time (ns, monotonic) at which the read returned.
-    pub t_receive_ns: u64,
-    /// Valid bytes in `bytes`.
-    pub len: usize,
-    /// The bytes.
-    pub bytes: [u8; CHUNK_LEN],
-}
-
-impl ByteChunk {
-    /// The valid bytes.
-    pub fn as_slice(&self) -> &[u8] {
-        &self.bytes[..self.len]
-    }
-}
-
-/// What a byte source reports to the decoder thread.
-// The chunk is held inline on purpose: boxing it would allocate per chunk.
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy)]
-pub enum SourceEvent {
-    /// The device is open.
+pub enum SourceEvent<'a> {
+    /// The device (or file) is open.
     Connected,
     /// Bytes arrived.
-    Bytes(ByteChunk),
-    /// The device is gone; the reader retries with backoff.
+    Bytes {
+        /// The bytes of one read.
+        bytes: &'a [u8],
+        /// Host time (ns, monotonic) at which the read returned.
+        t_receive_ns: u64,
+    },
+    /// The device is gone; it is reopened with backoff.
     Disconnected,
-    /// The source has ended (end of a file, or stop requested).
-    Ended,
 }
 
-/// Counters shared between the reader thread and whoever reports on it.
-#[derive(Debug, Default)]
-pub struct SourceCounters {
-    /// Chunks dropped because the decoder thread lagged (channel full).
-    pub chunks_dropped: AtomicU64,
-    /// Successful (re)connections.
-    pub connects: AtomicU64,
-    /// Disconnections seen.
-    pub disconnects: AtomicU64,
+/// Why [`read_source`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SourceEnd {
+    /// The file was read to its end.
+    Ended,
+    /// The caller asked to stop (`should_stop` or a broken `on_event`).
+    Stopped,
 }
 
 /// Serial port settings.
@@ -68,32 +52,65 @@ pub struct SerialSettings {
     pub baud: u32,
 }
 
-/// Reads a serial port until `stop` is set, reopening it with backoff (100 ms doubling to
-/// 2 s) whenever it cannot be opened or disappears. Never blocks on the consumer: a chunk
-/// that does not fit in the channel is dropped and counted.
-pub(crate) fn run_serial_reader(
+/// Where the pen's bytes come from.
+#[derive(Debug, Clone)]
+pub enum ByteSource {
+    /// A serial device, reopened with backoff.
+    Serial(SerialSettings),
+    /// A recorded byte file, as fast as possible or at its recorded pace.
+    File {
+        /// File path.
+        path: PathBuf,
+        /// Replay at the pace of the deck timestamps.
+        pace: bool,
+    },
+}
+
+/// Reads `source` in the calling thread (no hand-off: the bytes reach `on_event` in the
+/// thread that decodes them), until a file ends, `should_stop` (polled after every read
+/// and at least every 100 ms) says so, or `on_event` breaks. A serial device that cannot
+/// be opened or disappears is reopened with backoff (100 ms doubling to 2 s). A caller
+/// that falls behind loses no time to a queue: the kernel's buffer holds what arrives,
+/// and past it the UART overruns, which the decoder resynchronises from and counts.
+/// Errors are those of a file (open or read); a device's are reported as disconnects.
+pub fn read_source(
+    source: &ByteSource,
+    should_stop: impl FnMut() -> bool,
+    on_event: impl FnMut(SourceEvent<'_>) -> ControlFlow<()>,
+) -> std::io::Result<SourceEnd> {
+    match source {
+        ByteSource::Serial(settings) => Ok(read_serial(settings, should_stop, on_event)),
+        ByteSource::File { path, pace } => read_file(path, *pace, should_stop, on_event),
+    }
+}
+
+/// [`read_source`] of a serial device: returns only when stopped.
+fn read_serial(
     settings: &SerialSettings,
-    tx: &Sender<SourceEvent>,
-    stop: &AtomicBool,
-    counters: &SourceCounters,
-) {
+    mut should_stop: impl FnMut() -> bool,
+    mut on_event: impl FnMut(SourceEvent<'_>) -> ControlFlow<()>,
+) -> SourceEnd {
     let mut backoff = Duration::from_millis(100);
     let mut reported_down = false;
-    while !stop.load(Ordering::Relaxed) {
+    let mut buffer = [0u8; READ_LEN];
+    while !should_stop() {
         let path = settings.path.to_string_lossy();
         let port = serialport::new(path.as_ref(), settings.baud)
-            .timeout(Duration::from_millis(100))
+            .timeout(POLL)
             .open();
         let mut port = match port {
             Ok(port) => port,
             Err(error) => {
                 if !reported_down {
                     tracing::warn!("cannot open {}: {error}; retrying", settings.path.display());
-                    counters.disconnects.fetch_add(1, Ordering::Relaxed);
-                    let _ = tx.try_send(SourceEvent::Disconnected);
                     reported_down = true;
+                    if on_event(SourceEvent::Disconnected).is_break() {
+                        return SourceEnd::Stopped;
+                    }
                 }
-                std::thread::sleep(backoff);
+                if sleep_unless_stopped(backoff, &mut should_stop) {
+                    return SourceEnd::Stopped;
+                }
                 backoff = (backoff * 2).min(Duration::from_secs(2));
                 continue;
             }
@@ -103,95 +120,96 @@ pub(crate) fn run_serial_reader(
             settings.path.display(),
             settings.baud
         );
-        counters.connects.fetch_add(1, Ordering::Relaxed);
-        let _ = tx.try_send(SourceEvent::Connected);
         backoff = Duration::from_millis(100);
         reported_down = false;
-        let mut chunk = ByteChunk {
-            t_receive_ns: 0,
-            len: 0,
-            bytes: [0; CHUNK_LEN],
-        };
-        while !stop.load(Ordering::Relaxed) {
-            match port.read(&mut chunk.bytes) {
+        if on_event(SourceEvent::Connected).is_break() {
+            return SourceEnd::Stopped;
+        }
+        loop {
+            let flow = match port.read(&mut buffer) {
                 // A timeout is an error; zero bytes means end of file: the device hung up.
                 Ok(0) => {
                     tracing::warn!("{} hung up; reconnecting", settings.path.display());
-                    counters.disconnects.fetch_add(1, Ordering::Relaxed);
-                    let _ = tx.try_send(SourceEvent::Disconnected);
                     reported_down = true;
-                    break;
+                    on_event(SourceEvent::Disconnected)
                 }
-                Ok(n) => {
-                    chunk.len = n;
-                    chunk.t_receive_ns = monotonic_ns();
-                    send_chunk(tx, chunk, counters);
-                }
+                Ok(n) => on_event(SourceEvent::Bytes {
+                    bytes: &buffer[..n],
+                    t_receive_ns: monotonic_ns(),
+                }),
                 Err(e)
                     if e.kind() == std::io::ErrorKind::TimedOut
-                        || e.kind() == std::io::ErrorKind::Interrupted => {}
+                        || e.kind() == std::io::ErrorKind::Interrupted =>
+                {
+                    ControlFlow::Continue(())
+                }
                 Err(error) => {
                     tracing::warn!("{} failed: {error}; reconnecting", settings.path.display());
-                    counters.disconnects.fetch_add(1, Ordering::Relaxed);
-                    let _ = tx.try_send(SourceEvent::Disconnected);
                     reported_down = true;
-                    break;
+                    on_event(SourceEvent::Disconnected)
                 }
+            };
+            if flow.is_break() || should_stop() {
+                return SourceEnd::Stopped;
+            }
+            if reported_down {
+                break;
             }
         }
     }
-    let _ = tx.try_send(SourceEvent::Ended);
+    SourceEnd::Stopped
 }
 
-fn send_chunk(tx: &Sender<SourceEvent>, chunk: ByteChunk, counters: &SourceCounters) {
-    match tx.try_send(SourceEvent::Bytes(chunk)) {
-        Ok(()) => {}
-        Err(TrySendError::Full(_)) => {
-            counters.chunks_dropped.fetch_add(1, Ordering::Relaxed);
+/// Sleeps `duration` in steps of at most [`POLL`]; true when `should_stop` said stop.
+fn sleep_unless_stopped(duration: Duration, should_stop: &mut impl FnMut() -> bool) -> bool {
+    let mut left = duration;
+    while !left.is_zero() {
+        let step = left.min(POLL);
+        std::thread::sleep(step);
+        left -= step;
+        if should_stop() {
+            return true;
         }
-        Err(TrySendError::Disconnected(_)) => {}
     }
+    false
 }
 
-/// Replays a recorded byte file. Without `pace`, as fast as the consumer takes it
-/// (blocking send: a file has no real-time source to fall behind); with `pace`, at the pace
-/// the deck's own timestamps say the bytes were recorded.
-pub(crate) fn run_file_reader(
+/// [`read_source`] of a recorded byte file. Without `pace`, as fast as the caller takes
+/// it; with `pace`, at the pace the deck's own timestamps say the bytes were recorded.
+fn read_file(
     path: &Path,
     pace: bool,
-    tx: &Sender<SourceEvent>,
-    stop: &AtomicBool,
-) -> std::io::Result<()> {
+    mut should_stop: impl FnMut() -> bool,
+    mut on_event: impl FnMut(SourceEvent<'_>) -> ControlFlow<()>,
+) -> std::io::Result<SourceEnd> {
     let mut file = std::fs::File::open(path)?;
-    let _ = tx.send(SourceEvent::Connected);
-    let mut chunk = ByteChunk {
-        t_receive_ns: 0,
-        len: 0,
-        bytes: [0; CHUNK_LEN],
-    };
+    if on_event(SourceEvent::Connected).is_break() {
+        return Ok(SourceEnd::Stopped);
+    }
+    let mut buffer = [0u8; READ_LEN];
     // Pacing reads a frame at a time and sleeps until its deck time.
     let read_len = if pace {
         crate::lighthouse::uart::FRAME_LEN
     } else {
-        CHUNK_LEN
+        READ_LEN
     };
     let mut pacer = Pacer::default();
-    while !stop.load(Ordering::Relaxed) {
-        let n = file.read(&mut chunk.bytes[..read_len])?;
+    loop {
+        let n = file.read(&mut buffer[..read_len])?;
         if n == 0 {
-            break;
+            return Ok(SourceEnd::Ended);
         }
         if pace {
-            pacer.wait_for(&chunk.bytes[..n]);
+            pacer.wait_for(&buffer[..n]);
         }
-        chunk.len = n;
-        chunk.t_receive_ns = monotonic_ns();
-        if tx.send(SourceEvent::Bytes(chunk)).is_err() {
-            break;
+        let flow = on_event(SourceEvent::Bytes {
+            bytes: &buffer[..n],
+            t_receive_ns: monotonic_ns(),
+        });
+        if flow.is_break() || should_stop() {
+            return Ok(SourceEnd::Stopped);
         }
     }
-    let _ = tx.send(SourceEvent::Ended);
-    Ok(())
 }
 
 /// Sleeps so that bytes are released at the pace of the deck timestamps they carry.
@@ -216,39 +234,6 @@ impl Pacer {
             std::thread::sleep(Duration::from_nanos(due - now));
         }
     }
-}
-
-/// Where a reader thread takes its bytes from.
-#[derive(Debug, Clone)]
-pub enum ByteSource {
-    /// A serial device, reopened with backoff.
-    Serial(SerialSettings),
-    /// A recorded byte file, as fast as possible or at its recorded pace.
-    File {
-        /// File path.
-        path: PathBuf,
-        /// Replay at the pace of the deck timestamps.
-        pace: bool,
-    },
-}
-
-/// Spawns the reader thread of `source`, feeding `tx` until `stop` is set or a file ends.
-pub fn spawn_reader(
-    source: ByteSource,
-    tx: Sender<SourceEvent>,
-    stop: std::sync::Arc<AtomicBool>,
-    counters: std::sync::Arc<SourceCounters>,
-) -> std::io::Result<std::thread::JoinHandle<()>> {
-    std::thread::Builder::new()
-        .name("deck-reader".into())
-        .spawn(move || match source {
-            ByteSource::Serial(settings) => run_serial_reader(&settings, &tx, &stop, &counters),
-            ByteSource::File { path, pace } => {
-                if let Err(e) = run_file_reader(&path, pace, &tx, &stop) {
-                    tracing::error!("{}: {e}", path.display());
-                }
-            }
-        })
 }
 
 /// A pseudo-terminal pair in raw mode: the master side is the "pen", the slave path is
