@@ -21,6 +21,12 @@ use shm_types::{PenSample, PenStatus};
 use std::io::Write;
 use std::ops::ControlFlow;
 
+/// How often the driver's janitor sweeps dead peers' resources.
+const JANITOR_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// How often (ns) the driver asks iceoryx2 whether termination was requested.
+const STOP_CHECK_NS: u64 = 20_000_000;
+
 /// What the tracking loop does with each sample.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TrackOptions {
@@ -61,11 +67,16 @@ pub(crate) fn track(
         Some(node) => Some(Outbox::<PenSample>::open(node, &names.pen)?),
         None => None,
     };
+    // Dead peers' resources are swept on a thread of its own, never on this one.
+    let _janitor = match &node {
+        Some(_) => Some(ipc::Janitor::spawn("pinpoint-driver", JANITOR_INTERVAL)?),
+        None => None,
+    };
     let mut stream = PenStream::open(input)?;
     let mut out = std::io::BufWriter::new(std::io::stdout());
     let mut statuses = StatusCounts::default();
     let mut health = TrackingHealth::new();
-    let (mut seq, mut last_cleanup) = (0u64, monotonic_ns());
+    let (mut seq, mut last_stop_check) = (0u64, monotonic_ns());
     let mut failure: Option<anyhow::Error> = None;
     let print = options.json || !options.publish;
     stream.run(
@@ -74,11 +85,13 @@ pub(crate) fn track(
             let Some(node) = &node else {
                 return crate::interrupt::requested();
             };
+            // iceoryx2's check costs a zero-length wait (about 30 µs here): once per
+            // STOP_CHECK_NS, not once per read.
             let now = monotonic_ns();
-            if now.saturating_sub(last_cleanup) > 1_000_000_000 {
-                node.try_cleanup_dead_nodes();
-                last_cleanup = now;
+            if now.saturating_sub(last_stop_check) < STOP_CHECK_NS {
+                return false;
             }
+            last_stop_check = now;
             ipc::termination_requested(node)
         },
         |event| {

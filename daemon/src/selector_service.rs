@@ -28,6 +28,8 @@ struct Ports {
 pub(crate) fn serve(prefix: &str, mut selector: Selector, library: &LibraryFile) -> Result<()> {
     let names = ServiceNames::new(prefix);
     let node = ipc::node("pinpoint-selector")?;
+    // Dead peers' resources are swept on a thread of its own, never between two samples.
+    let _janitor = ipc::Janitor::spawn("pinpoint-selector", Duration::from_secs(1))?;
     let ports = Ports {
         pen: Inbox::open(&node, &names.pen)?,
         pose: Inbox::open(&node, &names.object_pose)?,
@@ -54,9 +56,6 @@ pub(crate) fn serve(prefix: &str, mut selector: Selector, library: &LibraryFile)
     let mut preview = GraspPreview::default();
     let mut handle = |id: WaitSetAttachmentId<ipc::Ipc>| -> Result<bool> {
         let tick = id.has_event_from(&tick_guard);
-        if tick {
-            node.try_cleanup_dead_nodes();
-        }
         if tick || id.has_event_from(&pose_guard) {
             ports.pose.clear_events();
             while let Some(pose) = ports.pose.receive()? {

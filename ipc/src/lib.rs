@@ -27,7 +27,10 @@ use iceoryx2::service::builder::publish_subscribe::{
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
 pub mod hop;
+mod janitor;
 mod services;
+
+pub use janitor::Janitor;
 
 pub use services::{ServiceNames, DEFAULT_PREFIX};
 
@@ -91,6 +94,14 @@ pub enum IpcError {
         /// The service (or node).
         service: String,
         /// iceoryx2's error.
+        reason: String,
+    },
+    /// A helper thread (the [`Janitor`]) could not be started.
+    #[error("cannot start thread `{name}`: {reason}")]
+    Thread {
+        /// The thread's name.
+        name: String,
+        /// Why.
         reason: String,
     },
 }
