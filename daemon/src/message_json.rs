@@ -38,6 +38,7 @@ pub(crate) fn preview_json(p: &GraspPreview, t_watch_ns: u64) -> Value {
         "tip_in_object": p.tip_in_object,
         "nearest_distance_m": p.nearest_distance_m,
         "candidates_examined": p.candidates_examined,
+        "pen_samples_too_old": p.pen_samples_too_old,
         "best": if p.best.gripper == 0 { Value::Null } else { grasp_json(&p.best) },
         "alternatives": p.alternatives[..p.alternatives_count as usize].iter().map(grasp_json).collect::<Vec<_>>(),
     })

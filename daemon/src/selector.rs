@@ -15,6 +15,10 @@ use shm_types::{
 /// Best grasp plus alternatives.
 const TOP: usize = 1 + MAX_ALTERNATIVES;
 
+/// The oldest a pen sample may be when it arrives (ms from its light time) to be answered,
+/// unless the selector is told otherwise (`select --max-age-ms`).
+pub const DEFAULT_MAX_AGE_MS: u64 = 50;
+
 /// Re-scoring state of one part in one cell.
 pub struct Selector {
     store: CandidateStore,
@@ -30,6 +34,8 @@ pub struct Selector {
     has_good: bool,
     selected_alternative: usize,
     taught_seq: u64,
+    max_age_ns: u64,
+    samples_too_old: u64,
 }
 
 impl Selector {
@@ -51,9 +57,22 @@ impl Selector {
             has_good: false,
             selected_alternative: 0,
             taught_seq: 0,
+            max_age_ns: DEFAULT_MAX_AGE_MS * 1_000_000,
+            samples_too_old: 0,
         };
         selector.update_frames();
         selector
+    }
+
+    /// The same selector answering only pen samples at most `max_age_ms` old on arrival.
+    pub fn with_max_age_ms(mut self, max_age_ms: u64) -> Self {
+        self.max_age_ns = max_age_ms.saturating_mul(1_000_000);
+        self
+    }
+
+    /// Pen samples dropped so far for being older than the maximum age on arrival.
+    pub fn samples_too_old(&self) -> u64 {
+        self.samples_too_old
     }
 
     /// The candidate store in use.
@@ -77,9 +96,21 @@ impl Selector {
         self.update_frames();
     }
 
-    /// Writes the preview answering `sample` into `out`. `t_receive_ns` is when the
-    /// selector took the sample; the caller stamps `t_publish_ns`.
-    pub fn on_pen_sample(&mut self, sample: &PenSample, t_receive_ns: u64, out: &mut GraspPreview) {
+    /// Writes the preview answering `sample` into `out` and returns true, or, when the
+    /// sample's light time is older than the maximum age at `t_receive_ns` (ns, host
+    /// monotonic: when the selector took it), counts it, leaves `out` alone and returns
+    /// false: samples buffered during an outage are not previewed as if they were now.
+    /// The caller stamps `t_publish_ns`.
+    pub fn on_pen_sample(
+        &mut self,
+        sample: &PenSample,
+        t_receive_ns: u64,
+        out: &mut GraspPreview,
+    ) -> bool {
+        if t_receive_ns.saturating_sub(sample.t_sample_ns) > self.max_age_ns {
+            self.samples_too_old += 1;
+            return false;
+        }
         let ok = sample.pen_status() == Some(PenStatus::Ok);
         if ok {
             let tip_in_tracker = Point3::from(sample.tip_in_tracker);
@@ -132,11 +163,13 @@ impl Selector {
         self.last.t_sample_ns = sample.t_sample_ns;
         self.last.t_pen_publish_ns = sample.t_publish_ns;
         self.last.t_receive_ns = t_receive_ns;
+        self.last.pen_samples_too_old = self.samples_too_old;
         *out = self.last;
         if !ok {
             // The stale marker belongs to this answer only; the next good sample clears it.
             self.last.flags &= !PreviewFlags::STALE;
         }
+        true
     }
 
     /// Makes alternative `n` (0 = best) the one a commit stores; false if it does not exist.
@@ -309,6 +342,35 @@ mod tests {
         assert_eq!(stale.seq, good.seq + 1);
         let taught = selector.commit(5).unwrap();
         assert_eq!(taught.grasp, good.best);
+    }
+
+    #[test]
+    fn samples_older_than_the_maximum_age_are_dropped_and_counted() {
+        let cell = Cell::demo();
+        let tracker_from_object = cell.tracker_from_object(&cell.default_camera_from_object);
+        let tip = tracker_from_object * Point3::new(0.0, 0.0, 0.043);
+        let mut selector = Selector::new(store(), cell).with_max_age_ms(50);
+        let light_ns = 1_000_000_000;
+        let mut sample = sample_at([tip.x, tip.y, tip.z], PenStatus::Ok);
+        sample.t_sample_ns = light_ns;
+        let mut preview = GraspPreview::default();
+        // Taken 50 ms after its light: answered.
+        assert!(selector.on_pen_sample(&sample, light_ns + 50_000_000, &mut preview));
+        assert_eq!((preview.seq, preview.pen_samples_too_old), (0, 0));
+        // Taken 50.001 ms after: dropped, counted, nothing written.
+        let before = preview;
+        for _ in 0..3 {
+            assert!(!selector.on_pen_sample(&sample, light_ns + 50_001_000, &mut preview));
+        }
+        assert_eq!(preview, before);
+        assert_eq!(selector.samples_too_old(), 3);
+        // The next fresh sample's preview carries the count, and its seq follows on.
+        sample.t_sample_ns += 5_000_000;
+        assert!(selector.on_pen_sample(&sample, light_ns + 6_000_000, &mut preview));
+        assert_eq!((preview.seq, preview.pen_samples_too_old), (1, 3));
+        // A light time in the future of the receipt (clock mapping noise) is fresh.
+        sample.t_sample_ns = light_ns + 10_000_000;
+        assert!(selector.on_pen_sample(&sample, light_ns, &mut preview));
     }
 
     #[test]

@@ -65,9 +65,10 @@ pub(crate) fn serve(prefix: &str, mut selector: Selector, library: &LibraryFile)
         if tick || id.has_event_from(&pen_guard) {
             ports.pen.clear_events();
             while let Some(sample) = ports.pen.receive()? {
-                selector.on_pen_sample(&sample, monotonic_ns(), &mut preview);
-                preview.t_publish_ns = monotonic_ns();
-                ports.preview.send(&preview)?;
+                if selector.on_pen_sample(&sample, monotonic_ns(), &mut preview) {
+                    preview.t_publish_ns = monotonic_ns();
+                    ports.preview.send(&preview)?;
+                }
             }
         }
         if tick || id.has_event_from(&command_guard) {

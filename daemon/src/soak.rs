@@ -193,6 +193,9 @@ pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Va
     let mut preview_by_phase = [0u64; 6];
     let mut latencies_us: Vec<f32> =
         Vec::with_capacity((args.rate * args.minutes * 60.0) as usize + 1024);
+    // The same, for previews received while no fault is in force.
+    let mut latencies_outside_faults_us: Vec<f32> = Vec::with_capacity(latencies_us.capacity());
+    let mut too_old = TooOldTotal::default();
     let mut faults = [0u64; 6];
     let mut rng = XorShift64::new(args.seed);
     let mut next_random = move || rng.unit();
@@ -218,7 +221,12 @@ pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Va
         previews.clear_events();
         while let Some(p) = previews.receive()? {
             preview_by_phase[phase] += 1;
-            latencies_us.push((monotonic_ns().saturating_sub(p.t_sample_ns) as f64 / 1e3) as f32);
+            let latency_us = (monotonic_ns().saturating_sub(p.t_sample_ns) as f64 / 1e3) as f32;
+            latencies_us.push(latency_us);
+            if phase == 0 {
+                latencies_outside_faults_us.push(latency_us);
+            }
+            too_old.add(p.seq, p.pen_samples_too_old);
         }
         let now = monotonic_ns();
         if phase != 0 && now >= fault_end_ns {
@@ -288,16 +296,8 @@ pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Va
             }
         }
     }
-    latencies_us.sort_by(f32::total_cmp);
-    let pct = |p: f64| {
-        latencies_us
-            .get(
-                ((latencies_us.len() as f64 * p) as usize)
-                    .min(latencies_us.len().saturating_sub(1)),
-            )
-            .copied()
-            .unwrap_or(0.0)
-    };
+    let all = percentiles(latencies_us);
+    let outside_faults = percentiles(latencies_outside_faults_us);
     let per_phase: serde_json::Map<String, serde_json::Value> = PHASES
         .iter()
         .enumerate()
@@ -318,11 +318,78 @@ pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Va
         "minutes": args.minutes,
         "rate_hz": args.rate,
         "phases": per_phase,
-        "latency_us": {"p50": pct(0.5), "p99": pct(0.99), "p999": pct(0.999), "max": latencies_us.last().copied().unwrap_or(0.0)},
+        "latency_us": all,
+        "latency_us_outside_faults": outside_faults,
+        "pen_samples_too_old": too_old.total,
         "rss_kib": rss.iter().map(|(n, a, b)| json!({"process": n, "first": a, "last": b})).collect::<Vec<_>>(),
     });
     for d in [viewer, selector, driver].into_iter().flatten() {
         let _ = d.stop();
     }
     Ok(summary)
+}
+
+/// p50, p99, p99.9 and the maximum of `values`, as JSON.
+fn percentiles(mut values: Vec<f32>) -> serde_json::Value {
+    values.sort_by(f32::total_cmp);
+    let pct = |p: f64| {
+        values
+            .get(((values.len() as f64 * p) as usize).min(values.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    json!({"p50": pct(0.5), "p99": pct(0.99), "p999": pct(0.999), "max": values.last().copied().unwrap_or(0.0), "previews": values.len()})
+}
+
+/// The pen samples all selector runs dropped for age, from the running count each preview
+/// carries (`GraspPreview::pen_samples_too_old`). A restarted selector counts from 0 again
+/// and numbers its previews from 0 again, which is how a new run is told apart.
+#[derive(Debug, Default)]
+struct TooOldTotal {
+    last_seq: Option<u64>,
+    last: u64,
+    total: u64,
+}
+
+impl TooOldTotal {
+    /// Takes the count of the preview numbered `seq`.
+    fn add(&mut self, seq: u64, count: u64) {
+        let new_run = self.last_seq.is_some_and(|last| seq < last) || count < self.last;
+        self.total += if new_run { count } else { count - self.last };
+        (self.last_seq, self.last) = (Some(seq), count);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_too_old_total_spans_selector_restarts() {
+        let mut total = TooOldTotal::default();
+        // A first run drops 9; a second, restarted, drops 12 before its first preview.
+        for (seq, count) in [
+            (0, 0),
+            (1, 0),
+            (2, 4),
+            (3, 4),
+            (4, 9),
+            (0, 12),
+            (1, 12),
+            (2, 15),
+        ] {
+            total.add(seq, count);
+        }
+        assert_eq!(total.total, 9 + 15);
+    }
+
+    #[test]
+    fn percentiles_of_nothing_are_zero() {
+        assert_eq!(percentiles(Vec::new())["p99"], 0.0);
+        let p = percentiles((1..=100).map(|v| v as f32).collect());
+        assert_eq!(
+            (p["p50"].as_f64(), p["max"].as_f64()),
+            (Some(51.0), Some(100.0))
+        );
+    }
 }

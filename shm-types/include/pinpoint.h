@@ -13,7 +13,7 @@
 
 #include <stdint.h>
 
-#define PINPOINT_MESSAGE_VERSION 1u
+#define PINPOINT_MESSAGE_VERSION 2u
 #define PINPOINT_MAX_ALTERNATIVES 4
 
 /* PenSample.status */
@@ -108,6 +108,7 @@ typedef struct pinpoint_grasp_preview {
     double nearest_distance_m;
     pinpoint_grasp best;
     pinpoint_grasp alternatives[PINPOINT_MAX_ALTERNATIVES];
+    uint64_t pen_samples_too_old; /* samples dropped for age this selector run (version 2) */
 } pinpoint_grasp_preview;
 
 /* Operator command. Service "<prefix>/command". */

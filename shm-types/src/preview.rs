@@ -55,6 +55,9 @@ pub struct GraspPreview {
     pub best: Grasp,
     /// The next best grasps in decreasing UGM.
     pub alternatives: [Grasp; MAX_ALTERNATIVES],
+    /// Pen samples this selector run dropped unanswered so far because their light time
+    /// was older than its `--max-age-ms` when they arrived (buffered during an outage).
+    pub pen_samples_too_old: u64,
 }
 
 impl Default for GraspPreview {
@@ -76,6 +79,7 @@ impl Default for GraspPreview {
             nearest_distance_m: 0.0,
             best: Grasp::default(),
             alternatives: [Grasp::default(); MAX_ALTERNATIVES],
+            pen_samples_too_old: 0,
         }
     }
 }
@@ -85,7 +89,7 @@ mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};
 
-    const _: () = assert!(size_of::<GraspPreview>() == 104 + 168 * (1 + MAX_ALTERNATIVES));
+    const _: () = assert!(size_of::<GraspPreview>() == 104 + 168 * (1 + MAX_ALTERNATIVES) + 8);
     const _: () = assert!(align_of::<GraspPreview>() == 8);
 
     #[test]
@@ -95,5 +99,6 @@ mod tests {
         assert_eq!(offset_of!(GraspPreview, nearest_distance_m), 96);
         assert_eq!(offset_of!(GraspPreview, best), 104);
         assert_eq!(offset_of!(GraspPreview, alternatives), 272);
+        assert_eq!(offset_of!(GraspPreview, pen_samples_too_old), 944);
     }
 }

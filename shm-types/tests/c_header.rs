@@ -87,7 +87,8 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
             tip_in_object,
             nearest_distance_m,
             best,
-            alternatives
+            alternatives,
+            pen_samples_too_old
         ]
     );
     layout!(

@@ -21,6 +21,11 @@ pub struct SelectArgs {
     /// Grasp library file taught grasps are appended to (default: beside the store, `.grasps.json`).
     #[arg(long)]
     pub library: Option<PathBuf>,
+    /// Pen samples older than this on arrival (ms from their light time) are dropped and
+    /// counted (`GraspPreview::pen_samples_too_old`), not previewed: after an outage the
+    /// backlog is skipped instead of shown late.
+    #[arg(long, default_value_t = crate::selector::DEFAULT_MAX_AGE_MS, value_parser = crate::options::count(1, 3_600_000))]
+    pub max_age_ms: u64,
 }
 
 /// Runs the selector until SIGINT/SIGTERM.
@@ -50,5 +55,9 @@ pub(crate) fn run(prefix: &str, args: SelectArgs) -> Result<()> {
         library.path.display(),
         held
     );
-    crate::selector_service::serve(prefix, Selector::new(store, cell), &library)
+    crate::selector_service::serve(
+        prefix,
+        Selector::new(store, cell).with_max_age_ms(args.max_age_ms),
+        &library,
+    )
 }

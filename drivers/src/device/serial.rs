@@ -115,6 +115,12 @@ fn read_serial(
                 continue;
             }
         };
+        // Bytes the device buffered before this open (while the driver was down) carry
+        // light from the past, but the clock mapping would date them by their receipt:
+        // they are discarded, not previewed as now.
+        if let Err(error) = port.clear(serialport::ClearBuffer::Input) {
+            tracing::warn!("cannot flush {}: {error}", settings.path.display());
+        }
         tracing::info!(
             "opened {} at {} baud",
             settings.path.display(),
