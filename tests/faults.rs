@@ -473,3 +473,55 @@ fn shared_memory_is_owner_only() {
     }
     assert!(checked > 5, "only {checked} iceoryx2 files found");
 }
+
+/// `pinpoint soak` end to end, briefly: it runs its processes, injects faults and reports
+/// previews by phase, the latency outside the fault windows and the samples the selectors
+/// dropped for age (it once stopped at start, its selector refused a library path).
+#[test]
+fn a_short_soak_reports_previews_latency_and_the_samples_dropped_for_age() {
+    let prefix = unique_prefix("soak");
+    let out = common::pinpoint(&[
+        "soak",
+        "--prefix",
+        &prefix,
+        "--minutes",
+        "0.3",
+        "--fault-interval",
+        "3",
+        "--rate",
+        "500",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    let phases = &report["phases"];
+    let normal = &phases["normal"];
+    let (emitted, previews) = (
+        normal["sweeps_emitted"].as_u64().unwrap(),
+        normal["previews"].as_u64().unwrap(),
+    );
+    // 18 s at 500 Hz, most of it without a fault: thousands of sweeps, most previewed.
+    assert!(emitted > 3000 && previews * 2 > emitted, "{report}");
+    let faults: u64 = phases
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|p| p["faults"].as_u64().unwrap())
+        .sum();
+    assert!(faults >= 2, "{report}");
+    let outside = &report["latency_us_outside_faults"];
+    assert_eq!(outside["previews"].as_u64(), Some(previews), "{report}");
+    assert!(outside["p50"].as_f64().unwrap() > 0.0);
+    let dropped = report["pen_samples_too_old"].as_u64().unwrap();
+    let pen_samples: u64 = phases
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|p| p["pen_samples"].as_u64().unwrap())
+        .sum();
+    assert!(dropped <= pen_samples, "{report}");
+}

@@ -78,6 +78,7 @@ impl Printer {
                     )?;
                 }
             }
+            DecodedEvent::TimeReset => {}
             DecodedEvent::Lh2(turn) => {
                 let station = turn.channel - 1;
                 let seen = sensor_mask(turn.sensors.iter().map(|a| a.has[0] || a.has[1]));

@@ -101,10 +101,11 @@ pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Va
     {
         relink(&link, p)?;
     }
-    let (store_arg, stations_arg, link_arg) = (
+    let (store_arg, stations_arg, link_arg, library_arg) = (
         store_path.to_string_lossy().into_owned(),
         stations_path.to_string_lossy().into_owned(),
         link.to_string_lossy().into_owned(),
+        dir.join("soak.grasps.json").to_string_lossy().into_owned(),
     );
     let start_selector = || {
         Daemon::spawn(
@@ -115,7 +116,7 @@ pub(crate) fn run_soak(prefix: &str, args: &SoakConfig) -> Result<serde_json::Va
                 "--candidates",
                 &store_arg,
                 "--library",
-                "/dev/null/none",
+                &library_arg,
             ],
         )
     };

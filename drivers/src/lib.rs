@@ -23,7 +23,7 @@ pub use device::serial::{
 };
 pub use lighthouse::calibration::{Generation, StationCalibration};
 pub use lighthouse::clock::monotonic_ns;
-pub use lighthouse::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder};
+pub use lighthouse::decoder::{DecodedEvent, DecoderCounters, LighthouseDecoder, FRAME_GAP_NS};
 pub use lighthouse::lh2::{
     azimuth_elevation, ideal_plane_angles, period_6mhz, StationSweep, CHANNELS, MAX_SENSORS,
 };

@@ -134,7 +134,7 @@ fn measured_angles_match_model(generation: Generation) {
             result: Ok(block),
         } => blocks.push((station, block)),
         DecodedEvent::Ootx { .. } => {}
-        DecodedEvent::Frame(..) => {}
+        DecodedEvent::Frame(..) | DecodedEvent::TimeReset => {}
     });
     assert!(checked > 1000, "{checked} angle pairs checked");
     // Each station broadcast its calibration, received bit for bit (float16 as sent).
@@ -371,6 +371,51 @@ fn a_long_pause_in_the_stream_does_not_corrupt_the_time_mapping() {
     assert!(
         worst_after_gap < 1_000_000,
         "light time off by {worst_after_gap} ns after the gap"
+    );
+}
+
+#[test]
+fn damage_longer_than_half_a_wrap_does_not_corrupt_the_time_mapping() {
+    // Bytes keep arriving on time, but for 0.8 s (1.1 timestamp wraps) every one of them is
+    // damaged, so no frame decodes: the deck clock cannot be unwrapped across that, and the
+    // light times after it must map to the receive times again, not 0.7 s into the past
+    // (the soak's corrupted-bytes phase, where they did).
+    let stations = StationSet::demo();
+    let profile = PenProfile::lighthouse_deck();
+    let mut sim = PenSimulator::new(SimConfig::clean(stations.clone(), profile.clone()));
+    let mut tracker = PenTracker::new(profile.clone(), &stations, SolverConfig::default());
+    let (mut worst_after, mut samples_after, mut resets) = (0u64, 0, 0);
+    let damaged = 300..396u64;
+    for i in 0..700u64 {
+        let t_ns = 100_000_000 + i * 8_333_333;
+        let mut bytes = Vec::new();
+        sim.emit(
+            t_ns,
+            &path().tracker_from_pen(t_ns as f64 * 1e-9, &profile.tip_in_pen),
+            &mut bytes,
+        );
+        if damaged.contains(&i) {
+            for (k, byte) in bytes.iter_mut().enumerate() {
+                *byte ^= 0x5a ^ (k as u8).wrapping_mul(37);
+            }
+        }
+        let t_receive = t_ns + 40_000;
+        tracker.feed(&bytes, t_receive, |s| {
+            if i > damaged.end + 10 {
+                samples_after += 1;
+                worst_after = worst_after.max(t_receive.abs_diff(s.t_sample_ns));
+            }
+        });
+        resets = tracker.counters().uart.resyncs;
+    }
+    assert!(resets > 0, "the damage was not seen");
+    assert!(
+        samples_after > 250,
+        "{samples_after} samples after the damage"
+    );
+    assert!(
+        worst_after < 1_000_000,
+        "light time off by {worst_after} ns after the damage"
     );
 }
 

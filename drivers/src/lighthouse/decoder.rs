@@ -26,7 +26,16 @@ pub enum DecodedEvent {
         /// The block or the error.
         result: Result<BaseStationInfo, OotxError>,
     },
+    /// No frame was decoded for longer than [`FRAME_GAP_NS`] of receipt time (an unplug, a
+    /// burst of damage), so the 24-bit deck clock could not be unwrapped across the gap: the
+    /// frames after this event count their ticks from a new origin, and times before and
+    /// after it are not comparable.
+    TimeReset,
 }
+
+/// A gap in the receipt of decoded frames (ns) beyond which the deck clock is unwrapped
+/// afresh: less than half a wrap of the 24-bit, 24 MHz timestamp (0.35 s).
+pub const FRAME_GAP_NS: u64 = 300_000_000;
 
 /// Counters of every stage.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -56,6 +65,8 @@ pub struct LighthouseDecoder {
     generation: Option<Generation>,
     /// Whether `generation` was given (the stream never changes it then).
     generation_fixed: bool,
+    /// Receipt time (ns, host) of the bytes of the last decoded frame, when known.
+    last_frame_receive_ns: Option<u64>,
 }
 
 impl LighthouseDecoder {
@@ -80,17 +91,8 @@ impl LighthouseDecoder {
             ootx: OotxBank::default(),
             generation,
             generation_fixed: generation.is_some(),
+            last_frame_receive_ns: None,
         }
-    }
-
-    /// Forgets the timestamp history after a gap in the stream longer than half a
-    /// timestamp wrap (0.35 s), where the 24-bit deck clock can no longer be unwrapped;
-    /// first ends the open LH2 workspace, calling `on_event` for what it completes.
-    pub fn reset_time(&mut self, mut on_event: impl FnMut(DecodedEvent)) {
-        let mut outputs = AssemblerOutputs::default();
-        self.lh2.restart(&mut |output| outputs.push(output));
-        self.ootx.report(&mut outputs, &mut on_event);
-        self.unwrapper = TimestampUnwrapper::new();
     }
 
     /// Ends the stream: calls `on_event` for what the open LH2 workspace completes.
@@ -111,8 +113,31 @@ impl LighthouseDecoder {
         }
     }
 
-    /// Feeds bytes; calls `on_event` for everything they complete, in order.
-    pub fn feed(&mut self, bytes: &[u8], mut on_event: impl FnMut(DecodedEvent)) {
+    /// Feeds bytes of unknown receipt time (a file listed offline); calls `on_event` for
+    /// everything they complete, in order.
+    pub fn feed(&mut self, bytes: &[u8], on_event: impl FnMut(DecodedEvent)) {
+        self.feed_bytes(bytes, None, on_event);
+    }
+
+    /// Feeds bytes received at host time `t_receive_ns`; calls `on_event` for everything
+    /// they complete, in order. When the first frame they hold comes more than
+    /// [`FRAME_GAP_NS`] after the last decoded one, the open LH2 workspace is ended and
+    /// [`DecodedEvent::TimeReset`] precedes the frame.
+    pub fn feed_received(
+        &mut self,
+        bytes: &[u8],
+        t_receive_ns: u64,
+        on_event: impl FnMut(DecodedEvent),
+    ) {
+        self.feed_bytes(bytes, Some(t_receive_ns), on_event);
+    }
+
+    fn feed_bytes(
+        &mut self,
+        bytes: &[u8],
+        t_receive_ns: Option<u64>,
+        mut on_event: impl FnMut(DecodedEvent),
+    ) {
         let Self {
             uart,
             unwrapper,
@@ -121,9 +146,19 @@ impl LighthouseDecoder {
             ootx,
             generation,
             generation_fixed,
+            last_frame_receive_ns,
         } = self;
         let mut outputs = AssemblerOutputs::default();
         for frame in uart.feed(bytes) {
+            if let Some(t) = t_receive_ns {
+                if last_frame_receive_ns.is_some_and(|last| t.saturating_sub(last) > FRAME_GAP_NS) {
+                    lh2.restart(&mut |output| outputs.push(output));
+                    ootx.report(&mut outputs, &mut on_event);
+                    *unwrapper = TimestampUnwrapper::new();
+                    on_event(DecodedEvent::TimeReset);
+                }
+                *last_frame_receive_ns = Some(t);
+            }
             let t_ticks = unwrapper.unwrap(frame.timestamp);
             on_event(DecodedEvent::Frame(frame, t_ticks));
             let has_channel = frame.channel().is_some();

@@ -16,10 +16,6 @@ use crate::pose::stations::StationSet;
 /// Drift allowance of the device clock against the host's (dimensionless, 200 ppm).
 const CLOCK_DRIFT: f64 = 2e-4;
 
-/// A pause in the byte stream longer than this (ns, host time) restarts the time mapping:
-/// the 24-bit deck clock wraps every 0.7 s and cannot be unwrapped across it.
-const STREAM_GAP_NS: u64 = 300_000_000;
-
 /// LH1: the two axes of a station pair up if at most this far apart (24 MHz ticks, 3 cycles).
 const LH1_AXIS_PAIR_TICKS: u64 = 600_000;
 
@@ -66,7 +62,6 @@ struct TrackerState {
     broadcast: [Option<StationCalibration>; CHANNELS],
     reported: u32,
     lh1_latest: Lh1Latest,
-    last_receive_ns: Option<u64>,
 }
 
 /// LH1: latest (time in 24 MHz ticks, measured angle in rad) per station, axis and sensor.
@@ -99,7 +94,6 @@ impl PenTracker {
             broadcast: [None; CHANNELS],
             reported: 0,
             lh1_latest: [[[None; MAX_SENSORS]; 2]; 2],
-            last_receive_ns: None,
         };
         Self { decoder, state }
     }
@@ -148,15 +142,7 @@ impl PenTracker {
         mut on_sample: impl FnMut(&TrackedSample),
     ) {
         let Self { decoder, state, .. } = self;
-        if state
-            .last_receive_ns
-            .is_some_and(|last| t_receive_ns.saturating_sub(last) > STREAM_GAP_NS)
-        {
-            decoder.reset_time(|event| state.handle(event, t_receive_ns, &mut on_sample));
-            state.clock = HostClockMap::new(CLOCK_DRIFT);
-        }
-        state.last_receive_ns = Some(t_receive_ns);
-        decoder.feed(bytes, |event| {
+        decoder.feed_received(bytes, t_receive_ns, |event| {
             state.handle(event, t_receive_ns, &mut on_sample)
         });
     }
@@ -239,6 +225,11 @@ impl TrackerState {
         let observation = match event {
             DecodedEvent::Frame(_, t_ticks) => {
                 self.clock.observe(ticks_to_ns(t_ticks), t_receive_ns);
+                None
+            }
+            DecodedEvent::TimeReset => {
+                // The deck's ticks start from a new origin: so does their map to host time.
+                self.clock = HostClockMap::new(CLOCK_DRIFT);
                 None
             }
             DecodedEvent::Lh2(turn) => Some(self.lh2_observation(&turn)),
