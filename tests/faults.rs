@@ -489,7 +489,7 @@ fn a_short_soak_reports_previews_latency_and_the_samples_dropped_for_age() {
         "--fault-interval",
         "3",
         "--rate",
-        "500",
+        "120",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -504,24 +504,22 @@ fn a_short_soak_reports_previews_latency_and_the_samples_dropped_for_age() {
         normal["sweeps_emitted"].as_u64().unwrap(),
         normal["previews"].as_u64().unwrap(),
     );
-    // 18 s at 500 Hz, most of it without a fault: thousands of sweeps, most previewed.
-    assert!(emitted > 3000 && previews * 2 > emitted, "{report}");
-    let faults: u64 = phases
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|p| p["faults"].as_u64().unwrap())
-        .sum();
-    assert!(faults >= 2, "{report}");
+    // 18 s at 120 Hz, most of it without a fault: over a thousand sweeps, most previewed
+    // (the test binaries are unoptimised: at higher rates their selector falls behind,
+    // and what it takes too late is dropped for age).
+    assert!(emitted > 1200 && previews * 2 > emitted, "{report}");
+    let total = |field: &str| -> u64 {
+        phases
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|p| p[field].as_u64().unwrap())
+            .sum()
+    };
+    assert!(total("faults") >= 2, "{report}");
     let outside = &report["latency_us_outside_faults"];
     assert_eq!(outside["previews"].as_u64(), Some(previews), "{report}");
     assert!(outside["p50"].as_f64().unwrap() > 0.0);
     let dropped = report["pen_samples_too_old"].as_u64().unwrap();
-    let pen_samples: u64 = phases
-        .as_object()
-        .unwrap()
-        .values()
-        .map(|p| p["pen_samples"].as_u64().unwrap())
-        .sum();
-    assert!(dropped <= pen_samples, "{report}");
+    assert!(dropped <= total("pen_samples"), "{report}");
 }
