@@ -290,6 +290,10 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
     )
     .unwrap();
     assert!(last["counters"]["resyncs"].as_u64().unwrap() > 0, "{last}");
+    assert!(
+        last["counters"]["realignments"].as_u64().unwrap() > 0,
+        "{last}"
+    );
     assert!(last["counters"]["bytes_dropped"].as_u64().unwrap() > 0);
 }
 

@@ -79,5 +79,48 @@ fn decode(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, decode);
+/// `bytes` with three bytes inserted after every `every`-th frame (a shift that keeps the
+/// padding of real-deck frames zero: the search has to tell it by the fields' consistency).
+fn damaged(bytes: &[u8], every: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(bytes.len() + bytes.len() / every);
+    for (k, frame) in bytes.chunks(drivers::FRAME_LEN).enumerate() {
+        out.extend_from_slice(frame);
+        if k % every == every - 1 {
+            out.extend_from_slice(&[0x01, 0x20, 0x01]);
+        }
+    }
+    out
+}
+
+/// Realignment after damage: the stream with a 3-byte insertion every 50 frames (each one a
+/// loss, a search and a realignment from the frames themselves), and bytes that never hold a
+/// frame (the search on every byte).
+fn resync(c: &mut Criterion) {
+    let bytes = damaged(&stream(), 50);
+    let mut decoder = UartDecoder::new();
+    let frames = decoder.feed(&bytes).count();
+    let counters = decoder.counters();
+    assert!(counters.realignments > 1000, "{counters:?}");
+    eprintln!("damaged stream: {frames} frames, {counters:?}");
+    let mut group = c.benchmark_group("uart_resync");
+    group.throughput(Throughput::Bytes(bytes.len() as u64));
+    group.bench_function("insertion_every_50_frames", |b| {
+        b.iter(|| {
+            let mut decoder = UartDecoder::new();
+            black_box(decoder.feed(&bytes).count())
+        })
+    });
+    let mut rng = base::rng::Rng::new(7);
+    let noise: Vec<u8> = (0..1 << 20).map(|_| rng.next_u64() as u8).collect();
+    group.throughput(Throughput::Bytes(noise.len() as u64));
+    group.bench_function("random_bytes", |b| {
+        b.iter(|| {
+            let mut decoder = UartDecoder::new();
+            black_box(decoder.feed(&noise).count())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, decode, resync);
 criterion_main!(benches);

@@ -16,6 +16,7 @@ pub(crate) fn counters_json(c: &DecoderCounters) -> Value {
         "sync_frames": c.uart.sync_frames,
         "bytes_dropped": c.uart.bytes_dropped,
         "resyncs": c.uart.resyncs,
+        "realignments": c.uart.realignments,
         "lh2_turns": lh2.sweeps,
         "lh2_workspaces": lh2.workspaces,
         "lh2_frames_channel_from_workspace": lh2.frames_channel_from_workspace,

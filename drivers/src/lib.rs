@@ -28,7 +28,7 @@ pub use lighthouse::lh2::{
     azimuth_elevation, ideal_plane_angles, period_6mhz, StationSweep, CHANNELS, MAX_SENSORS,
 };
 pub use lighthouse::ootx::{calibrations_differ, encode_frame, BaseStationInfo, OotxDecoder};
-pub use lighthouse::uart::{PulseFrame, UartDecoder, FRAME_LEN};
+pub use lighthouse::uart::{PulseFrame, UartCounters, UartDecoder, FRAME_LEN, REALIGN_FRAMES};
 pub use pose::health::{sensor_mask, StationSummary, StatusCounts, TrackingHealth};
 pub use pose::pen::{PenProfile, MAX_PEN_SENSORS};
 pub use pose::pivot::{fit_pivot, PivotMethod};

@@ -68,7 +68,18 @@ pub(crate) struct HostClockMap {
     offset_ns: Option<i128>,
     last_host_ns: u64,
     drift: f64,
+    /// An observation far below the estimate, waiting for a second one to confirm it.
+    unconfirmed_ns: Option<i128>,
 }
+
+/// A drop of the offset estimate larger than this (ns) needs a second observation that
+/// agrees within [`CONFIRM_NS`]: a frame whose timestamp was damaged on the wire (no check
+/// can tell every such frame) would otherwise pull every later light time up to 87 ms into
+/// the past, for as long as the drift allowance takes to creep back (minutes).
+const DROP_TO_CONFIRM_NS: i128 = 500_000;
+
+/// Agreement (ns) of the observation that confirms a large drop.
+const CONFIRM_NS: i128 = 200_000;
 
 impl HostClockMap {
     /// A map with the given drift allowance (dimensionless, 1e-4 = 100 ppm).
@@ -77,6 +88,7 @@ impl HostClockMap {
             offset_ns: None,
             last_host_ns: 0,
             drift,
+            unconfirmed_ns: None,
         }
     }
 
@@ -87,7 +99,20 @@ impl HostClockMap {
             let elapsed = t_host_ns.saturating_sub(self.last_host_ns) as f64;
             offset + (elapsed * self.drift) as i128
         });
-        self.offset_ns = Some(crept.map_or(observed, |c| c.min(observed)));
+        self.offset_ns = Some(match crept {
+            None => observed,
+            Some(c) if observed >= c - DROP_TO_CONFIRM_NS => {
+                self.unconfirmed_ns = None;
+                c.min(observed)
+            }
+            Some(c) => match self.unconfirmed_ns.take() {
+                Some(first) if (observed - first).abs() <= CONFIRM_NS => first.max(observed),
+                _ => {
+                    self.unconfirmed_ns = Some(observed);
+                    c
+                }
+            },
+        });
         self.last_host_ns = t_host_ns;
     }
 
@@ -129,11 +154,28 @@ mod tests {
     }
 
     #[test]
+    fn one_damaged_timestamp_does_not_move_the_map_but_two_agreeing_drops_do() {
+        let mut map = HostClockMap::new(0.0);
+        map.observe(10_000_000, 15_000_000); // offset 5 ms
+                                             // A timestamp damaged 12 ms forward, between good frames.
+        map.observe(32_000_000, 20_000_000);
+        map.observe(20_000_000, 25_000_000);
+        assert_eq!(map.to_host(40_000_000), Some(45_000_000));
+        // The transport really got 3 ms faster: two observations agree, the map follows.
+        map.observe(50_000_000, 52_000_000);
+        assert_eq!(map.to_host(60_000_000), Some(65_000_000));
+        map.observe(51_000_000, 53_100_000);
+        assert_eq!(map.to_host(60_000_000), Some(62_100_000));
+    }
+
+    #[test]
     fn clock_map_follows_a_slow_device_clock() {
         let mut map = HostClockMap::new(1e-3);
         map.observe(0, 1_000);
-        // 1 s later the device has lagged by 500 µs (500 ppm).
+        // 1 s later the device has lagged by 500 µs (500 ppm); the estimate had crept up by
+        // 1 ms, so the drop waits for a second observation.
         map.observe(1_000_000_000, 1_000_501_000);
+        map.observe(1_001_000_000, 1_001_501_100);
         let host = map.to_host(1_000_000_000).unwrap();
         assert!((host as i64 - 1_000_501_000).abs() <= 1_000, "{host}");
     }

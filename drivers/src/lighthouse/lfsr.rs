@@ -58,6 +58,73 @@ pub(crate) fn step(state: u32, poly: u32) -> u32 {
     ((state << 1) | bit) & STATE_MASK
 }
 
+/// Bits of the state, and of the largest step count a jump handles.
+const STATE_BITS: usize = 17;
+
+/// One linear map of the 17-bit state over GF(2): the images of the 17 unit states.
+type StateMap = [u32; STATE_BITS];
+
+/// Applies `map` to `state`: the XOR of the images of its set bits (branch-free).
+const fn apply(map: &StateMap, state: u32) -> u32 {
+    let mut image = 0;
+    let mut bit = 0;
+    while bit < STATE_BITS {
+        image ^= map[bit] & ((state >> bit) & 1).wrapping_neg();
+        bit += 1;
+    }
+    image
+}
+
+/// The maps of 2^k steps, k = 0..17, of one polynomial.
+const fn jumps_of(poly: u32) -> [StateMap; STATE_BITS] {
+    let mut jumps = [[0; STATE_BITS]; STATE_BITS];
+    let mut bit = 0;
+    while bit < STATE_BITS {
+        let state = 1u32 << bit;
+        let parity = (state & poly).count_ones() & 1;
+        jumps[0][bit] = ((state << 1) | parity) & STATE_MASK;
+        bit += 1;
+    }
+    let mut k = 1;
+    while k < STATE_BITS {
+        let mut bit = 0;
+        while bit < STATE_BITS {
+            jumps[k][bit] = apply(&jumps[k - 1], jumps[k - 1][bit]);
+            bit += 1;
+        }
+        k += 1;
+    }
+    jumps
+}
+
+/// The jump maps of all 32 polynomials, built at compile time (37 KB).
+static JUMPS: [[StateMap; STATE_BITS]; 32] = {
+    let mut all = [[[0; STATE_BITS]; STATE_BITS]; 32];
+    let mut index = 0;
+    while index < 32 {
+        all[index] = jumps_of(POLYNOMIALS[index]);
+        index += 1;
+    }
+    all
+};
+
+/// The state after `steps` (< 2^17) steps from state 1 under polynomial `index`
+/// (`2·(channel − 1) + slow_bit`, that is a valid nPoly), by at most 17 jumps: no table of
+/// the sequence, no allocation. `None` for an index beyond 31 or a step count beyond 17 bits.
+pub(crate) fn jump_from_one(index: u8, steps: u32) -> Option<u32> {
+    let jumps = JUMPS.get(index as usize)?;
+    if steps > STATE_MASK {
+        return None;
+    }
+    let mut state = 1;
+    let mut rest = steps;
+    while rest != 0 {
+        state = apply(&jumps[rest.trailing_zeros() as usize], state);
+        rest &= rest - 1;
+    }
+    Some(state)
+}
+
 #[cfg(test)]
 /// The state after `steps` steps from state 1 (O(steps); use [`LfsrTable`] on hot paths).
 pub(crate) fn state_after(poly: u32, steps: u32) -> u32 {
@@ -119,5 +186,23 @@ mod tests {
         assert_eq!(table.steps_to(0x1a639), Some(28992));
         assert_eq!(table.steps_to(0x175a5), Some(70714));
         assert_eq!(polynomial(17, 0), None);
+    }
+
+    #[test]
+    fn jumps_agree_with_stepping() {
+        assert_eq!(jump_from_one(0, 28992), Some(0x1a639));
+        assert_eq!(jump_from_one(0, 70714), Some(0x175a5));
+        assert_eq!(jump_from_one(0, 0), Some(1));
+        assert_eq!(jump_from_one(32, 1), None);
+        assert_eq!(jump_from_one(0, 1 << 17), None);
+        for (index, &poly) in POLYNOMIALS.iter().enumerate() {
+            for steps in [1, 2, 3, 1000, 59_937, 119_875, 131_071] {
+                assert_eq!(
+                    jump_from_one(index as u8, steps),
+                    Some(state_after(poly, steps)),
+                    "poly {index} steps {steps}"
+                );
+            }
+        }
     }
 }
