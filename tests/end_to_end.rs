@@ -180,6 +180,8 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
 /// The demo measures the bare one-way hop before the pen starts and splits the end-to-end
 /// latency by stage. Each stage is a part of every preview's latency, so each stage's
 /// median is at most the latency's median; a stamp taken at the wrong place breaks that.
+/// Three watchers subscribe (the demo waits for all of them); the one that reports counts
+/// the pen samples it reads without being woken by them, and misses none.
 #[test]
 fn demo_reports_the_bare_hop_and_the_latency_by_stage() {
     let prefix = unique_prefix("demohop");
@@ -192,6 +194,8 @@ fn demo_reports_the_bare_hop_and_the_latency_by_stage() {
             "1",
             "--rate",
             "200",
+            "--watchers",
+            "3",
         ])
         .env("RUST_LOG", "warn")
         .output()
@@ -208,7 +212,13 @@ fn demo_reports_the_bare_hop_and_the_latency_by_stage() {
     assert!(hop["samples"].as_u64().unwrap() >= 1_000, "{summary}");
     let (hop_p50, hop_p99) = (hop["p50"].as_f64().unwrap(), hop["p99"].as_f64().unwrap());
     assert!(hop_p50 > 0.0 && hop_p99 >= hop_p50, "{summary}");
-    assert!(summary["previews"].as_u64().unwrap() > 50, "{summary}");
+    let previews = summary["previews"].as_u64().unwrap();
+    assert!(previews > 50, "{summary}");
+    let pen_samples = summary["pen_samples"].as_u64().unwrap();
+    assert!(
+        (previews..=previews + 2).contains(&pen_samples),
+        "{summary}"
+    );
     let latency_p50 = summary["latency_us"]["p50"].as_f64().unwrap();
     let split = summary["split_us"].as_object().unwrap();
     assert_eq!(split.len(), 4, "{summary}");

@@ -1,8 +1,9 @@
-//! The viewer of `pinpoint watch`: it sleeps on a WaitSet until a preview or pen sample
-//! arrives, prints previews (one JSON object each, or a readable line a few times a
+//! The viewer of `pinpoint watch`: it sleeps on a WaitSet until a preview arrives (pen
+//! samples, which it only counts, are read then and every 20 ms, so the driver never wakes
+//! it), prints previews (one JSON object each, or a readable line a few times a
 //! second) and, on exit, a summary of the counts and the latency from light to receipt.
 
-use crate::ipc::{self, Inbox};
+use crate::ipc::{self, Inbox, PolledInbox};
 use crate::message_json::{grasp_json, preview_json};
 use anyhow::{anyhow, Result};
 use drivers::monotonic_ns;
@@ -119,18 +120,16 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
     let names = ServiceNames::new(prefix);
     let node = ipc::node("pinpoint-watch")?;
     let previews = Inbox::<GraspPreview>::open(&node, &names.preview)?;
-    let pens = Inbox::<PenSample>::open(&node, &names.pen)?;
+    let pens = PolledInbox::<PenSample>::open(&node, &names.pen)?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Ipc>()
         .map_err(|e| anyhow!("waitset: {e:?}"))?;
     let preview_guard = waitset
         .attach_notification(&previews.listener)
         .map_err(|e| anyhow!("attach: {e:?}"))?;
-    let pen_guard = waitset
-        .attach_notification(&pens.listener)
-        .map_err(|e| anyhow!("attach: {e:?}"))?;
+    // 20 ms of pen samples fit the subscriber's buffer up to 3.2 kHz while no preview comes.
     let tick_guard = waitset
-        .attach_interval(Duration::from_millis(100))
+        .attach_interval(Duration::from_millis(20))
         .map_err(|e| anyhow!("attach: {e:?}"))?;
 
     let start_ns = monotonic_ns();
@@ -146,11 +145,8 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
     let stdout = std::io::stdout();
     let mut handle = |id: WaitSetAttachmentId<ipc::Ipc>| -> Result<bool> {
         let tick = id.has_event_from(&tick_guard);
-        if tick || id.has_event_from(&pen_guard) {
-            pens.clear_events();
-            while pens.receive()?.is_some() {
-                pen_samples += 1;
-            }
+        while pens.receive()?.is_some() {
+            pen_samples += 1;
         }
         if tick || id.has_event_from(&preview_guard) {
             previews.clear_events();

@@ -335,6 +335,38 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     }
 }
 
+/// Receives `T` without a listener: no publisher wakes its process, which reads it when
+/// something else wakes it (a consumer that only counts or displays a service's samples
+/// spares the publisher a notification per sample and itself a wake-up). Holds at most
+/// [`qos::SUBSCRIBER_BUFFER`] samples; older ones are lost when it is read less often.
+pub struct PolledInbox<T: Debug + ZeroCopySend + 'static> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    service: String,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> PolledInbox<T> {
+    /// Opens (or creates) the service `name` and a subscriber on it.
+    pub fn open(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
+        let subscriber = pubsub::<T>(node, name)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| iceoryx("cannot create a subscriber on", name, e))?;
+        Ok(Self {
+            subscriber,
+            service: name.to_string(),
+        })
+    }
+
+    /// The next received value, copied out of shared memory.
+    pub fn receive(&self) -> Result<Option<T>, IpcError> {
+        let sample = self
+            .subscriber
+            .receive()
+            .map_err(|e| iceoryx("cannot receive on", &self.service, e))?;
+        Ok(sample.map(|s| *s))
+    }
+}
+
 /// Number of subscribers currently connected to `name` (readiness checks in demo and tests).
 pub fn subscriber_count<T: Debug + ZeroCopySend + 'static>(
     node: &Node<Ipc>,

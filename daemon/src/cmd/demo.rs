@@ -35,6 +35,10 @@ pub struct DemoArgs {
     /// Print every preview as JSON instead of readable lines.
     #[arg(long)]
     pub json: bool,
+    /// Watchers subscribed to the pen samples and previews: the first prints the summary,
+    /// the others only load the selector like more viewers would (1–15).
+    #[arg(long, default_value_t = 1, value_parser = crate::options::size(1, 15))]
+    pub watchers: usize,
     /// Keep the demo's working folder (candidate store, grasp library, stations file) when
     /// it ends; without it the folder is removed.
     #[arg(long)]
@@ -99,6 +103,9 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         watch_args.push("--json");
     }
     let watcher = Daemon::spawn("watcher", &prefix, &watch_args)?;
+    let extra_watchers = (1..args.watchers)
+        .map(|_| Daemon::spawn_quiet("watcher", &prefix, &["watch", "--summary"]))
+        .collect::<Result<Vec<_>>>()?;
     let store_arg = store.to_string_lossy().into_owned();
     let library = dir
         .join("test_block.grasps.json")
@@ -117,7 +124,7 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         &prefix,
         &["driver", "--serial", &serial, "--stations", &stations],
     )?;
-    wait_until_connected(&prefix, 2, 1)?;
+    wait_until_connected(&prefix, 1 + args.watchers, args.watchers)?;
 
     let path = demo_path(&Cell::demo(), args.still);
     let turns = crate::pen_player::turns(args.seconds, args.rate);
@@ -127,6 +134,9 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     // Let the last samples travel, then stop the watcher first so it prints its summary.
     std::thread::sleep(Duration::from_millis(300));
     watcher.stop()?;
+    for extra in extra_watchers {
+        extra.stop()?;
+    }
     selector.stop()?;
     driver.stop()?;
     eprintln!(
