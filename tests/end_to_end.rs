@@ -14,10 +14,16 @@ use pinpoint::pen_player::{demo_path, play_pen};
 use pinpoint_ipc::ServiceNames;
 use shm_types::{GraspPreview, PenSample, PenStatus};
 use std::collections::BTreeMap;
+use std::sync::Mutex;
 use std::time::Duration;
+
+/// The two pipelines of this file run one after the other: each counts every sample of a
+/// real-time stream on a 2-core machine, and the other's processes would only compete.
+static ONE_PIPELINE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 #[test]
 fn every_pen_sample_gets_its_preview_at_120_hz() {
+    let _alone = ONE_PIPELINE_AT_A_TIME.lock();
     let prefix = unique_prefix("e2e");
     let dir = temp_dir("e2e");
     let store = bundled_store(&dir);
@@ -184,6 +190,7 @@ fn every_pen_sample_gets_its_preview_at_120_hz() {
 /// the pen samples it reads without being woken by them, and misses none.
 #[test]
 fn demo_reports_the_bare_hop_and_the_latency_by_stage() {
+    let _alone = ONE_PIPELINE_AT_A_TIME.lock();
     let prefix = unique_prefix("demohop");
     let out = std::process::Command::new(common::exe())
         .args([

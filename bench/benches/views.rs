@@ -1,8 +1,9 @@
 //! Offline candidate maps, per view: rendering a 516 × 386 depth image of the bundled test
 //! block by ray casting, the analytic suction and parallel-jaw candidates of that view, and
-//! running an FC-GQ-CNN on it with tract. The network bench needs
-//! a model: set `PINPOINT_GQCNN_MODEL` to an ONNX file (for example the Dex-Net 4.0 suction
-//! model converted by `tools/dexnet_to_onnx.py`); without it only rendering is measured.
+//! running an FC-GQ-CNN on it with tract, on the whole view and on the window that holds the
+//! part's cells and their receptive field (what precompute runs). The shipped model is
+//! always measured; set `PINPOINT_GQCNN_MODEL` to another ONNX file (for example the Dex-Net
+//! 4.0 suction model converted by `tools/dexnet_to_onnx.py`) to measure it too.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use grasp::render;
@@ -12,6 +13,7 @@ use grasp::ViewSphere;
 use grasp::{CandidateConfig, Scene};
 use shm_types::Grippers;
 use std::hint::black_box;
+use std::path::Path;
 
 fn views(c: &mut Criterion) {
     let scene = Scene::new(&TestBlock::default().mesh()).unwrap();
@@ -30,17 +32,35 @@ fn views(c: &mut Criterion) {
             b.iter(|| black_box(scene.view_candidates(&view, 0, &config)))
         });
     }
+    let rendered = render(&scene, &view, 0.0, 1);
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fcgqcnn_suction.onnx");
+    let mut models = vec![("shipped", shipped)];
     match std::env::var_os("PINPOINT_GQCNN_MODEL") {
-        Some(path) => {
-            let model = Gqcnn::load(std::path::Path::new(&path), 516, 386).unwrap();
-            let depth = render(&scene, &view, 0.0, 1).depth;
-            group.bench_function("fc_gqcnn_516x386", |b| {
-                b.iter(|| black_box(model.run(&depth, 0.0).unwrap()))
-            });
-        }
+        Some(path) => models.push(("given", path.into())),
         None => eprintln!(
-            "view/fc_gqcnn_516x386 skipped: set PINPOINT_GQCNN_MODEL to an ONNX FC-GQ-CNN"
+            "view/fc_gqcnn_*/given skipped: set PINPOINT_GQCNN_MODEL to an ONNX FC-GQ-CNN"
         ),
+    }
+    for (name, path) in models {
+        let model = Gqcnn::load(&path, 516, 386).unwrap();
+        group.bench_function(format!("fc_gqcnn_516x386/{name}"), |b| {
+            b.iter(|| black_box(model.run(&rendered.depth, 0.0).unwrap()))
+        });
+        let span = model.part_cells(&rendered.part_mask, 516, 386).unwrap();
+        let size = model.window_size(&span);
+        let window = model.window_for(&span, size, 516, 386);
+        let windowed = model.resized(size.0, size.1).unwrap();
+        let (rows, cols) = model.output_cells().unwrap();
+        eprintln!("{name}: part window {} × {} px", size.0, size.1);
+        group.bench_function(format!("fc_gqcnn_part_window/{name}"), |b| {
+            b.iter(|| {
+                black_box(
+                    windowed
+                        .run_window(&rendered.depth, 0.0, window, rows, cols)
+                        .unwrap(),
+                )
+            })
+        });
     }
     group.finish();
 }

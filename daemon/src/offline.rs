@@ -11,6 +11,7 @@ use grasp::Mesh;
 use grasp::{gripper_depths, jaw_candidates, render, suction_candidates};
 use grasp::{Candidate, CandidateConfig, Scene};
 use grasp::{CandidateStore, Candidates, StoreMeta};
+use grasp::{CellSpan, QualityMap, RenderedView, Window};
 use grasp::{View, ViewSphere};
 use shm_types::{Gripper, Grippers};
 use std::path::{Path, PathBuf};
@@ -211,10 +212,14 @@ pub fn shipped_model(width: usize, height: usize) -> Result<Gqcnn> {
     )?)
 }
 
-/// Candidates from an FC-GQ-CNN on every rendered view; views are rendered on
-/// `options.threads` threads, the network runs on each in turn. A seal-only model's
-/// quality is multiplied by the analytic resistance to the part's weight. A
-/// parallel-jaw network runs once per gripper depth ([`gripper_depths`]).
+/// Candidates from an FC-GQ-CNN on every rendered view. All views are rendered first
+/// (`options.threads` at a time, about 1 MB each at 516 × 386), then the network runs on
+/// `options.threads` views at a time, only on the window that holds the part's cells and
+/// their receptive field (one size for all views, so one plan; the whole view when that
+/// window is not much smaller), which gives the part's cells of a whole-view run at a
+/// fraction of the cost (BENCHMARKS.md, "Precompute"). A seal-only model's quality is
+/// multiplied by the analytic resistance to the part's weight. A parallel-jaw network runs
+/// once per gripper depth ([`gripper_depths`]).
 pub fn model_candidates(
     scene: &Scene,
     views: &[View],
@@ -224,10 +229,10 @@ pub fn model_candidates(
 ) -> Result<Vec<Candidate>> {
     let threads = options.threads.max(1);
     let config = CandidateConfig::default();
-    let mut all = Vec::new();
+    let mut rendered = Vec::with_capacity(views.len());
     for (chunk_index, chunk) in views.chunks(threads).enumerate() {
         let first = chunk_index * threads;
-        let rendered: Vec<_> = std::thread::scope(|s| {
+        let chunk_views: Vec<_> = std::thread::scope(|s| {
             let handles: Vec<_> = chunk
                 .iter()
                 .enumerate()
@@ -241,42 +246,131 @@ pub fn model_candidates(
                 .collect::<Result<Vec<_>, _>>()
         })
         .map_err(|_| anyhow::anyhow!("a render thread panicked"))?;
-        for (i, (view, r)) in chunk.iter().zip(&rendered).enumerate() {
-            let index = first + i;
-            export_view(options.export_views.as_deref(), index, r)?;
-            let candidates = if model.contract().gripper == Gripper::ParallelJaw {
-                let bins = if options.depth_bins == 0 {
-                    16
-                } else {
-                    options.depth_bins
-                };
-                let maps = gripper_depths(r, bins)
-                    .into_iter()
-                    .map(|depth| Ok((depth, model.run(&r.depth, depth)?)))
-                    .collect::<Result<Vec<_>>>()?;
-                jaw_candidates(scene, view, index as u32, r, &maps, &config.jaw)
+        for (i, r) in chunk_views.iter().enumerate() {
+            export_view(options.export_views.as_deref(), first + i, r)?;
+        }
+        rendered.extend(chunk_views);
+    }
+    let windowed = PartWindows::plan(model, &rendered)?;
+    let view_candidates = |index: usize| -> Result<Vec<Candidate>> {
+        let (view, r) = (&views[index], &rendered[index]);
+        let run = |gripper_depth: f64| windowed.run(model, r, index, gripper_depth);
+        Ok(if model.contract().gripper == Gripper::ParallelJaw {
+            let bins = if options.depth_bins == 0 {
+                16
             } else {
-                let map = model.run(&r.depth, 0.0)?;
-                let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
-                if model.contract().seal_only {
-                    for c in &mut candidates {
-                        let p = nalgebra::Point3::from(c.position.map(f64::from));
-                        let outward = -nalgebra::Vector3::from(c.approach.map(f64::from));
-                        c.quality *= scene.wrench_factor(&p, &outward, &config) as f32;
-                    }
-                }
-                candidates
+                options.depth_bins
             };
-            all.extend(candidates);
-            if progress {
-                show(index + 1, views.len());
+            let maps = gripper_depths(r, bins)
+                .into_iter()
+                .map(|depth| Ok((depth, run(depth)?)))
+                .collect::<Result<Vec<_>>>()?;
+            jaw_candidates(scene, view, index as u32, r, &maps, &config.jaw)
+        } else {
+            let map = run(0.0)?;
+            let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
+            if model.contract().seal_only {
+                for c in &mut candidates {
+                    let p = nalgebra::Point3::from(c.position.map(f64::from));
+                    let outward = -nalgebra::Vector3::from(c.approach.map(f64::from));
+                    c.quality *= scene.wrench_factor(&p, &outward, &config) as f32;
+                }
             }
+            candidates
+        })
+    };
+    // One view per thread at a time (tract runs one plan from several threads; each run
+    // has its own state), in view order.
+    let mut all = Vec::new();
+    let indices: Vec<usize> = (0..views.len()).collect();
+    for chunk in indices.chunks(threads) {
+        let results: Vec<Result<Vec<Candidate>>> = std::thread::scope(|s| {
+            let handles: Vec<_> = chunk
+                .iter()
+                .map(|&index| s.spawn(move || view_candidates(index)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err(anyhow::anyhow!("a network thread panicked")))
+                })
+                .collect()
+        });
+        for result in results {
+            all.extend(result?);
+        }
+        if progress {
+            show(chunk[chunk.len() - 1] + 1, views.len());
         }
     }
     if progress {
         crate::progress::clear();
     }
     Ok(all)
+}
+
+/// A window smaller than this share of the view's pixels is worth a plan of its own.
+const WINDOW_WORTH_SHARE: f64 = 0.8;
+
+/// The network planned for the part's window of every view, with each view's window.
+struct PartWindows {
+    /// The plan for the windows, when they are worth one.
+    plan: Option<Gqcnn>,
+    /// Per view, its window (`None`: no part cell, nothing to run).
+    windows: Vec<Option<Window>>,
+    /// Output cells of the whole view.
+    cells: (usize, usize),
+}
+
+impl PartWindows {
+    /// One window size for all of `rendered` (the largest part span), and the plan for it.
+    fn plan(model: &Gqcnn, rendered: &[RenderedView]) -> Result<Self> {
+        let (width, height) = model.size();
+        let spans: Vec<Option<CellSpan>> = rendered
+            .iter()
+            .map(|r| model.part_cells(&r.part_mask, r.depth.width, r.depth.height))
+            .collect();
+        let size = spans
+            .iter()
+            .flatten()
+            .map(|span| model.window_size(span))
+            .fold((0, 0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        let size = (size.0.min(width), size.1.min(height));
+        let worth = ((size.0 * size.1) as f64) < WINDOW_WORTH_SHARE * (width * height) as f64;
+        let plan = if worth && size.0 > 0 {
+            Some(model.resized(size.0, size.1)?)
+        } else {
+            None
+        };
+        let windows = spans
+            .iter()
+            .map(|span| span.map(|span| model.window_for(&span, size, width, height)))
+            .collect();
+        Ok(Self {
+            plan,
+            windows,
+            cells: model.output_cells()?,
+        })
+    }
+
+    /// The quality map of view `index`: from its window, or the whole view.
+    fn run(
+        &self,
+        model: &Gqcnn,
+        rendered: &RenderedView,
+        index: usize,
+        gripper_depth: f64,
+    ) -> Result<QualityMap> {
+        let (rows, cols) = self.cells;
+        Ok(match (&self.plan, self.windows[index]) {
+            (Some(plan), Some(window)) => {
+                plan.run_window(&rendered.depth, gripper_depth, window, rows, cols)?
+            }
+            (Some(_), None) => QualityMap::zeros(model.contract(), rows, cols),
+            (None, _) => model.run(&rendered.depth, gripper_depth)?,
+        })
+    }
 }
 
 /// Loads a mesh and prints what its checks found.

@@ -388,3 +388,39 @@ proptest! {
         prop_assert!(result.first_delivered.is_some(), "{:?}", result);
     }
 }
+
+#[test]
+fn chunking_and_receipt_times_do_not_change_what_is_decoded() {
+    use drivers::{DecodedEvent, Generation, LighthouseDecoder};
+    let clean = simulated_stream();
+    let count = |chunks: &[usize], stamp: &dyn Fn(usize) -> Option<u64>| {
+        let mut decoder = LighthouseDecoder::new(0b1111, Some(Generation::Lh2), &[1, 2]);
+        let (mut frames, mut turns, mut resets) = (0, 0, 0);
+        let mut at = 0;
+        let mut on_event = |e: DecodedEvent| match e {
+            DecodedEvent::Frame(..) => frames += 1,
+            DecodedEvent::Lh2(_) => turns += 1,
+            DecodedEvent::TimeReset => resets += 1,
+            _ => {}
+        };
+        for &len in chunks.iter().cycle() {
+            if at >= clean.len() {
+                break;
+            }
+            let end = (at + len).min(clean.len());
+            match stamp(end) {
+                Some(t) => decoder.feed_received(&clean[at..end], t, &mut on_event),
+                None => decoder.feed(&clean[at..end], &mut on_event),
+            }
+            at = end;
+        }
+        decoder.finish(&mut on_event);
+        (frames, turns, resets)
+    };
+    let whole = count(&[clean.len()], &|_| None);
+    // Bytes at 23 kB/s, read in chunks of 1 to 600 bytes.
+    let paced = count(&[1, 7, 600, 13, 250, 12, 96], &|end| {
+        Some(1_000_000 + end as u64 * 43_400)
+    });
+    assert_eq!(whole, paced);
+}

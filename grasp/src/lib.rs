@@ -33,7 +33,7 @@ pub use meshes::part::TestBlock;
 pub use meshes::procedural::{all_families, family_part, FAMILIES, HELD_OUT_FAMILIES};
 pub use quality::candidates::{Candidate, CandidateConfig, Scene};
 pub use quality::dataset::{generate_dataset, roc_auc, DatasetConfig, PATCH_PX};
-pub use quality::gqcnn::{Gqcnn, GqcnnError, QualityMap};
+pub use quality::gqcnn::{CellSpan, Gqcnn, GqcnnError, QualityMap, Window};
 pub use quality::weight::DEFAULT_DENSITY_KG_M3;
 pub use rendering::depth_image::{DepthImage, Mask};
 pub use rendering::render::{

@@ -15,6 +15,9 @@ use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "common/window.rs"]
+mod window;
+
 fn shared() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data")
 }
@@ -359,4 +362,17 @@ fn analytic_suction_quality_ranks_cells_like_dexnet_on_the_real_phoxi_image() {
     let (_, small_cup) = score(0.005);
     assert!((small_cup - 0.688).abs() < 0.05, "AUC {small_cup}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_window_around_the_part_gives_the_whole_views_cells_with_dexnet() {
+    let test = "a_window_around_the_part_gives_the_whole_views_cells_with_dexnet";
+    let dir = temp_dir("window");
+    let Some(onnx) = convert(test, "FC-GQCNN-4.0-SUCTION", &dir) else {
+        return;
+    };
+    let model = Gqcnn::load(&onnx, 516, 386).unwrap();
+    assert_eq!(model.output_cells().unwrap(), (74, 106));
+    let share = window::check_part_windows(&model, 12);
+    assert!(share < 0.25, "{share}");
 }

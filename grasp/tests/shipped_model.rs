@@ -13,6 +13,9 @@ use grasp::{generate_dataset, roc_auc, DatasetConfig, PATCH_PX};
 use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 
+#[path = "common/window.rs"]
+mod window;
+
 fn model_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fcgqcnn_suction.onnx")
 }
@@ -142,4 +145,12 @@ fn shipped_model_rates_a_whole_view_and_likes_the_block_top() {
         (f64::from(q) - robust).abs() <= 0.2,
         "q {q} against {robust}"
     );
+}
+
+#[test]
+fn a_window_around_the_part_gives_the_whole_views_cells() {
+    let model = Gqcnn::load(&model_path(), 516, 386).unwrap();
+    assert_eq!(model.output_cells().unwrap(), (89, 122));
+    let share = window::check_part_windows(&model, 7);
+    assert!(share < 0.35, "{share}");
 }

@@ -92,6 +92,18 @@ pub struct QualityMap {
 }
 
 impl QualityMap {
+    /// A map of `rows × cols` cells rated 0 in every bin of `contract`.
+    pub fn zeros(contract: &Contract, rows: usize, cols: usize) -> Self {
+        Self {
+            rows,
+            cols,
+            bins: contract.angle_bins,
+            q: vec![0.0; contract.angle_bins * rows * cols],
+            stride_px: contract.stride_px,
+            offset_px: contract.offset_px,
+        }
+    }
+
     /// P(success) of cell `(h, w)` in bin `k`.
     pub fn at(&self, k: usize, h: usize, w: usize) -> f32 {
         self.q[(k * self.rows + h) * self.cols + w]
@@ -217,9 +229,37 @@ impl Contract {
 #[derive(Debug)]
 pub struct Gqcnn {
     contract: Contract,
+    /// The graph as read, to plan it for another size ([`Gqcnn::resized`]).
+    source: InferenceModel,
     plan: std::sync::Arc<TypedSimplePlan>,
     width: usize,
     height: usize,
+    name: String,
+}
+
+/// The full cells of a view whose centre pixel sees the part: rows `rows.0..=rows.1`,
+/// columns `cols.0..=cols.1` (inclusive), in the whole view's output grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellSpan {
+    /// First and last row.
+    pub rows: (usize, usize),
+    /// First and last column.
+    pub cols: (usize, usize),
+}
+
+/// The pixels of a view a network runs on: `width × height` from column `x0`, row `y0`
+/// (px), the corner on the model's stride grid so that every cell of the window is a cell
+/// of the whole view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// First column (px).
+    pub x0: usize,
+    /// First row (px).
+    pub y0: usize,
+    /// Columns (px).
+    pub width: usize,
+    /// Rows (px).
+    pub height: usize,
 }
 
 impl Gqcnn {
@@ -271,18 +311,105 @@ impl Gqcnn {
                 ),
             });
         }
-        let plan = onnx
+        let source = onnx
             .model_for_proto_model(&proto)
-            .and_then(|m| m.with_input_fact(0, f32::fact([1, 1, height, width]).into()))
-            .and_then(|m| m.into_optimized())
-            .and_then(|m| m.into_runnable())
             .map_err(|e| load(format!("{e:#}")))?;
+        let plan = plan_for(&source, width, height).map_err(|e| load(format!("{e:#}")))?;
         Ok(Self {
             contract,
+            source,
             plan,
             width,
             height,
+            name,
         })
+    }
+
+    /// The same network planned for `width × height` inputs: a window of a larger view
+    /// (see [`Gqcnn::run_window`]).
+    pub fn resized(&self, width: usize, height: usize) -> Result<Self, GqcnnError> {
+        let field = self.contract.receptive_field_px;
+        if width < field || height < field {
+            return Err(GqcnnError::Mismatch {
+                path: self.name.clone(),
+                message: format!(
+                    "a {width} × {height} window is smaller than the model's {field} px receptive field"
+                ),
+            });
+        }
+        let plan = plan_for(&self.source, width, height).map_err(|e| GqcnnError::Load {
+            path: self.name.clone(),
+            message: format!("{e:#}"),
+        })?;
+        Ok(Self {
+            contract: self.contract.clone(),
+            source: self.source.clone(),
+            plan,
+            width,
+            height,
+            name: self.name.clone(),
+        })
+    }
+
+    /// The full cells (whole patch inside the `width × height` view) whose centre pixel is
+    /// set in `part_mask` (row-major); `None` when there is none.
+    pub fn part_cells(&self, part_mask: &[bool], width: usize, height: usize) -> Option<CellSpan> {
+        let c = &self.contract;
+        let full = |n: usize| {
+            (n >= c.receptive_field_px).then(|| (n - c.receptive_field_px) / c.stride_px)
+        };
+        let (last_row, last_col) = (full(height)?, full(width)?);
+        let mut span: Option<CellSpan> = None;
+        for h in 0..=last_row {
+            for w in 0..=last_col {
+                let (u, v) = (c.stride_px * w + c.offset_px, c.stride_px * h + c.offset_px);
+                if !part_mask.get(v * width + u).copied().unwrap_or(false) {
+                    continue;
+                }
+                let s = span.get_or_insert(CellSpan {
+                    rows: (h, h),
+                    cols: (w, w),
+                });
+                s.rows = (s.rows.0.min(h), s.rows.1.max(h));
+                s.cols = (s.cols.0.min(w), s.cols.1.max(w));
+            }
+        }
+        span
+    }
+
+    /// Window size `(width, height)` (px) that holds the patches of `span`'s cells.
+    pub fn window_size(&self, span: &CellSpan) -> (usize, usize) {
+        let c = &self.contract;
+        let size =
+            |(first, last): (usize, usize)| c.stride_px * (last - first) + c.receptive_field_px;
+        (size(span.cols), size(span.rows))
+    }
+
+    /// A window of `size` (px, at least [`Gqcnn::window_size`] of `span`, at most the
+    /// view) inside a `width × height` view that holds `span`'s patches, its corner on the
+    /// stride grid.
+    pub fn window_for(
+        &self,
+        span: &CellSpan,
+        size: (usize, usize),
+        width: usize,
+        height: usize,
+    ) -> Window {
+        let stride = self.contract.stride_px;
+        let corner = |first: usize, window: usize, view: usize| {
+            (stride * first).min((view - window.min(view)) / stride * stride)
+        };
+        Window {
+            x0: corner(span.cols.0, size.0, width),
+            y0: corner(span.rows.0, size.1, height),
+            width: size.0.min(width),
+            height: size.1.min(height),
+        }
+    }
+
+    /// The image size the plan was prepared for (px): `(width, height)`.
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
     }
 
     /// The model's contract.
@@ -299,17 +426,80 @@ impl Gqcnn {
                 depth.width, depth.height, self.width, self.height
             )));
         }
+        let window = Window {
+            x0: 0,
+            y0: 0,
+            width: self.width,
+            height: self.height,
+        };
+        let (rows, cols) = self.output_cells()?;
+        self.run_window(depth, gripper_depth_m, window, rows, cols)
+    }
+
+    /// Output cells `(rows, cols)` of this plan's input size, the last row and column
+    /// partial where the poolings pad.
+    pub fn output_cells(&self) -> Result<(usize, usize), GqcnnError> {
+        let fact = self
+            .plan
+            .model()
+            .output_fact(0)
+            .map_err(|e| GqcnnError::Run(format!("{e:#}")))?;
+        let shape: Vec<usize> = fact
+            .shape
+            .as_concrete()
+            .map(<[usize]>::to_vec)
+            .unwrap_or_default();
+        match shape[..] {
+            [1, _, rows, cols] => Ok((rows, cols)),
+            _ => Err(GqcnnError::Run(format!(
+                "output shape {shape:?}; expected [1, K, H', W']"
+            ))),
+        }
+    }
+
+    /// Runs the network on `window` of `depth` (the window has this plan's size) and
+    /// returns the map of the whole view, `rows × cols` cells: the cells whose patch lies in
+    /// the window hold what a run on the whole view gives there (the convolutions are
+    /// VALID, and the poolings pad only past a window's last full cell); all others are 0.
+    /// So a network run only on the part's region and its receptive field gives the part's
+    /// cells at a fraction of the cost.
+    pub fn run_window(
+        &self,
+        depth: &DepthImage,
+        gripper_depth_m: f64,
+        window: Window,
+        rows: usize,
+        cols: usize,
+    ) -> Result<QualityMap, GqcnnError> {
         let c = &self.contract;
+        let fits = window.width == self.width
+            && window.height == self.height
+            && window.x0 + window.width <= depth.width
+            && window.y0 + window.height <= depth.height
+            && window.x0.is_multiple_of(c.stride_px)
+            && window.y0.is_multiple_of(c.stride_px);
+        if !fits {
+            return Err(GqcnnError::Run(format!(
+                "window {window:?} of a {} × {} image; the model was prepared for {} × {} windows on its {} px stride",
+                depth.width, depth.height, self.width, self.height, c.stride_px
+            )));
+        }
         let reference = match c.gripper {
             Gripper::Suction => 0.0,
             Gripper::ParallelJaw => gripper_depth_m,
         };
         let (mean, std) = (c.im_mean, c.im_std);
-        let input: Vec<f32> = depth
-            .depth_m
-            .iter()
-            .map(|&d| ((f64::from(d) - reference - mean) / std) as f32)
-            .collect();
+        let mut input = Vec::with_capacity(self.width * self.height);
+        for row in depth.depth_m[window.y0 * depth.width..]
+            .chunks(depth.width)
+            .take(self.height)
+        {
+            input.extend(
+                row[window.x0..window.x0 + self.width]
+                    .iter()
+                    .map(|&d| ((f64::from(d) - reference - mean) / std) as f32),
+            );
+        }
         let tensor = tract_ndarray::Array4::from_shape_vec((1, 1, self.height, self.width), input)
             .map_err(|e| GqcnnError::Run(e.to_string()))?;
         let outputs = self
@@ -320,7 +510,7 @@ impl Gqcnn {
             .to_plain_array_view::<f32>()
             .map_err(|e| GqcnnError::Run(format!("{e:#}")))?;
         let shape = view.shape().to_vec();
-        let [1, bins, rows, cols] = shape[..] else {
+        let [1, bins, window_rows, window_cols] = shape[..] else {
             return Err(GqcnnError::Run(format!(
                 "output shape {shape:?}; expected [1, K, H', W']"
             )));
@@ -331,17 +521,22 @@ impl Gqcnn {
                 c.angle_bins
             )));
         }
-        let mut q: Vec<f32> = view.iter().copied().collect();
-        // Cells whose patch runs past the image exist only through padding.
+        let window_q: Vec<f32> = view.iter().copied().collect();
+        let mut q = vec![0.0; bins * rows * cols];
         let field = c.receptive_field_px;
+        let (first_row, first_col) = (window.y0 / c.stride_px, window.x0 / c.stride_px);
         for k in 0..bins {
-            for h in 0..rows {
-                for w in 0..cols {
+            for h in 0..window_rows {
+                for w in 0..window_cols {
+                    // Cells whose patch runs past the window exist only through padding.
                     let partial = c.stride_px * h + field > self.height
                         || c.stride_px * w + field > self.width;
-                    if partial {
-                        q[(k * rows + h) * cols + w] = 0.0;
+                    let (full_h, full_w) = (first_row + h, first_col + w);
+                    if partial || full_h >= rows || full_w >= cols {
+                        continue;
                     }
+                    q[(k * rows + full_h) * cols + full_w] =
+                        window_q[(k * window_rows + h) * window_cols + w];
                 }
             }
         }
@@ -354,4 +549,17 @@ impl Gqcnn {
             offset_px: c.offset_px,
         })
     }
+}
+
+/// Plans `source` for `[1, 1, height, width]` inputs.
+fn plan_for(
+    source: &InferenceModel,
+    width: usize,
+    height: usize,
+) -> TractResult<std::sync::Arc<TypedSimplePlan>> {
+    source
+        .clone()
+        .with_input_fact(0, f32::fact([1, 1, height, width]).into())?
+        .into_optimized()?
+        .into_runnable()
 }
