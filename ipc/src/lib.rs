@@ -296,28 +296,20 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
 
 /// Receives `T`; its listener wakes a WaitSet when a publisher notifies.
 pub struct Inbox<T: Debug + ZeroCopySend + 'static> {
-    subscriber: Subscriber<Ipc, T, ()>,
+    samples: PolledInbox<T>,
     /// Attach this to a WaitSet.
     pub listener: Listener<Ipc>,
-    service: String,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     /// Opens (or creates) the service `name`, a subscriber and a listener on it.
     pub fn open(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
-        let subscriber = pubsub::<T>(node, name)?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| iceoryx("cannot create a subscriber on", name, e))?;
+        let samples = PolledInbox::open(node, name)?;
         let listener = event(node, name)?
             .listener_builder()
             .create()
             .map_err(|e| iceoryx("cannot create a listener on", name, e))?;
-        Ok(Self {
-            subscriber,
-            listener,
-            service: name.to_string(),
-        })
+        Ok(Self { samples, listener })
     }
 
     /// Consumes pending notifications (call after a WaitSet wake-up).
@@ -327,11 +319,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
 
     /// The next received value, copied out of shared memory.
     pub fn receive(&self) -> Result<Option<T>, IpcError> {
-        let sample = self
-            .subscriber
-            .receive()
-            .map_err(|e| iceoryx("cannot receive on", &self.service, e))?;
-        Ok(sample.map(|s| *s))
+        self.samples.receive()
     }
 }
 

@@ -156,8 +156,8 @@ mod tests {
     #[test]
     fn one_damaged_timestamp_does_not_move_the_map_but_two_agreeing_drops_do() {
         let mut map = HostClockMap::new(0.0);
-        map.observe(10_000_000, 15_000_000); // offset 5 ms
-                                             // A timestamp damaged 12 ms forward, between good frames.
+        // Offset 5 ms, then a timestamp damaged 12 ms forward, between good frames.
+        map.observe(10_000_000, 15_000_000);
         map.observe(32_000_000, 20_000_000);
         map.observe(20_000_000, 25_000_000);
         assert_eq!(map.to_host(40_000_000), Some(45_000_000));

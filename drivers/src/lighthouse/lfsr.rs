@@ -53,7 +53,7 @@ pub(crate) fn polynomial(channel: u8, slow_bit: u8) -> Option<u32> {
 }
 
 /// One LFSR step.
-pub(crate) fn step(state: u32, poly: u32) -> u32 {
+pub(crate) const fn step(state: u32, poly: u32) -> u32 {
     let bit = (state & poly).count_ones() & 1;
     ((state << 1) | bit) & STATE_MASK
 }
@@ -80,9 +80,7 @@ const fn jumps_of(poly: u32) -> [StateMap; STATE_BITS] {
     let mut jumps = [[0; STATE_BITS]; STATE_BITS];
     let mut bit = 0;
     while bit < STATE_BITS {
-        let state = 1u32 << bit;
-        let parity = (state & poly).count_ones() & 1;
-        jumps[0][bit] = ((state << 1) | parity) & STATE_MASK;
+        jumps[0][bit] = step(1 << bit, poly);
         bit += 1;
     }
     let mut k = 1;

@@ -296,25 +296,29 @@ impl Gqcnn {
         height: usize,
     ) -> Result<Self, GqcnnError> {
         let name = name.to_string();
-        let load = |message: String| GqcnnError::Load {
-            path: name.clone(),
-            message,
-        };
-        let onnx = tract_onnx::onnx();
         let contract = Contract::from_proto(&proto, &name)?;
-        if width < contract.receptive_field_px || height < contract.receptive_field_px {
-            return Err(GqcnnError::Mismatch {
-                path: name,
-                message: format!(
-                    "a {width} × {height} view is smaller than the model's {} px receptive field",
-                    contract.receptive_field_px
-                ),
-            });
-        }
-        let source = onnx
+        fits_field(&contract, &name, width, height, "view")?;
+        let source = tract_onnx::onnx()
             .model_for_proto_model(&proto)
-            .map_err(|e| load(format!("{e:#}")))?;
-        let plan = plan_for(&source, width, height).map_err(|e| load(format!("{e:#}")))?;
+            .map_err(|e| GqcnnError::Load {
+                path: name.clone(),
+                message: format!("{e:#}"),
+            })?;
+        Self::planned(contract, source, name, width, height)
+    }
+
+    /// `source` planned for `width × height` inputs.
+    fn planned(
+        contract: Contract,
+        source: InferenceModel,
+        name: String,
+        width: usize,
+        height: usize,
+    ) -> Result<Self, GqcnnError> {
+        let plan = plan_for(&source, width, height).map_err(|e| GqcnnError::Load {
+            path: name.clone(),
+            message: format!("{e:#}"),
+        })?;
         Ok(Self {
             contract,
             source,
@@ -328,27 +332,14 @@ impl Gqcnn {
     /// The same network planned for `width × height` inputs: a window of a larger view
     /// (see [`Gqcnn::run_window`]).
     pub fn resized(&self, width: usize, height: usize) -> Result<Self, GqcnnError> {
-        let field = self.contract.receptive_field_px;
-        if width < field || height < field {
-            return Err(GqcnnError::Mismatch {
-                path: self.name.clone(),
-                message: format!(
-                    "a {width} × {height} window is smaller than the model's {field} px receptive field"
-                ),
-            });
-        }
-        let plan = plan_for(&self.source, width, height).map_err(|e| GqcnnError::Load {
-            path: self.name.clone(),
-            message: format!("{e:#}"),
-        })?;
-        Ok(Self {
-            contract: self.contract.clone(),
-            source: self.source.clone(),
-            plan,
+        fits_field(&self.contract, &self.name, width, height, "window")?;
+        Self::planned(
+            self.contract.clone(),
+            self.source.clone(),
+            self.name.clone(),
             width,
             height,
-            name: self.name.clone(),
-        })
+        )
     }
 
     /// The full cells (whole patch inside the `width × height` view) whose centre pixel is
@@ -549,6 +540,27 @@ impl Gqcnn {
             offset_px: c.offset_px,
         })
     }
+}
+
+/// Refuses a `width × height` input (a "view" or a "window", as `what` says) smaller than
+/// the model's receptive field.
+fn fits_field(
+    contract: &Contract,
+    name: &str,
+    width: usize,
+    height: usize,
+    what: &str,
+) -> Result<(), GqcnnError> {
+    let field = contract.receptive_field_px;
+    if width < field || height < field {
+        return Err(GqcnnError::Mismatch {
+            path: name.to_string(),
+            message: format!(
+                "a {width} × {height} {what} is smaller than the model's {field} px receptive field"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Plans `source` for `[1, 1, height, width]` inputs.
