@@ -88,10 +88,20 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
         &stations,
         SolverConfig::default(),
     );
-    let mut selector = Selector::new(store, Cell::demo());
+    // The demo's cell with its bin and table, and the part's mesh: the approach check runs
+    // inside the re-score, cached per candidate.
+    let mesh = grasp::Mesh::parse_obj(
+        pinpoint::parts::BUNDLED_TEST_BLOCK_OBJ,
+        "test_block.obj",
+        1.0,
+    )
+    .unwrap();
+    let cell = Cell::demo_with_bin();
+    let check = grasp::ApproachCheck::new(&mesh, &cell.gripper, &cell.gripper.tool, 0.1).unwrap();
+    let mut selector = Selector::new(store, cell).with_collisions(check);
     let chunks = turns(1200);
     let mut preview = GraspPreview::default();
-    let (mut seq, mut previews, mut good) = (0u64, 0u64, 0u64);
+    let (mut seq, mut previews, mut good, mut refusing) = (0u64, 0u64, 0u64, 0u64);
     // Allocations of: decode + solve, loaned sends, event drain, re-score, receive.
     let mut stage = [0u64; 6];
     let (mut seq_before, mut previews_before) = (0, 0);
@@ -134,6 +144,7 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
         while let Some(p) = preview_in.receive().unwrap() {
             previews += 1;
             good += u64::from(p.best.ugm > 0.5);
+            refusing += u64::from(p.refusal != 0);
         }
         stage[5] += allocations() - g;
     }
@@ -151,6 +162,11 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
     assert_eq!(previews, seq, "every sample went through");
     assert!(seq >= 1200 * 97 / 100, "{seq} samples of 1200 turns");
     assert!(good > 1100, "and produced real grasps: {good}");
+    // The pen passes over the end by the bin's wall, where the best grasps are refused.
+    assert!(
+        refusing > 50,
+        "the approach check refused a better grasp in {refusing} previews"
+    );
 }
 
 #[test]

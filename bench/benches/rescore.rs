@@ -1,9 +1,13 @@
 //! UGM re-scoring of one pen sample: the grid index against the brute-force reference,
-//! 10 k, 100 k and 1 M candidates over the test block's volume, ε = 5 cm, top 5.
+//! 10 k, 100 k and 1 M candidates over the test block's volume, ε = 5 cm, top 5; and the
+//! index with the approach check (the test block's mesh and a bin wall 5 mm from its end,
+//! as `pinpoint demo`'s cell) over 1 M candidates on the block's upward faces.
 
+use criterion::BatchSize;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use grasp::{brute_force_top_k, CandidateIndex, TipQuery, TopK};
-use pinpoint_bench::synthetic_candidates;
+use grasp::{ApproachCheck, BinBox, CellObstacles, CollisionCache, GripperModel, TestBlock};
+use pinpoint_bench::{synthetic_candidates, synthetic_surface_candidates};
 use std::hint::black_box;
 
 /// Suction candidates within 5 cm of `tip_in_object` (m).
@@ -46,5 +50,102 @@ fn rescore(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rescore);
+/// The demo cell's obstacles in the object frame (robot frame = object frame here): a bin
+/// 200 × 100 × 125 mm whose −x wall stands 5 mm beyond the block's end.
+fn demo_bin() -> CellObstacles {
+    CellObstacles {
+        table: Some(grasp::TablePlane {
+            point_in_robot: nalgebra::Point3::origin(),
+            normal_in_robot: nalgebra::Vector3::z(),
+        }),
+        bin: Some(BinBox {
+            robot_from_bin: nalgebra::Isometry3::translation(0.0575, 0.0, 0.0),
+            inner_size_m: [0.2, 0.1, 0.125],
+            wall_thickness_m: 0.005,
+        }),
+    }
+}
+
+/// New collision checks per search, as the selector's `MAX_NEW_CHECKS_PER_SAMPLE`.
+const MAX_NEW_CHECKS: u32 = 64;
+
+fn rescore_with_collisions(c: &mut Criterion) {
+    let mut group = c.benchmark_group("ugm_rescore_collisions");
+    let n = 1_000_000;
+    let candidates = synthetic_surface_candidates(n, 42);
+    let index = CandidateIndex::build(
+        &candidates,
+        CandidateIndex::cell_size_for(&candidates, 0.05),
+    );
+    let mesh = TestBlock::default().mesh();
+    let gripper = GripperModel::default();
+    let check = || {
+        let mut check = ApproachCheck::new(&mesh, &gripper, &gripper.tool, 0.1).unwrap();
+        check.place_obstacles(&demo_bin(), &nalgebra::Isometry3::identity());
+        check
+    };
+    // Tips on a path along the whole block, 3 mm over its top and its step, as the pen
+    // moves over the part: past the end by the bin's wall (x < −17.5 mm refused) and the
+    // step by the riser (12.5–22.5 mm refused by the part).
+    let tips: Vec<[f64; 3]> = (0..64)
+        .map(|i| {
+            let x = -0.035 + 0.0011 * i as f64;
+            [x, 0.005, if x < 0.0125 { 0.043 } else { 0.028 }]
+        })
+        .collect();
+    let mut top = TopK::<5>::default();
+    // Warm: the verdict cache kept from sample to sample, as in the selector. Each
+    // search is timed on its own, so that the median per pen sample along the path can be
+    // printed beside criterion's mean (the path's searches differ by two orders).
+    let mut cache = CollisionCache::new(check(), &candidates);
+    let mut k = 0;
+    let mut per_sample_ns: Vec<u64> = Vec::new();
+    group.bench_with_input(BenchmarkId::new("indexed_warm", n), &n, |b, _| {
+        b.iter_custom(|iterations| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iterations {
+                k = (k + 1) % tips.len();
+                let start = std::time::Instant::now();
+                let mut filter = cache.filter(&candidates, MAX_NEW_CHECKS);
+                black_box(index.top_k_admitted(&query(tips[k]), &mut top, &mut filter));
+                black_box(filter.refused);
+                let took = start.elapsed();
+                total += took;
+                per_sample_ns.push(took.as_nanos() as u64);
+            }
+            total
+        })
+    });
+    // Leave out the first passes along the path, while the cache fills.
+    let filling = (8 * tips.len()).min(per_sample_ns.len());
+    let warm = &mut per_sample_ns[filling..];
+    warm.sort_unstable();
+    if !warm.is_empty() {
+        let at = |p: f64| warm[((warm.len() - 1) as f64 * p) as usize] as f64 / 1e3;
+        println!(
+            "ugm_rescore_collisions/indexed_warm per pen sample over the path ({} searches): median {:.1} µs, p90 {:.1} µs, max {:.1} µs",
+            warm.len(),
+            at(0.5),
+            at(0.9),
+            at(1.0)
+        );
+    }
+    // Cold: every sample with an empty cache, the first sample at a new place.
+    group.bench_with_input(BenchmarkId::new("indexed_cold", n), &n, |b, _| {
+        b.iter_batched(
+            || CollisionCache::new(check(), &candidates),
+            |mut cache| {
+                k = (k + 1) % tips.len();
+                let mut filter = cache.filter(&candidates, MAX_NEW_CHECKS);
+                black_box(index.top_k_admitted(&query(tips[k]), &mut top, &mut filter));
+                black_box(filter.refused);
+                cache
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, rescore, rescore_with_collisions);
 criterion_main!(benches);

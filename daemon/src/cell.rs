@@ -14,6 +14,18 @@
 //! alternatives = 4                 # alternatives published besides the best (0..=4)
 //! approach_distance_m = 0.10       # pre-grasp: this far behind the grasp on its approach (m)
 //! retreat_distance_m = 0.10        # retreat: this far back along the approach (m)
+//! part_mesh = "part.obj"           # optional: the part's mesh (relative to this file), so
+//!                                  # the approach check refuses grasps the tool would reach
+//!                                  # through the part; it must be the store's mesh
+//! [table]                          # optional: the table plane, robot frame
+//! point_in_robot = [0.55, 0.0, 0.0]
+//! normal_in_robot = [0.0, 0.0, 1.0]  # towards the free side
+//! [bin]                            # optional: a bin the part lies in
+//! inner_size_m = [0.16, 0.12, 0.06]  # inner length (x), width (y), depth (m)
+//! wall_thickness_m = 0.005
+//! [bin.robot_from_bin]             # origin at the inner floor's centre, z up out of the bin
+//! translation = [0.55, 0.0, 0.0]
+//! quaternion = [0.0, 0.0, 0.0, 1.0]
 //! [robot_from_tracker]             # each pose: translation (m) and quaternion [x, y, z, w]
 //! translation = [0.55, 0.0, 0.0]
 //! quaternion = [0.0, 0.0, 1.0, 0.0]
@@ -33,8 +45,9 @@
 use crate::library::ApproachRetreat;
 use base::frames::{pose_from_parts, pose_to_parts, Pose};
 use grasp::DEFAULT_EPSILON_M;
+use grasp::{BinBox, CellObstacles, TablePlane};
 use grasp::{GripperModel, Intrinsics};
-use nalgebra::{Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use shm_types::{Gripper, Grippers, MAX_ALTERNATIVES};
 use std::path::Path;
@@ -66,6 +79,10 @@ pub struct Cell {
     pub gripper_config: Option<String>,
     /// The gripper: from `gripper_config`, or the built-in one.
     pub gripper: GripperModel,
+    /// The part's mesh file the cell names, as written there (relative to the cell file).
+    pub part_mesh: Option<String>,
+    /// The table and the bin, robot frame.
+    pub obstacles: CellObstacles,
 }
 
 /// Errors reading a cell file; each names the file and the field.
@@ -91,6 +108,21 @@ struct CameraEntry {
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct TableEntry {
+    point_in_robot: [f64; 3],
+    normal_in_robot: [f64; 3],
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BinEntry {
+    inner_size_m: [f64; 3],
+    wall_thickness_m: f64,
+    robot_from_bin: PoseEntry,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct CellFile {
     object_id: u32,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -107,10 +139,16 @@ struct CellFile {
     retreat_distance_m: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     gripper_config: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    part_mesh: Option<String>,
     robot_from_tracker: PoseEntry,
     robot_from_camera: PoseEntry,
     default_camera_from_object: PoseEntry,
     camera: CameraEntry,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    table: Option<TableEntry>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    bin: Option<BinEntry>,
 }
 
 fn default_epsilon() -> f64 {
@@ -174,6 +212,34 @@ impl Cell {
             approach_retreat: ApproachRetreat::default(),
             gripper_config: None,
             gripper: GripperModel::default(),
+            part_mesh: None,
+            obstacles: CellObstacles::default(),
+        }
+    }
+
+    /// The demo cell with the demo's table (the tracker's z = 0 plane) and a bin on it,
+    /// 200 × 100 mm inside and 125 mm deep with 5 mm walls, turned with the part, which has
+    /// slid against the bin's −x end: 5 mm between the test block's chamfered end and the
+    /// wall, 35 mm at each side. Over a grasp on the 40 mm high top face the suction tool's
+    /// flange (25 mm radius) sits 120–130 mm above the floor, across the rim: it meets that
+    /// wall over the top face's last 20 mm.
+    pub fn demo_with_bin() -> Self {
+        let cell = Self::demo();
+        let robot_from_part = cell.robot_from_camera * cell.default_camera_from_object;
+        let robot_from_bin = robot_from_part * Translation3::new(0.0575, 0.0, 0.0);
+        Self {
+            obstacles: CellObstacles {
+                table: Some(TablePlane {
+                    point_in_robot: Point3::from(robot_from_part.translation.vector),
+                    normal_in_robot: robot_from_part.rotation * Vector3::z(),
+                }),
+                bin: Some(BinBox {
+                    robot_from_bin,
+                    inner_size_m: [0.2, 0.1, 0.125],
+                    wall_thickness_m: 0.005,
+                }),
+            },
+            ..cell
         }
     }
 
@@ -292,6 +358,49 @@ impl Cell {
                     .map_err(|e| invalid("gripper_config", e.to_string()))?
             }
         };
+        let finite = |values: &[f64]| values.iter().all(|v| v.is_finite());
+        let table = match &file.table {
+            None => None,
+            Some(t) => {
+                let normal = Vector3::from(t.normal_in_robot);
+                if !finite(&t.point_in_robot) || !finite(&t.normal_in_robot) || normal.norm() < 1e-9
+                {
+                    return Err(invalid(
+                        "table",
+                        "point_in_robot must be finite and normal_in_robot a finite non-zero vector".into(),
+                    ));
+                }
+                Some(TablePlane {
+                    point_in_robot: Point3::from(t.point_in_robot),
+                    normal_in_robot: normal.normalize(),
+                })
+            }
+        };
+        let bin = match &file.bin {
+            None => None,
+            Some(b) => {
+                if !(finite(&b.inner_size_m) && b.inner_size_m.iter().all(|&v| v > 0.0)) {
+                    return Err(invalid(
+                        "bin.inner_size_m",
+                        format!(
+                            "is {:?}; each size must be finite and > 0 m",
+                            b.inner_size_m
+                        ),
+                    ));
+                }
+                if !(b.wall_thickness_m.is_finite() && b.wall_thickness_m > 0.0) {
+                    return Err(invalid(
+                        "bin.wall_thickness_m",
+                        format!("is {}; it must be finite and > 0 m", b.wall_thickness_m),
+                    ));
+                }
+                Some(BinBox {
+                    robot_from_bin: pose("bin.robot_from_bin", &b.robot_from_bin)?,
+                    inner_size_m: b.inner_size_m,
+                    wall_thickness_m: b.wall_thickness_m,
+                })
+            }
+        };
         Ok(Self {
             object_id: file.object_id,
             mesh_hash,
@@ -311,6 +420,8 @@ impl Cell {
             },
             gripper_config: file.gripper_config,
             gripper,
+            part_mesh: file.part_mesh,
+            obstacles: CellObstacles { table, bin },
         })
     }
 
@@ -326,6 +437,7 @@ impl Cell {
             approach_distance_m: self.approach_retreat.approach_m,
             retreat_distance_m: self.approach_retreat.retreat_m,
             gripper_config: self.gripper_config.clone(),
+            part_mesh: self.part_mesh.clone(),
             robot_from_tracker: pose_entry(&self.robot_from_tracker),
             robot_from_camera: pose_entry(&self.robot_from_camera),
             default_camera_from_object: pose_entry(&self.default_camera_from_object),
@@ -337,6 +449,15 @@ impl Cell {
                 width: k.width,
                 height: k.height,
             },
+            table: self.obstacles.table.map(|t| TableEntry {
+                point_in_robot: t.point_in_robot.into(),
+                normal_in_robot: t.normal_in_robot.into(),
+            }),
+            bin: self.obstacles.bin.map(|b| BinEntry {
+                inner_size_m: b.inner_size_m,
+                wall_thickness_m: b.wall_thickness_m,
+                robot_from_bin: pose_entry(&b.robot_from_bin),
+            }),
         };
         format!(
             "# Pinpoint work cell (see daemon/src/cell.rs for every field)\n{}",
@@ -380,6 +501,14 @@ impl Cell {
         let updated = document.to_string();
         Self::parse(&updated, name)?;
         Ok(updated)
+    }
+
+    /// The part's mesh file the cell names, resolved against the cell file at `cell_path`.
+    pub fn part_mesh_path(&self, cell_path: &Path) -> Option<std::path::PathBuf> {
+        let folder = cell_path.parent().unwrap_or(Path::new(""));
+        self.part_mesh
+            .as_ref()
+            .map(|relative| folder.join(relative))
     }
 
     /// Checks that a candidate store belongs to this cell's part (id, and mesh when named).
@@ -485,6 +614,58 @@ mod tests {
         ] {
             assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
             assert!(a.rotation.angle_to(&b.rotation) < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_bin_the_table_and_the_part_mesh_round_trip_and_bad_ones_are_named() {
+        let mut cell = Cell::demo_with_bin();
+        cell.part_mesh = Some("part.obj".into());
+        let text = cell.to_toml();
+        let back = Cell::parse(&text, "cells/bin.toml").unwrap();
+        assert_eq!(back.part_mesh.as_deref(), Some("part.obj"));
+        assert_eq!(
+            back.part_mesh_path(Path::new("cells/bin.toml")),
+            Some(std::path::PathBuf::from("cells/part.obj"))
+        );
+        let (bin, want) = (back.obstacles.bin.unwrap(), cell.obstacles.bin.unwrap());
+        assert_eq!(bin.inner_size_m, want.inner_size_m);
+        assert_eq!(bin.wall_thickness_m, want.wall_thickness_m);
+        let offset = bin.robot_from_bin.translation.vector - want.robot_from_bin.translation.vector;
+        assert!(offset.norm() < 1e-12);
+        assert!(
+            bin.robot_from_bin
+                .rotation
+                .angle_to(&want.robot_from_bin.rotation)
+                < 1e-9
+        );
+        let table = back.obstacles.table.unwrap();
+        assert!((table.normal_in_robot - Vector3::z()).norm() < 1e-9);
+        // The demo's part rests on the table: the tracker's origin in the robot frame.
+        assert!((table.point_in_robot - Point3::new(0.55, 0.0, 0.0)).norm() < 1e-9);
+        // Bad values name their field.
+        for (from, to, field) in [
+            (
+                "wall_thickness_m = 0.005",
+                "wall_thickness_m = 0.0",
+                "bin.wall_thickness_m",
+            ),
+            (
+                "inner_size_m = [0.2, 0.1, 0.125]",
+                "inner_size_m = [0.2, -0.1, 0.125]",
+                "bin.inner_size_m",
+            ),
+            (
+                "normal_in_robot = [0.0, 0.0, 1.0]",
+                "normal_in_robot = [0.0, 0.0, 0.0]",
+                "table",
+            ),
+        ] {
+            assert!(text.contains(from), "{from} not in\n{text}");
+            let e = Cell::parse(&text.replace(from, to), "bin.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("bin.toml") && e.contains(field), "{e}");
         }
     }
 

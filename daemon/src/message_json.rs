@@ -2,7 +2,7 @@
 //! SI units and the object and robot frames as the messages carry them.
 
 use serde_json::{json, Value};
-use shm_types::{Grasp, GraspPreview, Gripper, PreviewFlags};
+use shm_types::{Grasp, GraspPreview, Gripper, Obstacle, PreviewFlags};
 
 /// A grasp as JSON (mm and degrees are for people; JSON keeps SI units).
 pub(crate) fn grasp_json(g: &Grasp) -> Value {
@@ -23,6 +23,7 @@ pub(crate) fn grasp_json(g: &Grasp) -> Value {
         "view": g.view,
         "pixel_uv": g.pixel_uv,
         "candidate_index": g.candidate_index,
+        "symmetry_copy": g.symmetry_copy,
     })
 }
 
@@ -43,7 +44,24 @@ pub(crate) fn preview_json(p: &GraspPreview, t_watch_ns: u64) -> Value {
         "nearest_distance_m": p.nearest_distance_m,
         "candidates_examined": p.candidates_examined,
         "pen_samples_too_old": p.pen_samples_too_old,
+        "no_collision_free": p.flags & PreviewFlags::NO_COLLISION_FREE != 0,
+        "collision_checks_pending": p.flags & PreviewFlags::CHECKS_PENDING != 0,
+        "candidates_refused": p.candidates_refused,
+        "refused": refusal_json(p),
         "best": if p.best.gripper == 0 { Value::Null } else { grasp_json(&p.best) },
         "alternatives": p.alternatives[..p.alternatives_count as usize].iter().map(grasp_json).collect::<Vec<_>>(),
     })
+}
+
+/// The best refused candidate of a preview and what it would hit, `null` when none ranks
+/// above the preview's best.
+fn refusal_json(p: &GraspPreview) -> Value {
+    match Obstacle::from_code(p.refusal) {
+        None => Value::Null,
+        Some(obstacle) => json!({
+            "obstacle": obstacle.name(),
+            "candidate_index": p.refused_candidate_index,
+            "ugm": p.refused_ugm,
+        }),
+    }
 }

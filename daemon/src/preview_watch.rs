@@ -10,7 +10,7 @@ use drivers::monotonic_ns;
 use iceoryx2::prelude::*;
 use pinpoint_ipc::ServiceNames;
 use serde_json::{json, Value};
-use shm_types::{GraspPreview, Gripper, PenSample, PreviewFlags};
+use shm_types::{GraspPreview, Gripper, Obstacle, PenSample, PreviewFlags};
 use std::io::Write;
 use std::time::Duration;
 
@@ -83,7 +83,12 @@ fn readable(p: &GraspPreview, latency_us: f64) -> String {
         "pen {:>6} | tip in object [{:6.1} {:6.1} {:6.1}] mm | ",
         p.pen_seq, t[0], t[1], t[2]
     );
-    if p.best.gripper == 0 {
+    if p.best.gripper == 0 && p.flags & PreviewFlags::NO_COLLISION_FREE != 0 {
+        line.push_str(&format!(
+            "no collision-free grasp within ε ({} refused)",
+            p.candidates_refused
+        ));
+    } else if p.best.gripper == 0 {
         line.push_str(&format!(
             "no grasp within ε (nearest {:.1} mm)",
             p.nearest_distance_m * 1e3
@@ -95,6 +100,13 @@ fn readable(p: &GraspPreview, latency_us: f64) -> String {
             "best {} at [{:6.1} {:6.1} {:6.1}] mm Q {:.2} d {:4.1} mm UGM {:.3} (view {}, px {:.0},{:.0})",
             Gripper::from_code(g.gripper).map_or("?", Gripper::name),
             q[0], q[1], q[2], g.quality, g.distance_m * 1e3, g.ugm, g.view, g.pixel_uv[0], g.pixel_uv[1]
+        ));
+    }
+    if let Some(obstacle) = Obstacle::from_code(p.refusal) {
+        line.push_str(&format!(
+            " | refused a better one (UGM {:.3}): the gripper would hit the {}",
+            p.refused_ugm,
+            obstacle.name()
         ));
     }
     if p.flags & PreviewFlags::STALE != 0 {
@@ -141,6 +153,8 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
     let mut latencies_us: Vec<f64> = Vec::with_capacity(capacity);
     let mut stages = StageTimes::new(capacity);
     let (mut pen_samples, mut preview_count) = (0u64, 0u64);
+    // Previews whose best-ranked candidate was refused, by what it would hit.
+    let mut refusals = [0u64; Obstacle::ALL.len()];
     let mut last = GraspPreview::default();
     let stdout = std::io::stdout();
     let mut handle = |id: WaitSetAttachmentId<ipc::Ipc>| -> Result<bool> {
@@ -158,6 +172,9 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
                 }
                 stages.add(&p, now);
                 preview_count += 1;
+                if let Some(obstacle) = Obstacle::from_code(p.refusal) {
+                    refusals[obstacle as usize - 1] += 1;
+                }
                 let mut out = stdout.lock();
                 if args.json {
                     writeln!(out, "{}", preview_json(&p, now))?;
@@ -182,6 +199,10 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
                 "max": latencies_us.last().copied().unwrap_or(0.0),
             },
             "split_us": stages.medians_json(),
+            "previews_refusing_a_better_grasp": Obstacle::ALL
+                .iter()
+                .map(|o| (o.name().to_string(), json!(refusals[*o as usize - 1])))
+                .collect::<serde_json::Map<_, _>>(),
             "best": if last.best.gripper == 0 { Value::Null } else { grasp_json(&last.best) },
         });
         if let Some([p50, p99, samples]) = args.hop_us {

@@ -5,7 +5,7 @@
 use crate::cell::Cell;
 use base::frames::{pose_from_parts, pose_to_parts, rotation_with_z, rotation_with_z_and_x, Pose};
 use grasp::CandidateStore;
-use grasp::{CandidateIndex, TipQuery, TopK};
+use grasp::{ranks_above, ApproachCheck, CandidateIndex, CollisionCache, TipQuery, TopK};
 use nalgebra::{Point3, Vector3};
 use shm_types::{
     Grasp, GraspPreview, ObjectPose, PenSample, PenStatus, PreviewFlags, TaughtGrasp,
@@ -14,6 +14,12 @@ use shm_types::{
 
 /// Best grasp plus alternatives.
 const TOP: usize = 1 + MAX_ALTERNATIVES;
+
+/// Collision checks of candidates not in the verdict cache yet that one pen sample may
+/// run (about 4 µs each with a suction tool): the re-score's time stays bounded near the
+/// bin's walls, where every candidate near the tip may be refused; the rest are checked
+/// by the next samples.
+pub const MAX_NEW_CHECKS_PER_SAMPLE: u32 = 64;
 
 /// The oldest a pen sample may be when it arrives (ms from its light time) to be answered,
 /// unless the selector is told otherwise (`select --max-age-ms`).
@@ -36,12 +42,14 @@ pub struct Selector {
     taught_seq: u64,
     max_age_ns: u64,
     samples_too_old: u64,
+    collisions: Option<CollisionCache>,
 }
 
 impl Selector {
     /// A selector for the candidates of `store` in `cell`.
     pub fn new(store: CandidateStore, cell: Cell) -> Self {
-        let index = CandidateIndex::build(&store.candidates, cell.epsilon_m / 5.0);
+        let cell_m = CandidateIndex::cell_size_for(&store.candidates, cell.epsilon_m);
+        let index = CandidateIndex::build(&store.candidates, cell_m);
         let camera_from_object = cell.default_camera_from_object;
         let mut selector = Self {
             store,
@@ -59,6 +67,7 @@ impl Selector {
             taught_seq: 0,
             max_age_ns: DEFAULT_MAX_AGE_MS * 1_000_000,
             samples_too_old: 0,
+            collisions: None,
         };
         selector.update_frames();
         selector
@@ -67,6 +76,15 @@ impl Selector {
     /// The same selector answering only pen samples at most `max_age_ms` old on arrival.
     pub fn with_max_age_ms(mut self, max_age_ms: u64) -> Self {
         self.max_age_ns = max_age_ms.saturating_mul(1_000_000);
+        self
+    }
+
+    /// The same selector refusing every candidate whose gripper `check` finds colliding
+    /// on its approach with the part or the cell's obstacles (placed for the current part
+    /// pose, and again whenever it changes).
+    pub fn with_collisions(mut self, check: ApproachCheck) -> Self {
+        self.collisions = Some(CollisionCache::new(check, &self.store.candidates));
+        self.update_frames();
         self
     }
 
@@ -83,6 +101,9 @@ impl Selector {
     fn update_frames(&mut self) {
         self.robot_from_object = self.cell.robot_from_camera * self.camera_from_object;
         self.object_from_tracker = self.robot_from_object.inverse() * self.cell.robot_from_tracker;
+        if let Some(collisions) = &mut self.collisions {
+            collisions.place_obstacles(&self.cell.obstacles, &self.robot_from_object);
+        }
     }
 
     /// Takes a new object pose from the pose detector (ignored for other parts).
@@ -121,7 +142,17 @@ impl Selector {
                 epsilon_m: self.cell.epsilon_m,
                 gripper_mask: self.cell.grippers.mask(),
             };
-            let stats = self.index.top_k(&query, &mut self.top);
+            let (stats, refused, pending, best_refused) = match &mut self.collisions {
+                None => (self.index.top_k(&query, &mut self.top), 0, 0, None),
+                Some(collisions) => {
+                    let mut filter =
+                        collisions.filter(&self.store.candidates, MAX_NEW_CHECKS_PER_SAMPLE);
+                    let stats = self
+                        .index
+                        .top_k_admitted(&query, &mut self.top, &mut filter);
+                    (stats, filter.refused, filter.pending, filter.best_refused)
+                }
+            };
             let mut preview = GraspPreview {
                 version: MESSAGE_VERSION,
                 object_id: self.store.meta.object_id,
@@ -129,14 +160,28 @@ impl Selector {
                 tip_in_object: tip,
                 candidates_examined: stats.examined,
                 nearest_distance_m: stats.nearest_distance_m,
+                candidates_refused: refused,
                 ..GraspPreview::default()
             };
             let hits = self.top.hits();
             if let Some(best) = hits.first() {
                 preview.best = self.grasp(best);
                 preview.nearest_distance_m = best.distance_m.min(stats.nearest_distance_m);
+            } else if refused > 0 || pending > 0 {
+                preview.flags |= PreviewFlags::NO_COLLISION_FREE;
             } else {
                 preview.flags |= PreviewFlags::NONE_WITHIN_EPSILON;
+            }
+            if pending > 0 {
+                preview.flags |= PreviewFlags::CHECKS_PENDING;
+            }
+            // Why the grasp the operator would have seen was refused.
+            if let Some((hit, obstacle)) = best_refused {
+                if hits.first().is_none_or(|best| ranks_above(&hit, best)) {
+                    preview.refusal = obstacle.code();
+                    preview.refused_candidate_index = hit.index;
+                    preview.refused_ugm = hit.ugm as f32;
+                }
             }
             let alternatives = hits.len().saturating_sub(1).min(self.cell.alternatives);
             for (slot, hit) in preview
@@ -240,7 +285,7 @@ impl Selector {
             view: c.view[i],
             pixel_uv: c.pixel[i],
             candidate_index: hit.index,
-            _reserved: 0,
+            symmetry_copy: 0,
             position_in_object: p,
             quaternion_object_from_grasp: q_object,
             position_in_robot: [p_in_robot.x, p_in_robot.y, p_in_robot.z],
@@ -480,5 +525,88 @@ mod tests {
         let robot_from_object = cell.robot_from_camera * cell.default_camera_from_object;
         let jaw_in_robot = robot_from_object.rotation * Vector3::y();
         assert!((robot_from_grasp * Vector3::x() - jaw_in_robot).norm() < 1e-9);
+    }
+
+    /// The demo cell with a bin in the object frame whose +x wall's inner face stands at
+    /// object x = `wall_x_m`, 100 mm deep, its floor under the part.
+    fn cell_with_wall_at(wall_x_m: f64) -> Cell {
+        let cell = Cell::demo();
+        let robot_from_object = cell.robot_from_camera * cell.default_camera_from_object;
+        let length = wall_x_m + 0.1;
+        Cell {
+            obstacles: grasp::CellObstacles {
+                table: None,
+                bin: Some(grasp::BinBox {
+                    robot_from_bin: robot_from_object
+                        * nalgebra::Translation3::new(wall_x_m - 0.5 * length, 0.0, 0.0),
+                    inner_size_m: [length, 0.2, 0.1],
+                    wall_thickness_m: 0.005,
+                }),
+            },
+            ..cell
+        }
+    }
+
+    fn collision_selector(cell: &Cell) -> Selector {
+        let check = ApproachCheck::without_part(&cell.gripper, &cell.gripper.tool, 0.1);
+        Selector::new(store(), cell.clone()).with_collisions(check)
+    }
+
+    fn tip_over(cell: &Cell, camera_from_object: &Pose, x: f64) -> PenSample {
+        let tip = cell.tracker_from_object(camera_from_object) * Point3::new(x, 0.0, 0.043);
+        sample_at([tip.x, tip.y, tip.z], PenStatus::Ok)
+    }
+
+    #[test]
+    fn a_grasp_whose_cup_meets_the_bin_wall_is_refused_and_the_preview_says_so() {
+        // The wall 5 mm beyond the strong candidate (x = 20 mm): its 10 mm cup meets it.
+        let cell = cell_with_wall_at(0.025);
+        let mut selector = collision_selector(&cell);
+        let mut preview = GraspPreview::default();
+        let at_rest = cell.default_camera_from_object;
+        selector.on_pen_sample(&tip_over(&cell, &at_rest, 0.0), 1, &mut preview);
+        assert_eq!(preview.best.candidate_index, 0, "the weak one is previewed");
+        assert_eq!(preview.alternatives_count, 0);
+        assert_eq!(preview.refusal, shm_types::Obstacle::Bin.code());
+        assert_eq!(preview.refused_candidate_index, 1);
+        let d = (0.02f64.powi(2) + 0.003f64.powi(2)).sqrt();
+        let strong_ugm = (0.95f32 as f64 * (1.0 - d / 0.05)).sqrt();
+        assert!((f64::from(preview.refused_ugm) - strong_ugm).abs() < 1e-6);
+        assert_eq!(preview.candidates_refused, 1);
+        assert_eq!(preview.flags & PreviewFlags::NO_COLLISION_FREE, 0);
+        // The part slides 30 mm away from the wall: the cell's verdicts are checked again
+        // and the strong candidate comes back.
+        let moved = at_rest * nalgebra::Translation3::new(-0.03, 0.0, 0.0);
+        let (position_in_camera, quaternion_camera_from_object) = pose_to_parts(&moved);
+        selector.on_object_pose(&ObjectPose {
+            version: MESSAGE_VERSION,
+            object_id: 1,
+            seq: 0,
+            t_ns: 0,
+            position_in_camera,
+            quaternion_camera_from_object,
+        });
+        selector.on_pen_sample(&tip_over(&cell, &moved, 0.0), 2, &mut preview);
+        assert_eq!(preview.best.candidate_index, 1);
+        assert_eq!((preview.refusal, preview.candidates_refused), (0, 0));
+        assert_eq!(preview.refused_candidate_index, u32::MAX);
+    }
+
+    #[test]
+    fn when_every_candidate_is_refused_the_preview_has_no_grasp_and_says_why() {
+        // The wall 5 mm beyond the weak candidate: both cups meet it.
+        let cell = cell_with_wall_at(0.005);
+        let mut selector = collision_selector(&cell);
+        let mut preview = GraspPreview::default();
+        let tip = tip_over(&cell, &cell.default_camera_from_object, 0.0);
+        selector.on_pen_sample(&tip, 1, &mut preview);
+        assert_eq!(preview.best.gripper, 0);
+        assert_ne!(preview.flags & PreviewFlags::NO_COLLISION_FREE, 0);
+        assert_eq!(preview.flags & PreviewFlags::NONE_WITHIN_EPSILON, 0);
+        assert_eq!(preview.candidates_refused, 2);
+        // The best-ranked of them is the one named.
+        assert_eq!(preview.refused_candidate_index, 1);
+        assert_eq!(preview.refusal, shm_types::Obstacle::Bin.code());
+        assert!(selector.commit(2).is_none(), "nothing to commit");
     }
 }

@@ -8,12 +8,15 @@
 //!   part's weight, the FC-GQ-CNN run by tract and its training data;
 //! - `storage/`: the `.ppc` candidate store and NumPy arrays;
 //! - `selection/`: the UGM and the spatial index that re-scores candidates near the tip;
+//! - `collision/`: the gripper's pieces along its approach against the part, the bin and the
+//!   table;
 //! - `evaluation/`: the paper's experiment, its statistics and figures, and the agreement of
 //!   the analytic quality with a reference network.
 
 #![deny(missing_docs)]
 #![warn(unreachable_pub)]
 
+mod collision;
 mod evaluation;
 mod meshes;
 mod quality;
@@ -21,6 +24,9 @@ mod rendering;
 mod selection;
 mod storage;
 
+pub use collision::approach_check::{ApproachCheck, GraspPlacement};
+pub use collision::obstacles::{BinBox, CellObstacles, TablePlane};
+pub use collision::tool_shape::ToolGeometry;
 pub use evaluation::agreement::{
     image_scene, jaw_cell_scores, sphere_views, suction_cell_scores, suction_cell_scores_on_image,
     CellScores, SHARED_MESHES,
@@ -46,7 +52,11 @@ pub use rendering::render::{
     gripper_depths, jaw_candidates, render, suction_candidates, RenderedView,
 };
 pub use rendering::views::{Intrinsics, View, ViewSphere};
-pub use selection::index::{brute_force_top_k, CandidateIndex, Hit, TipQuery, TopK};
+pub use selection::index::{
+    brute_force_top_k, brute_force_top_k_admitted, ranks_above, Admit, AdmitAll, CandidateIndex,
+    Hit, RefusedEntries, TipQuery, TopK, DENSE_CELL_CANDIDATES,
+};
+pub use selection::refusals::{CollisionCache, RefusalFilter};
 pub use selection::ugm::DEFAULT_EPSILON_M;
 pub use storage::npy::{encode_f32, parse_npy, read_npy, NpyArray};
 pub use storage::store::{CandidateStore, Candidates, StoreMeta};

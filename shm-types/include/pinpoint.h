@@ -13,7 +13,7 @@
 
 #include <stdint.h>
 
-#define PINPOINT_MESSAGE_VERSION 3u
+#define PINPOINT_MESSAGE_VERSION 4u
 #define PINPOINT_MAX_ALTERNATIVES 4
 
 /* PenSample.status */
@@ -37,6 +37,16 @@ enum pinpoint_gripper_kind {
 #define PINPOINT_PREVIEW_STALE (1u << 0)
 #define PINPOINT_PREVIEW_NONE_WITHIN_EPSILON (1u << 1)
 #define PINPOINT_PREVIEW_DEFAULT_OBJECT_POSE (1u << 2)
+#define PINPOINT_PREVIEW_NO_COLLISION_FREE (1u << 3)
+#define PINPOINT_PREVIEW_CHECKS_PENDING (1u << 4)
+
+/* GraspPreview.refusal: what the gripper would hit on the approach (version 4) */
+enum pinpoint_obstacle {
+    PINPOINT_OBSTACLE_NONE = 0,
+    PINPOINT_OBSTACLE_PART = 1,
+    PINPOINT_OBSTACLE_BIN = 2,
+    PINPOINT_OBSTACLE_TABLE = 3
+};
 
 /* Command.kind */
 enum pinpoint_command_kind {
@@ -81,7 +91,7 @@ typedef struct pinpoint_grasp {
     uint32_t view;
     float pixel_uv[2];
     uint32_t candidate_index;
-    uint32_t _reserved;
+    uint32_t symmetry_copy; /* 0: as stored; k: moved by the part's k-th symmetry (version 4) */
     double position_in_object[3];
     double quaternion_object_from_grasp[4];
     double position_in_robot[3];
@@ -115,6 +125,10 @@ typedef struct pinpoint_grasp_preview {
     pinpoint_grasp best;
     pinpoint_grasp alternatives[PINPOINT_MAX_ALTERNATIVES];
     uint64_t pen_samples_too_old; /* samples dropped for age this selector run (version 2) */
+    uint32_t candidates_refused; /* refused for a collision on the approach (version 4) */
+    uint32_t refusal; /* pinpoint_obstacle of the best refused candidate ranked above best */
+    uint32_t refused_candidate_index; /* UINT32_MAX when refusal is NONE */
+    float refused_ugm;
 } pinpoint_grasp_preview;
 
 /* Operator command. Service "<prefix>/command". */

@@ -24,8 +24,10 @@ pub struct Grasp {
     pub pixel_uv: [f32; 2],
     /// Index of the candidate in the candidate store.
     pub candidate_index: u32,
-    /// Keeps the following `f64` fields 8-byte aligned; always 0.
-    pub _reserved: u32,
+    /// Which symmetric copy of the candidate this grasp is: 0 the candidate as stored,
+    /// k > 0 the candidate moved by the part's k-th symmetry (the store's symmetry group,
+    /// in the order `pinpoint precompute` reported it).
+    pub symmetry_copy: u32,
     /// Contact point in the object frame (m).
     pub position_in_object: [f64; 3],
     /// Rotation `object_from_grasp`, unit quaternion `[x, y, z, w]`.
@@ -71,7 +73,7 @@ impl Default for Grasp {
             view: 0,
             pixel_uv: [0.0; 2],
             candidate_index: 0,
-            _reserved: 0,
+            symmetry_copy: 0,
             position_in_object: [0.0; 3],
             quaternion_object_from_grasp: [0.0, 0.0, 0.0, 1.0],
             position_in_robot: [0.0; 3],

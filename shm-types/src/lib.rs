@@ -16,6 +16,7 @@ mod command;
 mod grasp;
 mod gripper;
 mod object_pose;
+mod obstacle;
 mod pen_sample;
 mod preview;
 
@@ -23,8 +24,9 @@ pub use command::{Command, CommandKind, CommitStatus, TaughtGrasp};
 pub use grasp::Grasp;
 pub use gripper::{Gripper, Grippers, NO_GRIPPER};
 pub use object_pose::ObjectPose;
+pub use obstacle::Obstacle;
 pub use pen_sample::{PenSample, PenStatus};
 pub use preview::{GraspPreview, PreviewFlags, MAX_ALTERNATIVES};
 
 /// Version of the message layouts in this crate; bumped on any layout change.
-pub const MESSAGE_VERSION: u32 = 3;
+pub const MESSAGE_VERSION: u32 = 4;

@@ -16,6 +16,13 @@ impl PreviewFlags {
     pub const NONE_WITHIN_EPSILON: u32 = 1 << 1;
     /// No object pose is known; the cell's default `camera_from_object` was used.
     pub const DEFAULT_OBJECT_POSE: u32 = 1 << 2;
+    /// Candidates lie within ε, but the gripper would collide on the approach of every one
+    /// ranked; `refusal` says what the best of them would hit.
+    pub const NO_COLLISION_FREE: u32 = 1 << 3;
+    /// The search ran out of collision checks for this sample: some candidates that would
+    /// have ranked were left out unchecked; the next samples check them, and the preview
+    /// may change as they do.
+    pub const CHECKS_PENDING: u32 = 1 << 4;
 }
 
 /// The best grasp near the pen tip, re-scored with the User Grasp Metric.
@@ -58,6 +65,17 @@ pub struct GraspPreview {
     /// Pen samples this selector run dropped unanswered so far because their light time
     /// was older than its `--max-age-ms` when they arrived (buffered during an outage).
     pub pen_samples_too_old: u64,
+    /// Refused candidates this search met, whose gripper would collide on its approach
+    /// (candidates already known to be refused are skipped in runs, each run counted once).
+    pub candidates_refused: u32,
+    /// [`crate::Obstacle`] code of the best-ranked refused candidate the search met, when
+    /// it ranks above `best` (a grasp the operator would otherwise have seen); 0 when none
+    /// does.
+    pub refusal: u32,
+    /// Candidate index of that refused candidate; `u32::MAX` when `refusal` is 0.
+    pub refused_candidate_index: u32,
+    /// Its UGM, 0..1; 0 when `refusal` is 0.
+    pub refused_ugm: f32,
 }
 
 impl Default for GraspPreview {
@@ -80,6 +98,10 @@ impl Default for GraspPreview {
             best: Grasp::default(),
             alternatives: [Grasp::default(); MAX_ALTERNATIVES],
             pen_samples_too_old: 0,
+            candidates_refused: 0,
+            refusal: 0,
+            refused_candidate_index: u32::MAX,
+            refused_ugm: 0.0,
         }
     }
 }
@@ -89,7 +111,7 @@ mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};
 
-    const _: () = assert!(size_of::<GraspPreview>() == 104 + 264 * (1 + MAX_ALTERNATIVES) + 8);
+    const _: () = assert!(size_of::<GraspPreview>() == 104 + 264 * (1 + MAX_ALTERNATIVES) + 8 + 16);
     const _: () = assert!(align_of::<GraspPreview>() == 8);
 
     #[test]
@@ -100,5 +122,7 @@ mod tests {
         assert_eq!(offset_of!(GraspPreview, best), 104);
         assert_eq!(offset_of!(GraspPreview, alternatives), 368);
         assert_eq!(offset_of!(GraspPreview, pen_samples_too_old), 1424);
+        assert_eq!(offset_of!(GraspPreview, candidates_refused), 1432);
+        assert_eq!(offset_of!(GraspPreview, refused_ugm), 1444);
     }
 }

@@ -57,7 +57,7 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
             view,
             pixel_uv,
             candidate_index,
-            _reserved,
+            symmetry_copy,
             position_in_object,
             quaternion_object_from_grasp,
             position_in_robot,
@@ -92,7 +92,11 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
             nearest_distance_m,
             best,
             alternatives,
-            pen_samples_too_old
+            pen_samples_too_old,
+            candidates_refused,
+            refusal,
+            refused_candidate_index,
+            refused_ugm
         ]
     );
     layout!(

@@ -68,6 +68,27 @@ fn write_bundled_store(dir: &Path) -> Result<PathBuf> {
     Ok(path)
 }
 
+/// Writes the demo's cell file, with its bin and table and the bundled part's mesh for the
+/// approach check, beside the store; returns its path.
+fn write_demo_cell(dir: &Path) -> Result<String> {
+    let mesh_name = "test_block.obj";
+    write_atomically(&dir.join(mesh_name), BUNDLED_TEST_BLOCK_OBJ.as_bytes())?;
+    let cell = Cell {
+        part_mesh: Some(mesh_name.into()),
+        ..Cell::demo_with_bin()
+    };
+    let path = dir.join("cell.toml");
+    write_atomically(&path, cell.to_toml().as_bytes())?;
+    if let Some(bin) = &cell.obstacles.bin {
+        let [x, y, z] = bin.inner_size_m.map(|v| v * 1e3);
+        eprintln!(
+            "demo: cell {} with a bin {x:.0} × {y:.0} × {z:.0} mm around the part; grasps the gripper would reach through the part, the bin or the table are refused",
+            path.display()
+        );
+    }
+    Ok(path.to_string_lossy().into_owned())
+}
+
 /// Runs the demo.
 pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     let prefix = if prefix == pinpoint_ipc::DEFAULT_PREFIX {
@@ -111,10 +132,19 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         .join("test_block.grasps.json")
         .to_string_lossy()
         .into_owned();
+    let cell = write_demo_cell(dir)?;
     let selector = Daemon::spawn(
         "selector",
         &prefix,
-        &["select", "--candidates", &store_arg, "--library", &library],
+        &[
+            "select",
+            "--candidates",
+            &store_arg,
+            "--library",
+            &library,
+            "--cell",
+            &cell,
+        ],
     )?;
     let stations = dir.join("stations.yaml");
     write_atomically(&stations, StationSet::demo().to_yaml().as_bytes())?;

@@ -5,8 +5,8 @@ use crate::cell::Cell;
 use crate::library::LibraryFile;
 use crate::output_paths::{self, PathArg};
 use crate::selector::Selector;
-use anyhow::{anyhow, Result};
-use grasp::CandidateStore;
+use anyhow::{anyhow, bail, Context, Result};
+use grasp::{ApproachCheck, CandidateStore, Mesh};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint select`.
@@ -26,6 +26,66 @@ pub struct SelectArgs {
     /// backlog is skipped instead of shown late.
     #[arg(long, default_value_t = crate::selector::DEFAULT_MAX_AGE_MS, value_parser = crate::options::count(1, 3_600_000))]
     pub max_age_ms: u64,
+    /// The part's mesh (OBJ, STL or PLY, m) for the approach check, instead of the cell's
+    /// `part_mesh`; it must be the mesh the store was computed from.
+    #[arg(long, value_parser = crate::options::existing_file)]
+    pub mesh: Option<PathBuf>,
+}
+
+/// The approach check the cell asks for: against the part's mesh when the cell or `--mesh`
+/// names one, and the cell's bin and table; `None` when there is nothing to check.
+fn approach_check(
+    args: &SelectArgs,
+    cell: &Cell,
+    store: &CandidateStore,
+) -> Result<Option<ApproachCheck>> {
+    let mesh_path = args.mesh.clone().or_else(|| {
+        args.cell
+            .as_deref()
+            .and_then(|path| cell.part_mesh_path(path))
+    });
+    let sweep_m = cell
+        .approach_retreat
+        .approach_m
+        .max(cell.approach_retreat.retreat_m);
+    let gripper = &cell.gripper;
+    let check = match &mesh_path {
+        Some(path) => {
+            let mesh = Mesh::load(path, 1.0).with_context(|| format!("{}", path.display()))?;
+            if mesh.content_hash() != store.meta.mesh_hash {
+                bail!(
+                    "{}: mesh {:016x} is not the mesh the candidates were computed from ({:016x}); the approach check needs the part's own mesh",
+                    path.display(),
+                    mesh.content_hash(),
+                    store.meta.mesh_hash
+                );
+            }
+            ApproachCheck::new(&mesh, gripper, &gripper.tool, sweep_m)
+                .with_context(|| format!("{}", path.display()))?
+        }
+        None if cell.obstacles.bin.is_some() || cell.obstacles.table.is_some() => {
+            ApproachCheck::without_part(gripper, &gripper.tool, sweep_m)
+        }
+        None => return Ok(None),
+    };
+    tracing::info!(
+        "approach check over {:.0} mm: part mesh {}, bin {}, table {}",
+        sweep_m * 1e3,
+        mesh_path
+            .as_ref()
+            .map_or("none".into(), |p| p.display().to_string()),
+        if cell.obstacles.bin.is_some() {
+            "yes"
+        } else {
+            "no"
+        },
+        if cell.obstacles.table.is_some() {
+            "yes"
+        } else {
+            "no"
+        },
+    );
+    Ok(Some(check))
 }
 
 /// Runs the selector until SIGINT/SIGTERM.
@@ -46,6 +106,7 @@ pub(crate) fn run(prefix: &str, args: SelectArgs) -> Result<()> {
         .unwrap_or_else(|| args.candidates.with_extension("grasps.json"));
     let mut inputs = vec![PathArg::new("--candidates", &args.candidates)];
     inputs.extend(args.cell.as_deref().map(|p| PathArg::new("--cell", p)));
+    inputs.extend(args.mesh.as_deref().map(|p| PathArg::new("--mesh", p)));
     output_paths::check(&inputs, &[PathArg::new("--library", &library_path)], &[])?;
     let (library, held) =
         LibraryFile::open(library_path, store.meta.object_id, store.meta.mesh_hash)?;
@@ -56,9 +117,10 @@ pub(crate) fn run(prefix: &str, args: SelectArgs) -> Result<()> {
         library.path.display(),
         held
     );
-    crate::selector_service::serve(
-        prefix,
-        Selector::new(store, cell).with_max_age_ms(args.max_age_ms),
-        &library,
-    )
+    let check = approach_check(&args, &cell, &store)?;
+    let mut selector = Selector::new(store, cell).with_max_age_ms(args.max_age_ms);
+    if let Some(check) = check {
+        selector = selector.with_collisions(check);
+    }
+    crate::selector_service::serve(prefix, selector, &library)
 }

@@ -23,11 +23,26 @@
 //! grip_force_n = 20.0
 //! friction = 0.5
 //! palm_width_m = 0.05             # palm extent across the closing axis
+//!
+//! [tool]                          # the collision shape the approach check uses
+//! bellows_radius_m = 0.008        # suction: bellows above the cup,
+//! bellows_length_m = 0.010
+//! shaft_radius_m = 0.005          #   then the shaft up to the flange
+//! shaft_length_m = 0.060
+//! palm_thickness_m = 0.020        # parallel jaw: palm behind the fingers
+//! flange_radius_m = 0.025         # both: the robot's tool flange (ISO 9409-1-50),
+//! flange_thickness_m = 0.010
+//! tool_radius_m = 0.035           #   and a cylinder standing for the wrist behind it
+//! tool_length_m = 0.080
+//! contact_clearance_m = 0.002     # gap kept by the cup's body and the open jaws' pads
 //! ```
 //!
 //! A store records the gripper it was computed for ([`GripperModel::values`] and
-//! [`GripperModel::hash`]), so the selector can refuse a store of another gripper.
+//! [`GripperModel::hash`]), so the selector can refuse a store of another gripper. The
+//! `[tool]` section is not part of them: it changes which grasps the selector may preview,
+//! not any candidate's quality.
 
+use crate::collision::tool_shape::ToolGeometry;
 use crate::quality::jaw_gripper::JawConfig;
 use crate::quality::suction_cup::SuctionCup;
 use serde::{Deserialize, Serialize};
@@ -43,6 +58,8 @@ pub struct GripperModel {
     pub cup: SuctionCup,
     /// The parallel-jaw gripper.
     pub jaw: JawConfig,
+    /// The rest of the tool's collision shape (shaft, palm, flange, wrist).
+    pub tool: ToolGeometry,
 }
 
 /// Why a gripper file was refused; each names the file and, for a value out of range, the
@@ -78,9 +95,25 @@ struct JawSection {
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+struct ToolSection {
+    bellows_radius_m: Option<f64>,
+    bellows_length_m: Option<f64>,
+    shaft_radius_m: Option<f64>,
+    shaft_length_m: Option<f64>,
+    palm_thickness_m: Option<f64>,
+    flange_radius_m: Option<f64>,
+    flange_thickness_m: Option<f64>,
+    tool_radius_m: Option<f64>,
+    tool_length_m: Option<f64>,
+    contact_clearance_m: Option<f64>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct GripperFile {
     suction: Option<SuctionSection>,
     parallel_jaw: Option<JawSection>,
+    tool: Option<ToolSection>,
 }
 
 /// Torsion radius of a uniform disc patch over its radius: the mean distance from its
@@ -195,6 +228,54 @@ impl GripperModel {
                 ));
             }
         }
+        if let Some(t) = file.tool {
+            let tool = &mut model.tool;
+            let fields: [(&'static str, Option<f64>, &mut f64); 9] = [
+                (
+                    "bellows_radius_m",
+                    t.bellows_radius_m,
+                    &mut tool.bellows_radius_m,
+                ),
+                (
+                    "bellows_length_m",
+                    t.bellows_length_m,
+                    &mut tool.bellows_length_m,
+                ),
+                ("shaft_radius_m", t.shaft_radius_m, &mut tool.shaft_radius_m),
+                ("shaft_length_m", t.shaft_length_m, &mut tool.shaft_length_m),
+                (
+                    "palm_thickness_m",
+                    t.palm_thickness_m,
+                    &mut tool.palm_thickness_m,
+                ),
+                (
+                    "flange_radius_m",
+                    t.flange_radius_m,
+                    &mut tool.flange_radius_m,
+                ),
+                (
+                    "flange_thickness_m",
+                    t.flange_thickness_m,
+                    &mut tool.flange_thickness_m,
+                ),
+                ("tool_radius_m", t.tool_radius_m, &mut tool.tool_radius_m),
+                ("tool_length_m", t.tool_length_m, &mut tool.tool_length_m),
+            ];
+            for (key, value, field) in fields {
+                if let Some(v) = value {
+                    *field = check("tool", key, v, v > 0.0, positive)?;
+                }
+            }
+            if let Some(v) = t.contact_clearance_m {
+                tool.contact_clearance_m = check(
+                    "tool",
+                    "contact_clearance_m",
+                    v,
+                    v >= 0.0,
+                    "must be finite and ≥ 0",
+                )?;
+            }
+        }
         Ok(model)
     }
 
@@ -222,6 +303,18 @@ impl GripperModel {
                 grip_force_n: Some(jaw.grip_force_n),
                 friction: Some(jaw.friction),
                 palm_width_m: Some(jaw.palm_width_m),
+            }),
+            tool: Some(ToolSection {
+                bellows_radius_m: Some(self.tool.bellows_radius_m),
+                bellows_length_m: Some(self.tool.bellows_length_m),
+                shaft_radius_m: Some(self.tool.shaft_radius_m),
+                shaft_length_m: Some(self.tool.shaft_length_m),
+                palm_thickness_m: Some(self.tool.palm_thickness_m),
+                flange_radius_m: Some(self.tool.flange_radius_m),
+                flange_thickness_m: Some(self.tool.flange_thickness_m),
+                tool_radius_m: Some(self.tool.tool_radius_m),
+                tool_length_m: Some(self.tool.tool_length_m),
+                contact_clearance_m: Some(self.tool.contact_clearance_m),
             }),
         };
         toml::to_string(&file).unwrap_or_default()
@@ -257,7 +350,7 @@ impl GripperModel {
     }
 
     /// The model of `values` ([`GripperModel::values`]'s order); the jaw's safety factor
-    /// and depths are the defaults.
+    /// and depths and the `[tool]` section are the defaults.
     pub fn from_values(v: &[f64; GRIPPER_VALUES]) -> Self {
         Self {
             cup: SuctionCup {
@@ -284,6 +377,7 @@ impl GripperModel {
                 palm_width_m: v[18],
                 ..JawConfig::default()
             },
+            tool: ToolGeometry::default(),
         }
     }
 
@@ -329,6 +423,29 @@ mod tests {
         }
         assert_eq!(GripperModel::from_values(&model.values()), model);
         assert_ne!(model.hash(), GripperModel::default().hash());
+    }
+
+    #[test]
+    fn the_tool_section_shapes_the_collision_check_but_not_the_hash() {
+        let text = "[tool]\nshaft_length_m = 0.12\ntool_radius_m = 0.05\ncontact_clearance_m = 0\n";
+        let model = GripperModel::parse(text, "tool.toml").unwrap();
+        assert_eq!(model.tool.shaft_length_m, 0.12);
+        assert_eq!(model.tool.tool_radius_m, 0.05);
+        assert_eq!(model.tool.contact_clearance_m, 0.0);
+        assert_eq!(
+            model.tool.flange_radius_m,
+            ToolGeometry::default().flange_radius_m
+        );
+        assert_eq!(model.hash(), GripperModel::default().hash());
+        let back = GripperModel::parse(&model.to_toml(), "written.toml").unwrap();
+        assert_eq!(back.tool, model.tool);
+        let e = GripperModel::parse("[tool]\nshaft_radius_m = 0\n", "zero.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("zero.toml") && e.contains("tool.shaft_radius_m"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -24,6 +24,11 @@ pub struct Hit {
     pub quality: f64,
 }
 
+/// Whether `a` ranks above `b`: the higher UGM, or the lower index at equal UGM.
+pub fn ranks_above(a: &Hit, b: &Hit) -> bool {
+    a.ugm > b.ugm || (a.ugm == b.ugm && a.index < b.index)
+}
+
 /// What the pen asks of the candidates: the tip, the UGM's radius and the grippers allowed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TipQuery {
@@ -77,7 +82,7 @@ impl<const K: usize> TopK<K> {
     }
 
     fn better(a: &Hit, b: &Hit) -> bool {
-        a.ugm > b.ugm || (a.ugm == b.ugm && a.index < b.index)
+        ranks_above(a, b)
     }
 
     /// Offers a hit; keeps it if it ranks among the best K.
@@ -94,6 +99,98 @@ impl<const K: usize> TopK<K> {
             i -= 1;
         }
         self.hits[i] = hit;
+    }
+}
+
+/// Decides whether a hit may enter the best K, asked only of hits that would enter (so a
+/// costly check, such as a collision test, runs on few candidates). A refused hit is left
+/// out and the search goes on, so the K returned are the best admitted ones.
+pub trait Admit {
+    /// Whether `hit` may enter.
+    fn admit(&mut self, hit: &Hit) -> bool;
+
+    /// The first index entry in `entry..end` not known to be refused (`end` when all are):
+    /// an admitter that remembers refusals lets the search skip them. Entries are the
+    /// index's own order (cells, then decreasing quality), not candidate indices.
+    fn next_open(&mut self, entry: usize, end: usize) -> usize {
+        entry.min(end)
+    }
+
+    /// Notes that index entry `entry` was left out by [`Admit::admit`]; an admitter that
+    /// remembers refusals marks it, to be skipped by [`Admit::next_open`] from then on.
+    fn refused(&mut self, _entry: usize) {}
+
+    /// Tells of a known-refused run of entries the search skips without scoring, by its
+    /// first entry (the run's best quality) scored as `hit`.
+    fn skipped(&mut self, _hit: &Hit) {}
+}
+
+/// Index entries known to be refused, skipped in O(1) amortised: each entry points at a
+/// later one with only refused entries between (itself when it is open), shortened as it
+/// is followed.
+#[derive(Debug, Clone)]
+pub struct RefusedEntries {
+    next: Vec<u32>,
+}
+
+impl RefusedEntries {
+    /// No entry of an index of `entries` entries refused.
+    pub fn new(entries: usize) -> Self {
+        Self {
+            next: (0..=entries as u32).collect(),
+        }
+    }
+
+    /// Forgets every refusal.
+    pub fn reset(&mut self) {
+        for (i, next) in self.next.iter_mut().enumerate() {
+            *next = i as u32;
+        }
+    }
+
+    /// The first entry in `entry..end` not marked refused, `end` when all are.
+    pub fn next_open(&mut self, entry: usize, end: usize) -> usize {
+        let mut i = entry;
+        while i < end && self.next[i] as usize != i {
+            let skip = self.next[i] as usize;
+            self.next[i] = self.next[skip];
+            i = self.next[i] as usize;
+        }
+        i.min(end)
+    }
+
+    /// Marks `entry` refused.
+    pub fn mark(&mut self, entry: usize) {
+        self.next[entry] = entry as u32 + 1;
+    }
+}
+
+/// Admits every hit: the plain UGM search.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct AdmitAll;
+
+impl Admit for AdmitAll {
+    fn admit(&mut self, _hit: &Hit) -> bool {
+        true
+    }
+}
+
+impl<const K: usize> TopK<K> {
+    /// Whether `hit` would enter the list now.
+    fn would_enter(&self, hit: &Hit) -> bool {
+        K > 0 && (self.len < K || Self::better(hit, &self.hits[K - 1]))
+    }
+
+    /// Offers `hit` if it would enter and `admit` admits it; true when `admit` refused it.
+    fn offer_admitted<A: Admit>(&mut self, hit: Hit, admit: &mut A) -> bool {
+        if !self.would_enter(&hit) {
+            return false;
+        }
+        if admit.admit(&hit) {
+            self.offer(hit);
+            return false;
+        }
+        true
     }
 }
 
@@ -131,6 +228,17 @@ pub fn brute_force_top_k<const K: usize>(
     query: &TipQuery,
     top: &mut TopK<K>,
 ) -> SearchStats {
+    brute_force_top_k_admitted(candidates, query, top, &mut AdmitAll)
+}
+
+/// The reference of [`CandidateIndex::top_k_admitted`]: every candidate evaluated, in
+/// index order, each that would enter offered to `admit`.
+pub fn brute_force_top_k_admitted<const K: usize, A: Admit>(
+    candidates: &Candidates,
+    query: &TipQuery,
+    top: &mut TopK<K>,
+    admit: &mut A,
+) -> SearchStats {
     let &TipQuery {
         tip_in_object,
         epsilon_m,
@@ -147,16 +255,21 @@ pub fn brute_force_top_k<const K: usize>(
         let q = f64::from(candidates.quality[i]);
         let score = ugm(q, d, epsilon_m);
         if score > 0.0 {
-            top.offer(Hit {
+            let hit = Hit {
                 index: i as u32,
                 ugm: score,
                 distance_m: d,
                 quality: q,
-            });
+            };
+            top.offer_admitted(hit, admit);
         }
     }
     stats
 }
+
+/// Average candidates per occupied ε/5 cell above which [`CandidateIndex::cell_size_for`]
+/// halves the cells.
+pub const DENSE_CELL_CANDIDATES: usize = 8_000;
 
 /// Uniform grid over the candidates' bounding box.
 #[derive(Debug, Clone)]
@@ -242,6 +355,26 @@ impl CandidateIndex {
         grid
     }
 
+    /// The cell size (m) for `candidates` re-scored with radius `epsilon_m`: ε/5, or ε/10
+    /// when ε/5 cells would hold more than [`DENSE_CELL_CANDIDATES`] candidates each on
+    /// average (1 M candidates over a part's surface): then a cell under the tip holds so
+    /// many that the bound prunes too little inside it.
+    pub fn cell_size_for(candidates: &Candidates, epsilon_m: f64) -> f64 {
+        let coarse = epsilon_m / 5.0;
+        let mut cells: Vec<[i64; 3]> = candidates
+            .position
+            .iter()
+            .map(|p| p.map(|v| (f64::from(v) / coarse).floor() as i64))
+            .collect();
+        cells.sort_unstable();
+        cells.dedup();
+        if candidates.len() > DENSE_CELL_CANDIDATES * cells.len().max(1) {
+            coarse / 2.0
+        } else {
+            coarse
+        }
+    }
+
     /// Number of indexed candidates.
     pub fn len(&self) -> usize {
         self.index.len()
@@ -292,18 +425,29 @@ impl CandidateIndex {
 
     /// The best K candidates by UGM around the query's tip.
     pub fn top_k<const K: usize>(&self, query: &TipQuery, top: &mut TopK<K>) -> SearchStats {
+        self.top_k_admitted(query, top, &mut AdmitAll)
+    }
+
+    /// The best K candidates by UGM around the query's tip that `admit` admits; it is
+    /// asked only of candidates that would enter the best K at that point of the search.
+    pub fn top_k_admitted<const K: usize, A: Admit>(
+        &self,
+        query: &TipQuery,
+        top: &mut TopK<K>,
+        admit: &mut A,
+    ) -> SearchStats {
         let tip_in_object = &query.tip_in_object;
         let mut stats = SearchStats::start(top);
         if let Some(range) = self.range(tip_in_object, query.epsilon_m) {
             // The tip's own cell first: its hits raise the threshold, so the bound then
             // prunes most other cells; then the rest of the range, skipping it.
             let home: [usize; 3] = core::array::from_fn(|k| self.cell_coord(tip_in_object[k], k));
-            self.scan_cell(query, home, top, &mut stats);
+            self.scan_cell(query, home, top, &mut stats, admit);
             for z in range[2].0..=range[2].1 {
                 for y in range[1].0..=range[1].1 {
                     for x in range[0].0..=range[0].1 {
                         if [x, y, z] != home {
-                            self.scan_cell(query, [x, y, z], top, &mut stats);
+                            self.scan_cell(query, [x, y, z], top, &mut stats, admit);
                         }
                     }
                 }
@@ -316,12 +460,13 @@ impl CandidateIndex {
         stats
     }
 
-    fn scan_cell<const K: usize>(
+    fn scan_cell<const K: usize, A: Admit>(
         &self,
         query: &TipQuery,
         cell: [usize; 3],
         top: &mut TopK<K>,
         stats: &mut SearchStats,
+        admit: &mut A,
     ) {
         let &TipQuery {
             tip_in_object: ref tip,
@@ -337,27 +482,59 @@ impl CandidateIndex {
         if (f64::from(self.cell_max_quality[c]) * falloff).sqrt() < top.threshold() {
             return;
         }
-        for e in self.cell_start[c] as usize..self.cell_start[c + 1] as usize {
+        let end = self.cell_start[c + 1] as usize;
+        let mut e = self.skip_refused(self.cell_start[c] as usize, end, query, admit);
+        while e < end {
             let q = f64::from(self.quality[e]);
             if (q * falloff).sqrt() < top.threshold() {
                 break;
             }
-            if gripper_mask & self.gripper[e].bit() == 0 {
-                continue;
+            if gripper_mask & self.gripper[e].bit() != 0 {
+                let d = distance(tip, &self.position[e]);
+                stats.examined += 1;
+                stats.nearest_distance_m = stats.nearest_distance_m.min(d);
+                let score = ugm(q, d, epsilon_m);
+                if score > 0.0 {
+                    let hit = Hit {
+                        index: self.index[e],
+                        ugm: score,
+                        distance_m: d,
+                        quality: q,
+                    };
+                    if top.offer_admitted(hit, admit) {
+                        admit.refused(e);
+                    }
+                }
             }
-            let d = distance(tip, &self.position[e]);
-            stats.examined += 1;
-            stats.nearest_distance_m = stats.nearest_distance_m.min(d);
-            let score = ugm(q, d, epsilon_m);
+            e = self.skip_refused(e + 1, end, query, admit);
+        }
+    }
+
+    /// The first entry in `entry..end` that `admit` does not know to be refused; a run
+    /// skipped is told to it by its first entry, when that one is of an allowed gripper
+    /// and within ε.
+    fn skip_refused<A: Admit>(
+        &self,
+        entry: usize,
+        end: usize,
+        query: &TipQuery,
+        admit: &mut A,
+    ) -> usize {
+        let open = admit.next_open(entry, end);
+        if open > entry && query.gripper_mask & self.gripper[entry].bit() != 0 {
+            let d = distance(&query.tip_in_object, &self.position[entry]);
+            let q = f64::from(self.quality[entry]);
+            let score = ugm(q, d, query.epsilon_m);
             if score > 0.0 {
-                top.offer(Hit {
-                    index: self.index[e],
+                admit.skipped(&Hit {
+                    index: self.index[entry],
                     ugm: score,
                     distance_m: d,
                     quality: q,
                 });
             }
         }
+        open
     }
 
     /// Exact distance to the nearest allowed candidate, searching boxes of doubling size.
@@ -474,6 +651,28 @@ mod tests {
         assert!(fast.nearest_distance_m > 0.25);
     }
 
+    #[test]
+    fn dense_stores_get_cells_of_half_the_size() {
+        let sparse = random_candidates(3, 2000);
+        assert_eq!(CandidateIndex::cell_size_for(&sparse, 0.05), 0.01);
+        // 20 000 candidates packed into one 1 cm cell.
+        let mut dense = Candidates::default();
+        for k in 0..20_000 {
+            let f = k as f32 / 20_000.0;
+            dense.push(&Candidate {
+                position: [0.001 + 0.008 * f, 0.002 + 0.007 * (1.0 - f), 0.005],
+                approach: [0.0, 0.0, -1.0],
+                axis: [0.0; 3],
+                quality: f,
+                width: 0.0,
+                view: 0,
+                pixel: [0.0; 2],
+                gripper: Gripper::Suction,
+            });
+        }
+        assert_eq!(CandidateIndex::cell_size_for(&dense, 0.05), 0.005);
+    }
+
     proptest! {
         #[test]
         fn indexed_equals_brute_force(
@@ -494,6 +693,57 @@ mod tests {
                 prop_assert_eq!(fast_stats.nearest_distance_m, slow_stats.nearest_distance_m);
             }
             prop_assert!(fast_stats.examined <= slow_stats.examined);
+        }
+
+        /// With candidates refused (a fixed pseudo-random third of them), the index and the
+        /// brute force still return the same best K, all admitted.
+        #[test]
+        fn indexed_equals_brute_force_with_refusals(
+            seed in 0u64..1000,
+            tip in proptest::array::uniform3(-0.08f64..0.08),
+            epsilon in 0.005f64..0.08,
+            cell in 0.004f64..0.05,
+        ) {
+            struct RefuseThird;
+            impl Admit for RefuseThird {
+                fn admit(&mut self, hit: &Hit) -> bool {
+                    !hit.index.wrapping_mul(2_654_435_761).is_multiple_of(3)
+                }
+            }
+            let candidates = random_candidates(seed, 2000);
+            let index = CandidateIndex::build(&candidates, cell);
+            let (mut fast, mut slow) = (TopK::<5>::default(), TopK::<5>::default());
+            let query = TipQuery { tip_in_object: tip, epsilon_m: epsilon, gripper_mask: 0b110 };
+            index.top_k_admitted(&query, &mut fast, &mut RefuseThird);
+            brute_force_top_k_admitted(&candidates, &query, &mut slow, &mut RefuseThird);
+            prop_assert_eq!(fast.hits(), slow.hits());
+            for hit in fast.hits() {
+                prop_assert!(RefuseThird.admit(hit));
+            }
+            // Remembering the refused entries from query to query (as the selector does)
+            // changes nothing either, tip after tip.
+            struct Remembering(RefusedEntries);
+            impl Admit for Remembering {
+                fn admit(&mut self, hit: &Hit) -> bool {
+                    RefuseThird.admit(hit)
+                }
+                fn next_open(&mut self, entry: usize, end: usize) -> usize {
+                    self.0.next_open(entry, end)
+                }
+                fn refused(&mut self, entry: usize) {
+                    self.0.mark(entry);
+                }
+            }
+            let mut remembering = Remembering(RefusedEntries::new(candidates.len()));
+            for step in 0..4 {
+                let moved = TipQuery {
+                    tip_in_object: [tip[0] + 0.01 * step as f64, tip[1], tip[2] - 0.005 * step as f64],
+                    ..query
+                };
+                index.top_k_admitted(&moved, &mut fast, &mut remembering);
+                brute_force_top_k_admitted(&candidates, &moved, &mut slow, &mut RefuseThird);
+                prop_assert_eq!(fast.hits(), slow.hits());
+            }
         }
     }
 }
