@@ -66,6 +66,45 @@ fn demo_bin() -> CellObstacles {
     }
 }
 
+/// Runs `iterations` searches at the next tips of `tips` (from `*k` on), each timed on
+/// its own into `per_sample_ns`; returns their total time.
+fn timed_path(
+    iterations: u64,
+    k: &mut usize,
+    tips: &[[f64; 3]],
+    per_sample_ns: &mut Vec<u64>,
+    mut search: impl FnMut([f64; 3]),
+) -> std::time::Duration {
+    let mut total = std::time::Duration::ZERO;
+    for _ in 0..iterations {
+        *k = (*k + 1) % tips.len();
+        let start = std::time::Instant::now();
+        search(tips[*k]);
+        let took = start.elapsed();
+        total += took;
+        per_sample_ns.push(took.as_nanos() as u64);
+    }
+    total
+}
+
+/// Prints the median, p90 and maximum of the per-sample times after the first `skip`.
+fn print_per_sample(label: &str, per_sample_ns: &mut [u64], skip: usize) {
+    let from = skip.min(per_sample_ns.len());
+    let times = &mut per_sample_ns[from..];
+    times.sort_unstable();
+    if times.is_empty() {
+        return;
+    }
+    let at = |p: f64| times[((times.len() - 1) as f64 * p) as usize] as f64 / 1e3;
+    println!(
+        "ugm_rescore_collisions/{label} per pen sample over the path ({} searches): median {:.1} µs, p90 {:.1} µs, max {:.1} µs",
+        times.len(),
+        at(0.5),
+        at(0.9),
+        at(1.0)
+    );
+}
+
 /// New collision checks per search, as the selector's `MAX_NEW_CHECKS_PER_SAMPLE`.
 const MAX_NEW_CHECKS: u32 = 64;
 
@@ -94,42 +133,32 @@ fn rescore_with_collisions(c: &mut Criterion) {
         })
         .collect();
     let mut top = TopK::<5>::default();
-    // Warm: the verdict cache kept from sample to sample, as in the selector. Each
-    // search is timed on its own, so that the median per pen sample along the path can be
-    // printed beside criterion's mean (the path's searches differ by two orders).
-    let mut cache = CollisionCache::new(check(), &candidates);
+    // Each search is timed on its own, so that the median per pen sample along the path
+    // can be printed beside criterion's mean (the path's searches differ by two orders).
     let mut k = 0;
-    let mut per_sample_ns: Vec<u64> = Vec::new();
+    let mut plain_ns: Vec<u64> = Vec::new();
+    group.bench_with_input(BenchmarkId::new("indexed_without_check", n), &n, |b, _| {
+        b.iter_custom(|iterations| {
+            timed_path(iterations, &mut k, &tips, &mut plain_ns, |tip| {
+                black_box(index.top_k(&query(tip), &mut top));
+            })
+        })
+    });
+    print_per_sample("indexed_without_check", &mut plain_ns, 0);
+    // Warm: the verdict cache kept from sample to sample, as in the selector.
+    let mut cache = CollisionCache::new(check(), &candidates);
+    let mut warm_ns: Vec<u64> = Vec::new();
     group.bench_with_input(BenchmarkId::new("indexed_warm", n), &n, |b, _| {
         b.iter_custom(|iterations| {
-            let mut total = std::time::Duration::ZERO;
-            for _ in 0..iterations {
-                k = (k + 1) % tips.len();
-                let start = std::time::Instant::now();
+            timed_path(iterations, &mut k, &tips, &mut warm_ns, |tip| {
                 let mut filter = cache.filter(&candidates, MAX_NEW_CHECKS);
-                black_box(index.top_k_admitted(&query(tips[k]), &mut top, &mut filter));
+                black_box(index.top_k_admitted(&query(tip), &mut top, &mut filter));
                 black_box(filter.refused);
-                let took = start.elapsed();
-                total += took;
-                per_sample_ns.push(took.as_nanos() as u64);
-            }
-            total
+            })
         })
     });
     // Leave out the first passes along the path, while the cache fills.
-    let filling = (8 * tips.len()).min(per_sample_ns.len());
-    let warm = &mut per_sample_ns[filling..];
-    warm.sort_unstable();
-    if !warm.is_empty() {
-        let at = |p: f64| warm[((warm.len() - 1) as f64 * p) as usize] as f64 / 1e3;
-        println!(
-            "ugm_rescore_collisions/indexed_warm per pen sample over the path ({} searches): median {:.1} µs, p90 {:.1} µs, max {:.1} µs",
-            warm.len(),
-            at(0.5),
-            at(0.9),
-            at(1.0)
-        );
-    }
+    print_per_sample("indexed_warm", &mut warm_ns, 8 * tips.len());
     // Cold: every sample with an empty cache, the first sample at a new place.
     group.bench_with_input(BenchmarkId::new("indexed_cold", n), &n, |b, _| {
         b.iter_batched(
