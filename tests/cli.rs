@@ -492,6 +492,35 @@ fn precompute_reads_stl_exports_views_and_inspect_validates_the_store() {
     );
     let store = grasp::CandidateStore::read(&ppc).unwrap();
     assert_eq!(store.meta.object_from_view.len(), 6);
+    // `--symmetry auto` (the default) found and reported the test block's one symmetry, the
+    // mirror across its extrusion's middle plane, and stored it.
+    assert!(
+        stderr.contains("symmetry: mirror plane normal to [0.000 1.000 0.000]")
+            && stderr.contains("symmetry: 1 symmetric copies"),
+        "{stderr}"
+    );
+    assert_eq!(store.meta.symmetries.len(), 1);
+    assert!(store.meta.symmetries[0].is_mirror());
+    // A symmetry the part does not have is refused by name.
+    let refused = pinpoint(&[
+        "precompute",
+        "--mesh",
+        path.to_str().unwrap(),
+        "--scale",
+        "0.001",
+        "--views",
+        "3",
+        "--symmetry",
+        "z:2",
+        "--out",
+        dir.join("z2.ppc").to_str().unwrap(),
+    ]);
+    let refusal = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && refusal.contains("`z:2` is not a symmetry of the mesh"),
+        "{refusal}"
+    );
+    assert!(!dir.join("z2.ppc").exists());
     // Exported views: 16-bit PNG and .npy of every view; the .npy depth of the image centre
     // is the camera's distance to the part's top (0.55 m ring: ≈ 0.53 m).
     for k in 0..6 {
@@ -853,6 +882,22 @@ fn grasps_export_follows_the_priorities_and_its_schema() {
         pinpoint::library::GraspLibrary::append_locked(&library, 1, 0xabc, taught(gripper, x))
             .unwrap();
     }
+    // The part's store beside the library, with a four-fold axis and a mirror plane (the
+    // symmetries of a square bar along z): 7 copies of every grasp on export.
+    let centre = nalgebra::Point3::new(0.0, 0.0, 0.02);
+    let quarter = grasp::Symmetry::rotation(
+        &nalgebra::Vector3::z_axis(),
+        std::f64::consts::FRAC_PI_2,
+        &centre,
+    );
+    let mirror = grasp::Symmetry::mirror(&nalgebra::Vector3::x_axis(), &centre);
+    let group = grasp::SymmetryGroup::from_symmetries(&[quarter, mirror]);
+    assert_eq!(group.symmetries.len(), 7);
+    let mut store = grasp::CandidateStore::read(&common::bundled_store(&dir)).unwrap();
+    store.meta.object_id = 1;
+    store.meta.mesh_hash = 0xabc;
+    store.meta.symmetries = group.symmetries.clone();
+    std::fs::write(dir.join("part.ppc"), store.to_bytes()).unwrap();
     let lib = library.to_str().unwrap();
     let set = pinpoint(&["grasps", "set-priority", lib, "2", "0"]);
     assert!(
@@ -890,9 +935,25 @@ fn grasps_export_follows_the_priorities_and_its_schema() {
     let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&export).unwrap()).unwrap();
     assert_eq!(
         (doc["format"].as_str(), doc["version"].as_u64()),
-        (Some("pinpoint-grasp-export"), Some(2))
+        (Some("pinpoint-grasp-export"), Some(3))
     );
     let grasps = doc["grasps"].as_array().unwrap();
+    // The store beside the library gave the symmetries: each grasp has its 7 copies, the
+    // first a quarter turn about the part's z axis.
+    assert_eq!(doc["symmetries"].as_array().unwrap().len(), 7);
+    for g in grasps {
+        let copies = g["symmetric_copies"].as_array().unwrap();
+        assert_eq!(copies.len(), 7);
+        let p = nalgebra::Point3::new(
+            g["position_m"][0].as_f64().unwrap(),
+            g["position_m"][1].as_f64().unwrap(),
+            g["position_m"][2].as_f64().unwrap(),
+        );
+        let turned = group.symmetries[0].point(&p);
+        for k in 0..3 {
+            assert!((copies[0]["position_m"][k].as_f64().unwrap() - turned[k]).abs() < 1e-12);
+        }
+    }
     let order: Vec<(u64, u64)> = grasps
         .iter()
         .map(|g| (g["id"].as_u64().unwrap(), g["priority"].as_u64().unwrap()))
@@ -977,10 +1038,12 @@ fn grasps_export_follows_the_priorities_and_its_schema() {
         "{}",
         String::from_utf8_lossy(&valid.stderr)
     );
-    // Without a priority, or with a gripper the schema does not know, it is refused.
+    // Without a priority, or with a gripper the schema does not know, or without its
+    // symmetric copies, it is refused.
     for (field, value) in [
         ("priority", None),
         ("gripper", Some(serde_json::json!("laser"))),
+        ("symmetric_copies", None),
     ] {
         let mut broken = doc.clone();
         let grasp = broken["grasps"][1].as_object_mut().unwrap();

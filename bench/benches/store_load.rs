@@ -22,6 +22,7 @@ fn store_load(c: &mut Criterion) {
             intrinsics: Intrinsics::PHOXI,
             object_from_view: vec![Isometry3::identity(); 36],
             gripper: grasp::GripperModel::default(),
+            symmetries: Vec::new(),
         },
         candidates: synthetic_candidates(1_000_000, 42),
     };

@@ -14,6 +14,9 @@
 //! alternatives = 4                 # alternatives published besides the best (0..=4)
 //! approach_distance_m = 0.10       # pre-grasp: this far behind the grasp on its approach (m)
 //! retreat_distance_m = 0.10        # retreat: this far back along the approach (m)
+//! preferred_tool_orientation = [0.0, 1.0, 0.0, 0.0]  # optional: robot_from_tool [x, y, z, w]
+//!                                  # the wrist likes; of a grasp's symmetric copies the
+//!                                  # selector previews the one closest to it
 //! part_mesh = "part.obj"           # optional: the part's mesh (relative to this file), so
 //!                                  # the approach check refuses grasps the tool would reach
 //!                                  # through the part; it must be the store's mesh
@@ -83,6 +86,9 @@ pub struct Cell {
     pub part_mesh: Option<String>,
     /// The table and the bin, robot frame.
     pub obstacles: CellObstacles,
+    /// The tool orientation (`robot_from_tool`) the wrist likes: of a grasp's symmetric
+    /// copies the selector previews the one closest to it; `None` keeps the stored one.
+    pub preferred_tool_orientation: Option<UnitQuaternion<f64>>,
 }
 
 /// Errors reading a cell file; each names the file and the field.
@@ -139,6 +145,8 @@ struct CellFile {
     retreat_distance_m: f64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     gripper_config: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    preferred_tool_orientation: Option<[f64; 4]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     part_mesh: Option<String>,
     robot_from_tracker: PoseEntry,
@@ -214,6 +222,7 @@ impl Cell {
             gripper: GripperModel::default(),
             part_mesh: None,
             obstacles: CellObstacles::default(),
+            preferred_tool_orientation: None,
         }
     }
 
@@ -401,6 +410,19 @@ impl Cell {
                 })
             }
         };
+        let preferred_tool_orientation = match file.preferred_tool_orientation {
+            None => None,
+            Some(q) => {
+                let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if !q.iter().all(|v| v.is_finite()) || (norm - 1.0).abs() > 1e-6 {
+                    return Err(invalid(
+                        "preferred_tool_orientation",
+                        format!("is {q:?}; it must be a unit quaternion [x, y, z, w]"),
+                    ));
+                }
+                Some(pose_from_parts([0.0; 3], q).rotation)
+            }
+        };
         Ok(Self {
             object_id: file.object_id,
             mesh_hash,
@@ -422,6 +444,7 @@ impl Cell {
             gripper,
             part_mesh: file.part_mesh,
             obstacles: CellObstacles { table, bin },
+            preferred_tool_orientation,
         })
     }
 
@@ -437,6 +460,10 @@ impl Cell {
             approach_distance_m: self.approach_retreat.approach_m,
             retreat_distance_m: self.approach_retreat.retreat_m,
             gripper_config: self.gripper_config.clone(),
+            preferred_tool_orientation: self.preferred_tool_orientation.map(|q| {
+                let (_, xyzw) = pose_to_parts(&Pose::from_parts(Default::default(), q));
+                xyzw
+            }),
             part_mesh: self.part_mesh.clone(),
             robot_from_tracker: pose_entry(&self.robot_from_tracker),
             robot_from_camera: pose_entry(&self.robot_from_camera),
@@ -621,8 +648,24 @@ mod tests {
     fn the_bin_the_table_and_the_part_mesh_round_trip_and_bad_ones_are_named() {
         let mut cell = Cell::demo_with_bin();
         cell.part_mesh = Some("part.obj".into());
+        cell.preferred_tool_orientation = Some(UnitQuaternion::from_axis_angle(
+            &Vector3::x_axis(),
+            core::f64::consts::PI,
+        ));
         let text = cell.to_toml();
         let back = Cell::parse(&text, "cells/bin.toml").unwrap();
+        let turn = back.preferred_tool_orientation.unwrap();
+        assert!(turn.angle_to(&cell.preferred_tool_orientation.unwrap()) < 1e-9);
+        let e = Cell::parse(
+            &text.replace(
+                "preferred_tool_orientation = [",
+                "preferred_tool_orientation = [0.5, ",
+            ),
+            "q.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("preferred_tool_orientation"), "{e}");
         assert_eq!(back.part_mesh.as_deref(), Some("part.obj"));
         assert_eq!(
             back.part_mesh_path(Path::new("cells/bin.toml")),

@@ -34,7 +34,7 @@ pub const VERSION: u32 = 2;
 pub const EXPORT_FORMAT: &str = "pinpoint-grasp-export";
 
 /// Version of the export document; its JSON schema is `schema/grasp-export.schema.json`.
-pub const EXPORT_VERSION: u32 = 2;
+pub const EXPORT_VERSION: u32 = 3;
 
 /// Farthest a taught position may be from the part's or the robot's origin (m).
 const MAX_POSITION_M: f64 = 100.0;
@@ -249,7 +249,12 @@ impl GraspLibrary {
     /// the object frame and in the robot frame of its commit, with its pre-grasp and retreat
     /// positions behind it on the approach at the distances of its commit
     /// ([`TaughtEntry::approach_retreat`]).
-    pub fn export_json(&self) -> serde_json::Value {
+    ///
+    /// With the part's `symmetries` (the candidate store's), every grasp also lists its
+    /// copy under each: the grasp moved by the symmetry, in both frames, a right-handed
+    /// frame again after a mirror (approach and closing axis mirrored, y their cross
+    /// product).
+    pub fn export_json(&self, symmetries: &[grasp::Symmetry]) -> serde_json::Value {
         let mut order: Vec<&TaughtEntry> = self.grasps.iter().collect();
         order.sort_by_key(|g| (g.priority, g.id));
         let grasps: Vec<_> = order
@@ -269,6 +274,11 @@ impl GraspLibrary {
                     jaw,
                     motion,
                 );
+                let copies: Vec<_> = symmetries
+                    .iter()
+                    .enumerate()
+                    .map(|(k, symmetry)| symmetric_copy_json(g, k + 1, symmetry, jaw, motion))
+                    .collect();
                 json!({
                     "id": g.id,
                     "priority": g.priority,
@@ -288,6 +298,22 @@ impl GraspLibrary {
                     "distance_m": g.distance_m,
                     "guess_m": g.guess_in_object,
                     "taught_unix_time_s": g.unix_time_s,
+                    "symmetric_copies": copies,
+                })
+            })
+            .collect();
+        let symmetries: Vec<_> = symmetries
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let rows: Vec<[f64; 3]> = (0..3)
+                    .map(|r| [s.linear[(r, 0)], s.linear[(r, 1)], s.linear[(r, 2)]])
+                    .collect();
+                json!({
+                    "index": k + 1,
+                    "mirror": s.is_mirror(),
+                    "linear": rows,
+                    "translation_m": [s.translation.x, s.translation.y, s.translation.z],
                 })
             })
             .collect();
@@ -298,6 +324,7 @@ impl GraspLibrary {
             "mesh_hash": self.mesh_hash,
             "frame": "object",
             "units": {"position": "m", "orientation": "unit quaternion [x, y, z, w], z axis = approach"},
+            "symmetries": symmetries,
             "grasps": grasps,
         })
     }
@@ -488,6 +515,57 @@ fn frame_json(
     })
 }
 
+/// The pose `object_from_grasp` (position, quaternion) moved by `symmetry`: the position
+/// and the approach and closing axes moved, the frame right-handed again (y = z × x).
+pub fn symmetric_pose(
+    symmetry: &grasp::Symmetry,
+    position_m: [f64; 3],
+    quaternion_xyzw: [f64; 4],
+) -> ([f64; 3], [f64; 4]) {
+    let rotation = pose_from_parts([0.0; 3], quaternion_xyzw).rotation;
+    let z = symmetry.vector(&(rotation * Vector3::z()));
+    let x = symmetry.vector(&(rotation * Vector3::x()));
+    let moved = nalgebra::UnitQuaternion::from_rotation_matrix(
+        &nalgebra::Rotation3::from_basis_unchecked(&[x, z.cross(&x), z]),
+    );
+    let p = symmetry.point(&Point3::from(position_m));
+    let (_, q) =
+        base::frames::pose_to_parts(&base::frames::Pose::from_parts(Default::default(), moved));
+    ([p.x, p.y, p.z], q)
+}
+
+/// One symmetric copy of `g` in the export: the copy in the object frame and, through the
+/// part's pose at the commit (`robot_from_grasp · grasp_from_object`), in the robot frame.
+fn symmetric_copy_json(
+    g: &TaughtEntry,
+    index: usize,
+    symmetry: &grasp::Symmetry,
+    jaw: bool,
+    motion: &ApproachRetreat,
+) -> serde_json::Value {
+    let (position, quaternion) = symmetric_pose(
+        symmetry,
+        g.position_in_object,
+        g.quaternion_object_from_grasp,
+    );
+    let object_from_grasp = pose_from_parts(g.position_in_object, g.quaternion_object_from_grasp);
+    let robot_from_grasp = pose_from_parts(g.position_in_robot, g.quaternion_robot_from_grasp);
+    let robot_from_object = robot_from_grasp * object_from_grasp.inverse();
+    let (robot_position, robot_quaternion) =
+        base::frames::pose_to_parts(&(robot_from_object * pose_from_parts(position, quaternion)));
+    let object = frame_json(position, quaternion, jaw, motion);
+    json!({
+        "symmetry": index,
+        "position_m": object["position_m"],
+        "quaternion_xyzw": object["quaternion_xyzw"],
+        "approach": object["approach"],
+        "closing_axis": object["closing_axis"],
+        "pre_grasp_position_m": object["pre_grasp_position_m"],
+        "retreat_position_m": object["retreat_position_m"],
+        "in_robot": frame_json(robot_position, robot_quaternion, jaw, motion),
+    })
+}
+
 /// Where one part's taught grasps go: the library file and the part it must belong to.
 #[derive(Debug, Clone)]
 pub struct LibraryFile {
@@ -588,13 +666,109 @@ mod tests {
             approach_distance_m: None,
             retreat_distance_m: None,
         });
-        let doc = lib.export_json();
+        let doc = lib.export_json(&[]);
         assert_eq!(doc["frame"], "object");
         assert_eq!(doc["object_id"], 3);
         let g = &doc["grasps"][0];
         assert_eq!(g["position_m"][2], 0.03);
         for (k, want) in [0.0, -0.6, -0.8].iter().enumerate() {
             assert!((g["approach"][k].as_f64().unwrap() - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn symmetric_copies_map_to_each_other_under_the_symmetries() {
+        // The bundled hex bar: D6h, 23 symmetries besides the identity.
+        let (_, hex) = grasp::family_part(5, 7);
+        let group = grasp::detect_symmetry(&hex).unwrap();
+        assert_eq!(group.symmetries.len(), 23);
+        let mut lib = GraspLibrary::new(1, 0xabc);
+        let mut taught = entry(0);
+        taught.gripper = "parallel_jaw".into();
+        taught.width_m = 0.02;
+        let approach = nalgebra::Vector3::new(0.3, -0.2, -0.93).normalize();
+        let closing = approach.cross(&nalgebra::Vector3::x()).normalize();
+        let q = base::frames::rotation_with_z_and_x(&approach, &closing);
+        taught.position_in_object = [0.004, 0.011, 0.018];
+        taught.quaternion_object_from_grasp = [q.i, q.j, q.k, q.w];
+        // The part 0.5 m in front of the robot, turned 30° about z.
+        let robot_from_object = base::frames::Pose::from_parts(
+            nalgebra::Translation3::new(0.5, 0.1, 0.0),
+            nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Vector3::z_axis(),
+                std::f64::consts::FRAC_PI_6,
+            ),
+        );
+        let (p, r) = base::frames::pose_to_parts(
+            &(robot_from_object
+                * base::frames::pose_from_parts(
+                    taught.position_in_object,
+                    taught.quaternion_object_from_grasp,
+                )),
+        );
+        taught.position_in_robot = p;
+        taught.quaternion_robot_from_grasp = r;
+        lib.grasps.push(taught.clone());
+        let doc = lib.export_json(&group.symmetries);
+        assert_eq!(doc["symmetries"].as_array().unwrap().len(), 23);
+        let copies = doc["grasps"][0]["symmetric_copies"].as_array().unwrap();
+        assert_eq!(copies.len(), 23);
+        let vec3 = |v: &serde_json::Value| {
+            nalgebra::Vector3::new(
+                v[0].as_f64().unwrap(),
+                v[1].as_f64().unwrap(),
+                v[2].as_f64().unwrap(),
+            )
+        };
+        // The grasp and its copies as (position, approach, closing axis up to sign).
+        let mut poses = vec![(
+            nalgebra::Vector3::from(taught.position_in_object),
+            approach,
+            closing,
+        )];
+        for (k, copy) in copies.iter().enumerate() {
+            assert_eq!(copy["symmetry"], k + 1);
+            let s = &group.symmetries[k];
+            let position = vec3(&copy["position_m"]);
+            let moved = s.point(&nalgebra::Point3::from(taught.position_in_object));
+            assert!((position - moved.coords).norm() < 1e-9);
+            assert!((vec3(&copy["approach"]) - s.vector(&approach)).norm() < 1e-9);
+            // In the robot frame: the same part pose carries the copy.
+            let in_robot = robot_from_object * nalgebra::Point3::from(position);
+            assert!((vec3(&copy["in_robot"]["position_m"]) - in_robot.coords).norm() < 1e-9);
+            let pre = vec3(&copy["in_robot"]["pre_grasp_position_m"]);
+            let approach_in_robot = vec3(&copy["in_robot"]["approach"]);
+            assert!((pre - (in_robot.coords - 0.1 * approach_in_robot)).norm() < 1e-9);
+            poses.push((
+                position,
+                vec3(&copy["approach"]),
+                vec3(&copy["closing_axis"]),
+            ));
+        }
+        // Every symmetry maps every copy onto one of the copies (or the grasp itself).
+        for s in &group.symmetries {
+            for (p, a, c) in &poses {
+                let (p2, a2, c2) = (
+                    s.point(&nalgebra::Point3::from(*p)).coords,
+                    s.vector(a),
+                    s.vector(c),
+                );
+                assert!(
+                    poses.iter().any(|(q, b, d)| (q - p2).norm() < 1e-9
+                        && (b - a2).norm() < 1e-9
+                        && (d - c2).norm().min((d + c2).norm()) < 1e-9),
+                    "a copy moved off the set"
+                );
+            }
+        }
+        // And the copies are right-handed frames.
+        for copy in copies {
+            let q = &copy["quaternion_xyzw"];
+            let norm: f64 = (0..4)
+                .map(|k| q[k].as_f64().unwrap().powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!((norm - 1.0).abs() < 1e-9);
         }
     }
 
@@ -748,7 +922,7 @@ mod tests {
         // The last taught grasp first: the export follows, the ids do not move.
         let set = GraspLibrary::set_priority_locked(&path, 2, 0).unwrap();
         assert_eq!(set, GraspLibrary::load(&path).unwrap());
-        let order: Vec<u64> = set.export_json()["grasps"]
+        let order: Vec<u64> = set.export_json(&[])["grasps"]
             .as_array()
             .unwrap()
             .iter()

@@ -176,6 +176,7 @@ pub fn store_of(
             .unwrap_or(grasp::Intrinsics::PHOXI),
         object_from_view: views.iter().map(|v| v.object_from_view).collect(),
         gripper: *gripper,
+        symmetries: Vec::new(),
     };
     CandidateStore { meta, candidates }
 }

@@ -257,20 +257,86 @@ impl Selector {
         Some(taught)
     }
 
+    /// Of the grasp at `p` (m) with `object_from_grasp` and its copies under the part's
+    /// symmetries, the one whose tool orientation in the robot frame is closest to the
+    /// cell's preferred one (the stored grasp without a preference, on a tie, or when the
+    /// approach check refuses that copy): its copy number (0 the stored grasp), position and
+    /// orientation, object frame.
+    fn preferred_copy(
+        &self,
+        gripper: shm_types::Gripper,
+        width_m: f64,
+        p: [f64; 3],
+        object_from_grasp: nalgebra::UnitQuaternion<f64>,
+    ) -> (u32, [f64; 3], nalgebra::UnitQuaternion<f64>) {
+        let Some(preferred) = self.cell.preferred_tool_orientation else {
+            return (0, p, object_from_grasp);
+        };
+        let robot_from_object = self.robot_from_object.rotation;
+        let misfit = |object_from_grasp: &nalgebra::UnitQuaternion<f64>| {
+            let robot_from_grasp = robot_from_object * object_from_grasp;
+            match gripper {
+                // A cup turns freely about its approach: only the approach counts.
+                shm_types::Gripper::Suction => {
+                    (robot_from_grasp * Vector3::z()).angle(&(preferred * Vector3::z()))
+                }
+                // Two jaws are the same after a half turn about the approach.
+                shm_types::Gripper::ParallelJaw => {
+                    let flipped = robot_from_grasp
+                        * nalgebra::UnitQuaternion::from_axis_angle(
+                            &Vector3::z_axis(),
+                            core::f64::consts::PI,
+                        );
+                    robot_from_grasp
+                        .angle_to(&preferred)
+                        .min(flipped.angle_to(&preferred))
+                }
+            }
+        };
+        let mut best = (0, p, object_from_grasp, misfit(&object_from_grasp));
+        let (_, stored_q) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
+        for (k, symmetry) in self.store.meta.symmetries.iter().enumerate() {
+            let (position, q) = crate::library::symmetric_pose(symmetry, p, stored_q);
+            let rotation = pose_from_parts([0.0; 3], q).rotation;
+            let angle = misfit(&rotation);
+            if angle < best.3 - 1e-9 {
+                best = (k as u32 + 1, position, rotation, angle);
+            }
+        }
+        // A copy stands elsewhere on the part: previewed only when its approach is clear too.
+        if let (Some(collisions), true) = (&self.collisions, best.0 != 0) {
+            let placement = grasp::GraspPlacement {
+                object_from_grasp: Pose::from_parts(Point3::from(best.1).into(), best.2),
+                gripper,
+                width_m,
+            };
+            if collisions.check_placement(&placement).is_some() {
+                return (0, p, object_from_grasp);
+            }
+        }
+        (best.0, best.1, best.2)
+    }
+
     /// The shared-memory grasp of a hit, in the object and the robot frame, with its
     /// pre-grasp and retreat positions behind it on the approach axis (the cell's
     /// distances).
     fn grasp(&self, hit: &grasp::Hit) -> Grasp {
         let c = &self.store.candidates;
         let i = hit.index as usize;
-        let p = c.position[i].map(f64::from);
         let approach = Vector3::from(c.approach[i].map(f64::from));
         let axis = Vector3::from(c.axis[i].map(f64::from));
-        let object_from_grasp = if axis.norm_squared() > 0.5 {
+        let stored = if axis.norm_squared() > 0.5 {
             rotation_with_z_and_x(&approach, &axis)
         } else {
             rotation_with_z(&approach)
         };
+        let (symmetry_copy, p, object_from_grasp) = self.preferred_copy(
+            c.gripper[i],
+            f64::from(c.width[i]),
+            c.position[i].map(f64::from),
+            stored,
+        );
+        let approach = object_from_grasp * Vector3::z();
         let p_in_robot = self.robot_from_object * Point3::from(p);
         let robot_from_grasp = self.robot_from_object.rotation * object_from_grasp;
         let motion = &self.cell.approach_retreat;
@@ -285,7 +351,7 @@ impl Selector {
             view: c.view[i],
             pixel_uv: c.pixel[i],
             candidate_index: hit.index,
-            symmetry_copy: 0,
+            symmetry_copy,
             position_in_object: p,
             quaternion_object_from_grasp: q_object,
             position_in_robot: [p_in_robot.x, p_in_robot.y, p_in_robot.z],
@@ -333,6 +399,7 @@ mod tests {
             intrinsics: Intrinsics::PHOXI,
             object_from_view: vec![Pose::identity()],
             gripper: grasp::GripperModel::default(),
+            symmetries: Vec::new(),
         };
         CandidateStore { meta, candidates }
     }
@@ -608,5 +675,79 @@ mod tests {
         assert_eq!(preview.refused_candidate_index, 1);
         assert_eq!(preview.refusal, shm_types::Obstacle::Bin.code());
         assert!(selector.commit(2).is_none(), "nothing to commit");
+    }
+
+    #[test]
+    fn the_symmetric_copy_nearest_the_preferred_tool_orientation_is_previewed() {
+        // A jaw grasp closing along the part's y, on a part with a four-fold z axis.
+        let mut store = store();
+        store.candidates.push(&Candidate {
+            position: [0.0, 0.0, 0.03],
+            approach: [0.0, 0.0, -1.0],
+            axis: [0.0, 1.0, 0.0],
+            quality: 1.0,
+            width: 0.03,
+            view: 0,
+            pixel: [100.0, 80.0],
+            gripper: shm_types::Gripper::ParallelJaw,
+        });
+        let centre = Point3::new(0.0, 0.0, 0.02);
+        store.meta.symmetries =
+            grasp::SymmetryGroup::from_symmetries(&[grasp::Symmetry::rotation(
+                &Vector3::z_axis(),
+                core::f64::consts::FRAC_PI_2,
+                &centre,
+            )])
+            .symmetries;
+        let base = Cell {
+            grippers: shm_types::Grippers::ParallelJaw,
+            ..Cell::demo()
+        };
+        let robot_from_object = base.robot_from_camera * base.default_camera_from_object;
+        let tip = base.tracker_from_object(&base.default_camera_from_object)
+            * Point3::new(0.0, 0.0, 0.035);
+        let sample = sample_at([tip.x, tip.y, tip.z], PenStatus::Ok);
+        let jaw_axis = |preview: &GraspPreview| {
+            let [x, y, z, w] = preview.best.quaternion_object_from_grasp;
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z))
+                * Vector3::x()
+        };
+        let mut preview = GraspPreview::default();
+        // No preference: the stored grasp.
+        Selector::new(store.clone(), base.clone()).on_pen_sample(&sample, 1, &mut preview);
+        assert_eq!(preview.best.symmetry_copy, 0);
+        assert!(jaw_axis(&preview).y.abs() > 1.0 - 1e-9);
+        // The wrist prefers the jaws closing along the part's x (seen from the robot): the
+        // copy a quarter turn away.
+        let preferred = robot_from_object.rotation
+            * base::frames::rotation_with_z_and_x(&-Vector3::z(), &Vector3::x());
+        let cell = Cell {
+            preferred_tool_orientation: Some(preferred),
+            ..base
+        };
+        Selector::new(store, cell).on_pen_sample(&sample, 1, &mut preview);
+        assert!(preview.best.symmetry_copy == 1 || preview.best.symmetry_copy == 3);
+        assert!(
+            jaw_axis(&preview).x.abs() > 1.0 - 1e-9,
+            "{}",
+            jaw_axis(&preview)
+        );
+        // On the axis, the copy stands where the grasp does; UGM and d stay the stored one's.
+        assert!(
+            (Vector3::from(preview.best.position_in_object) - Vector3::new(0.0, 0.0, 0.03)).norm()
+                < 1e-9
+        );
+        assert!((preview.best.distance_m - 0.005).abs() < 1e-6);
+        let [x, y, z, w] = preview.best.quaternion_robot_from_grasp;
+        let in_robot =
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
+        let flipped = in_robot
+            * nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), core::f64::consts::PI);
+        assert!(
+            in_robot
+                .angle_to(&preferred)
+                .min(flipped.angle_to(&preferred))
+                < 1e-6
+        );
     }
 }

@@ -40,6 +40,10 @@ pub use evaluation::stats::MannWhitney;
 pub use meshes::mesh::{Mesh, MeshError};
 pub use meshes::part::TestBlock;
 pub use meshes::procedural::{all_families, family_part, FAMILIES, HELD_OUT_FAMILIES};
+pub use meshes::symmetry::{
+    detect as detect_symmetry, given as given_symmetry, GivenSymmetry, Symmetry, SymmetryElement,
+    SymmetryGroup, SymmetrySpec, MAX_GROUP, MAX_ORDER,
+};
 pub use quality::candidates::{Candidate, CandidateConfig};
 pub use quality::dataset::{generate_dataset, roc_auc, DatasetConfig, PATCH_PX};
 pub use quality::gqcnn::{CellSpan, Gqcnn, GqcnnError, QualityMap, Window};

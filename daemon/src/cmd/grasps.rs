@@ -38,6 +38,11 @@ pub enum GraspsAction {
         /// from its commit, as for `--approach-distance-m`.
         #[arg(long, value_parser = distance_m)]
         retreat_distance_m: Option<f64>,
+        /// The part's candidate store, whose symmetries (`precompute --symmetry`) give every
+        /// grasp its symmetric copies; by default the store beside the library
+        /// (`NAME.ppc` for `NAME.grasps.json`) when there is one.
+        #[arg(long, value_parser = crate::options::existing_file)]
+        candidates: Option<PathBuf>,
     },
     /// Set the priority of one grasp (lower is tried first; new grasps go last).
     SetPriority {
@@ -85,6 +90,7 @@ pub(crate) fn run(args: GraspsArgs) -> Result<()> {
             out,
             approach_distance_m,
             retreat_distance_m,
+            candidates,
         } => {
             if let Some(path) = &out {
                 crate::output_paths::check(
@@ -99,7 +105,8 @@ pub(crate) fn run(args: GraspsArgs) -> Result<()> {
                 g.approach_distance_m = approach_distance_m.or(g.approach_distance_m);
                 g.retreat_distance_m = retreat_distance_m.or(g.retreat_distance_m);
             }
-            let text = serde_json::to_string_pretty(&lib.export_json())?;
+            let symmetries = part_symmetries(&library, candidates.as_deref(), &lib)?;
+            let text = serde_json::to_string_pretty(&lib.export_json(&symmetries))?;
             match out {
                 Some(path) => {
                     crate::atomic_file::write_atomically(&path, (text + "\n").as_bytes())?
@@ -109,6 +116,35 @@ pub(crate) fn run(args: GraspsArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The symmetries of the library's part: from `candidates`, or the store beside the
+/// library; none without either. A store of another part is an error.
+fn part_symmetries(
+    library: &std::path::Path,
+    candidates: Option<&std::path::Path>,
+    lib: &GraspLibrary,
+) -> Result<Vec<grasp::Symmetry>> {
+    let beside = library
+        .to_str()
+        .and_then(|name| name.strip_suffix(".grasps.json"))
+        .map(|stem| PathBuf::from(format!("{stem}.ppc")))
+        .filter(|path| path.is_file());
+    let Some(path) = candidates.map(PathBuf::from).or(beside) else {
+        return Ok(Vec::new());
+    };
+    let store = grasp::CandidateStore::read(&path)?;
+    let hash = format!("{:016x}", store.meta.mesh_hash);
+    if store.meta.object_id != lib.object_id || hash != lib.mesh_hash {
+        anyhow::bail!(
+            "{}: the store is of part {} (mesh {hash}), the library of part {} (mesh {}); give the part's own store with --candidates",
+            path.display(),
+            store.meta.object_id,
+            lib.object_id,
+            lib.mesh_hash
+        );
+    }
+    Ok(store.meta.symmetries)
 }
 
 /// A distance of 0 to 1 m.

@@ -68,6 +68,33 @@ pub struct PrecomputeArgs {
     /// Default: the built-in gripper (10 mm cup, 50 mm jaw).
     #[arg(long, value_parser = crate::options::existing_file)]
     pub gripper_config: Option<PathBuf>,
+    /// The part's symmetries, stored for the symmetric copies of taught grasps: `auto`
+    /// (test the mesh against its rotations about its principal axes and its reflections,
+    /// and report what holds), `none`, or a list of `x:N`, `y:N`, `z:N` (rotations by
+    /// 360°/N about that object axis through the part's centroid) and `mirror-x`,
+    /// `mirror-y`, `mirror-z`, each checked against the mesh.
+    #[arg(long, default_value = "auto", value_parser = grasp::SymmetrySpec::parse)]
+    pub symmetry: grasp::SymmetrySpec,
+}
+
+/// The part's symmetries as `spec` asks, reported on stderr.
+fn symmetries(mesh: &grasp::Mesh, spec: &grasp::SymmetrySpec) -> Result<Vec<grasp::Symmetry>> {
+    let group = match spec {
+        grasp::SymmetrySpec::None => return Ok(Vec::new()),
+        grasp::SymmetrySpec::Auto => {
+            grasp::detect_symmetry(mesh).unwrap_or_else(grasp::SymmetryGroup::none)
+        }
+        grasp::SymmetrySpec::Given(given) => {
+            grasp::given_symmetry(mesh, given).map_err(|e| anyhow::anyhow!("--symmetry: {e}"))?
+        }
+    };
+    if group.elements.is_empty() {
+        eprintln!("precompute: symmetry: none found");
+    }
+    for line in group.describe() {
+        eprintln!("precompute: symmetry: {line}");
+    }
+    Ok(group.symmetries)
 }
 
 fn render_options(args: &PrecomputeArgs) -> Result<RenderOptions> {
@@ -96,6 +123,7 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
         .collect();
     output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &folders)?;
     let mesh = load_and_check(&args.mesh, args.scale)?;
+    let part_symmetries = symmetries(&mesh, &args.symmetry)?;
     let views = view_sphere(args.views)?;
     let start = std::time::Instant::now();
     let scene = Scene::with_density(&mesh, args.density)?;
@@ -134,7 +162,7 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
     }
     let found = candidates(&scene, &views, model.as_ref(), grippers, &options, true)?;
     let name = quality_name(model.as_ref().map(|m| (m, model_name.as_str())), grippers);
-    let store = store_of(
+    let mut store = store_of(
         &mesh,
         args.object_id,
         &views,
@@ -144,6 +172,7 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
         args.density,
         &options.gripper,
     );
+    store.meta.symmetries = part_symmetries;
     if store.candidates.is_empty() {
         bail!(
             "{}: no view found a candidate for --gripper {}; nothing was written to {}",

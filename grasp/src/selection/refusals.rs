@@ -99,6 +99,12 @@ impl CollisionCache {
         Some(Obstacle::from_code(u32::from(self.cell[i])))
     }
 
+    /// What a grasp that is no stored candidate (a symmetric copy) would hit on its
+    /// approach, checked now and not cached.
+    pub fn check_placement(&self, placement: &GraspPlacement) -> Option<Obstacle> {
+        self.check.check(placement)
+    }
+
     /// A filter for one search over `candidates` that checks at most `max_new_checks`
     /// candidates not in the cache yet: the search's time stays bounded however many
     /// candidates near the tip are refused, and the candidates left unchecked are checked

@@ -9,6 +9,8 @@
 //!  80  fx, fy, cx, cy f64         112  width u32, height u32
 //! 120  per view: object_from_view_k translation [f64; 3] (m), quaternion [x, y, z, w]
 //!      then the gripper: its hash u64 and its 19 values f64 (`GripperModel::values`)
+//!      then the part's symmetries: their count u32, and per symmetry its 3 × 3 linear
+//!      part row by row and its translation (m), 12 f64 (`Symmetry`: x ↦ L·x + t)
 //!      then structure-of-arrays over the n candidates, object frame:
 //!      position x, y, z f32 (m) · approach x, y, z f32 (unit) · jaw axis x, y, z f32
 //!      (unit and ⊥ approach for parallel jaw, 0 for suction) · quality f32 · width f32 (m)
@@ -16,6 +18,7 @@
 //! end  CRC-32 (IEEE) u32 of every byte before it
 //! ```
 
+use crate::meshes::symmetry::{Symmetry, MAX_GROUP};
 use crate::quality::candidates::Candidate;
 use crate::quality::gripper_file::{GripperModel, GRIPPER_VALUES};
 use crate::rendering::views::Intrinsics;
@@ -26,8 +29,9 @@ use std::path::Path;
 /// File magic, which also names the format generation.
 pub(crate) const MAGIC: [u8; 8] = *b"PPCAND01";
 
-/// Current format version (2 added the jaw axis column, 3 the gripper record).
-pub(crate) const FORMAT_VERSION: u32 = 3;
+/// Current format version (2 added the jaw axis column, 3 the gripper record, 4 the
+/// symmetries).
+pub(crate) const FORMAT_VERSION: u32 = 4;
 
 const HEADER_LEN: usize = 120;
 
@@ -37,6 +41,8 @@ pub(crate) const MAX_PART_EXTENT_M: f64 = 10.0;
 const VIEW_LEN: usize = 7 * 8;
 /// Bytes of the gripper record: its hash and its values.
 const GRIPPER_LEN: usize = 8 + GRIPPER_VALUES * 8;
+/// Bytes of one symmetry: 12 f64.
+const SYMMETRY_LEN: usize = 12 * 8;
 /// f32 columns per candidate.
 const F32_COLUMNS: usize = 13;
 /// Bytes per candidate: thirteen f32, one u32, one u8.
@@ -62,6 +68,8 @@ pub struct StoreMeta {
     pub object_from_view: Vec<Isometry3<f64>>,
     /// The gripper the candidates were computed for.
     pub gripper: GripperModel,
+    /// The part's symmetries but the identity (`precompute --symmetry`); empty for none.
+    pub symmetries: Vec<Symmetry>,
 }
 
 /// Candidates as structure of arrays, object frame.
@@ -228,6 +236,14 @@ impl CandidateStore {
         for v in self.meta.gripper.values() {
             out.extend_from_slice(&v.to_le_bytes());
         }
+        out.extend_from_slice(&(self.meta.symmetries.len() as u32).to_le_bytes());
+        for symmetry in &self.meta.symmetries {
+            let l = &symmetry.linear;
+            let t = &symmetry.translation;
+            for v in l.transpose().iter().chain(t.iter()) {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
         let c = &self.candidates;
         let f32s: [Box<dyn Fn(usize) -> f32 + '_>; F32_COLUMNS] = [
             Box::new(|i| c.position[i][0]),
@@ -297,10 +313,17 @@ impl CandidateStore {
         }
         let count = u64_at(16);
         let views = u32_at(24);
+        let symmetries_at =
+            HEADER_LEN as u128 + u128::from(views) * VIEW_LEN as u128 + GRIPPER_LEN as u128;
+        let symmetry_count = if symmetries_at + 8 <= bytes.len() as u128 {
+            u32_at(symmetries_at as usize)
+        } else {
+            0
+        };
         let expected = (count as u128) * CANDIDATE_LEN as u128
-            + u128::from(views) * VIEW_LEN as u128
-            + HEADER_LEN as u128
-            + GRIPPER_LEN as u128
+            + symmetries_at
+            + 4
+            + u128::from(symmetry_count) * SYMMETRY_LEN as u128
             + 4;
         if expected != bytes.len() as u128 {
             return Err(StoreError::Size {
@@ -431,7 +454,42 @@ impl CandidateStore {
                 "must be the hash of the gripper values after it",
             ));
         }
-        let arrays = gripper_at + GRIPPER_LEN;
+        let symmetries_at = gripper_at + GRIPPER_LEN;
+        if symmetry_count as usize >= MAX_GROUP {
+            return Err(invalid(
+                symmetries_at,
+                "symmetries",
+                0,
+                symmetry_count.to_string(),
+                "a part has fewer than 256 symmetries",
+            ));
+        }
+        let mut symmetries = Vec::with_capacity(symmetry_count as usize);
+        for k in 0..symmetry_count as usize {
+            let o = symmetries_at + 4 + k * SYMMETRY_LEN;
+            let v: [f64; 12] = core::array::from_fn(|j| f64_at(o + 8 * j));
+            let linear = nalgebra::Matrix3::from_row_slice(&v[..9]);
+            let orthogonal =
+                (linear * linear.transpose() - nalgebra::Matrix3::identity()).amax() < 1e-6;
+            let translation = nalgebra::Vector3::new(v[9], v[10], v[11]);
+            if v.iter().any(|x| !x.is_finite())
+                || !orthogonal
+                || translation.norm() > MAX_PART_EXTENT_M
+            {
+                return Err(invalid(
+                    o,
+                    "symmetry",
+                    k,
+                    format!("{v:?}"),
+                    "must be finite, orthogonal, with a translation within 10 m",
+                ));
+            }
+            symmetries.push(Symmetry {
+                linear,
+                translation,
+            });
+        }
+        let arrays = symmetries_at + 4 + symmetry_count as usize * SYMMETRY_LEN;
         let column = |c: usize, i: usize| arrays + (c * n + i) * 4;
         let mut candidates = Candidates {
             position: Vec::with_capacity(n),
@@ -545,6 +603,7 @@ impl CandidateStore {
             intrinsics,
             object_from_view,
             gripper,
+            symmetries,
         };
         Ok(Self { meta, candidates })
     }
@@ -587,6 +646,7 @@ mod tests {
             intrinsics: Intrinsics::PHOXI,
             object_from_view: vec![Isometry3::identity(), Isometry3::translation(0.0, 0.0, 0.6)],
             gripper: GripperModel::default(),
+            symmetries: Vec::new(),
         };
         CandidateStore { meta, candidates }
     }
@@ -597,7 +657,7 @@ mod tests {
         let bytes = store.to_bytes();
         assert_eq!(
             bytes.len(),
-            HEADER_LEN + 2 * VIEW_LEN + GRIPPER_LEN + 6 * CANDIDATE_LEN + 4
+            HEADER_LEN + 2 * VIEW_LEN + GRIPPER_LEN + 4 + 6 * CANDIDATE_LEN + 4
         );
         assert_eq!(CandidateStore::from_bytes(&bytes, "s.ppc").unwrap(), store);
         // Another gripper is kept too.
@@ -645,6 +705,40 @@ mod tests {
         assert!(e.contains("truncated"), "{e}");
         let e = CandidateStore::from_bytes(b"hello world, this is not a store at all, not even close; more bytes are needed here to pass the length check......", "x.ppc").unwrap_err().to_string();
         assert!(e.contains("byte 0") && e.contains("x.ppc"), "{e}");
+    }
+
+    #[test]
+    fn the_symmetries_round_trip_and_a_broken_one_is_named() {
+        let mut store = sample();
+        let centre = nalgebra::Point3::new(0.0, 0.0, 0.02);
+        store.meta.symmetries = vec![
+            Symmetry::rotation(
+                &nalgebra::Vector3::z_axis(),
+                core::f64::consts::FRAC_PI_2,
+                &centre,
+            ),
+            Symmetry::mirror(&nalgebra::Vector3::y_axis(), &centre),
+        ];
+        let bytes = store.to_bytes();
+        assert_eq!(
+            bytes.len(),
+            HEADER_LEN + 2 * VIEW_LEN + GRIPPER_LEN + 4 + 2 * SYMMETRY_LEN + 6 * CANDIDATE_LEN + 4
+        );
+        assert_eq!(CandidateStore::from_bytes(&bytes, "s.ppc").unwrap(), store);
+        // A linear part that is not orthogonal: the error names the symmetry's offset.
+        let at = HEADER_LEN + 2 * VIEW_LEN + GRIPPER_LEN + 4 + SYMMETRY_LEN;
+        let mut broken = bytes.clone();
+        broken[at..at + 8].copy_from_slice(&2.0f64.to_le_bytes());
+        let body = broken.len() - 4;
+        let crc = crc32fast::hash(&broken[..body]);
+        broken[body..].copy_from_slice(&crc.to_le_bytes());
+        let e = CandidateStore::from_bytes(&broken, "b.ppc")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("byte {at}")) && e.contains("symmetry"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -718,7 +812,7 @@ mod tests {
 
     #[test]
     fn an_older_version_is_refused_by_name() {
-        for old in [1u32, 2] {
+        for old in [1u32, 2, 3] {
             let mut bytes = sample().to_bytes();
             bytes[8..12].copy_from_slice(&old.to_le_bytes());
             let e = CandidateStore::from_bytes(&bytes, "old.ppc")
