@@ -98,7 +98,11 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
     .unwrap();
     let cell = Cell::demo_with_bin();
     let check = grasp::ApproachCheck::new(&mesh, &cell.gripper, &cell.gripper.tool, 0.1).unwrap();
-    let mut selector = Selector::new(store, cell).with_collisions(check);
+    // The sweep that checks every candidate ahead runs on its own thread meanwhile, and
+    // allocates nothing either (the counter is the process's).
+    let mut selector = Selector::new(store, cell)
+        .with_collisions_swept(check)
+        .unwrap();
     let chunks = turns(1200);
     let mut preview = GraspPreview::default();
     let (mut seq, mut previews, mut good, mut refusing) = (0u64, 0u64, 0u64, 0u64);

@@ -145,8 +145,39 @@ fn rescore_with_collisions(c: &mut Criterion) {
         })
     });
     print_per_sample("indexed_without_check", &mut plain_ns, 0);
-    // Warm: the verdict cache kept from sample to sample, as in the selector.
-    let mut cache = CollisionCache::new(check(), &candidates);
+    // Warm: every verdict known (the selector's background sweep has run, as it does
+    // within seconds of the start), the cache kept from sample to sample.
+    let candidate_of_entry: std::sync::Arc<[u32]> = index.candidate_of_entry().into();
+    let store = std::sync::Arc::new(grasp::CandidateStore {
+        meta: grasp::StoreMeta {
+            object_id: 1,
+            mesh_hash: 0,
+            model_hash: 0,
+            model_name: "synthetic".into(),
+            density_kg_m3: 0.0,
+            intrinsics: grasp::Intrinsics::PHOXI,
+            object_from_view: vec![nalgebra::Isometry3::identity()],
+            gripper,
+            symmetries: Vec::new(),
+        },
+        candidates: candidates.clone(),
+    });
+    let sweep_start = std::time::Instant::now();
+    let mut cache = CollisionCache::new(check(), index.len())
+        .with_sweep(
+            &demo_bin(),
+            &nalgebra::Isometry3::identity(),
+            store,
+            candidate_of_entry,
+        )
+        .unwrap();
+    while !cache.complete() {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    println!(
+        "ugm_rescore_collisions: the background sweep checked {n} candidates in {:.1} s",
+        sweep_start.elapsed().as_secs_f64()
+    );
     let mut warm_ns: Vec<u64> = Vec::new();
     group.bench_with_input(BenchmarkId::new("indexed_warm", n), &n, |b, _| {
         b.iter_custom(|iterations| {
@@ -162,7 +193,7 @@ fn rescore_with_collisions(c: &mut Criterion) {
     // Cold: every sample with an empty cache, the first sample at a new place.
     group.bench_with_input(BenchmarkId::new("indexed_cold", n), &n, |b, _| {
         b.iter_batched(
-            || CollisionCache::new(check(), &candidates),
+            || CollisionCache::new(check(), index.len()),
             |mut cache| {
                 k = (k + 1) % tips.len();
                 let mut filter = cache.filter(&candidates, MAX_NEW_CHECKS);

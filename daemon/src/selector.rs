@@ -27,7 +27,7 @@ pub const DEFAULT_MAX_AGE_MS: u64 = 50;
 
 /// Re-scoring state of one part in one cell.
 pub struct Selector {
-    store: CandidateStore,
+    store: std::sync::Arc<CandidateStore>,
     index: CandidateIndex,
     cell: Cell,
     camera_from_object: Pose,
@@ -52,7 +52,7 @@ impl Selector {
         let index = CandidateIndex::build(&store.candidates, cell_m);
         let camera_from_object = cell.default_camera_from_object;
         let mut selector = Self {
-            store,
+            store: std::sync::Arc::new(store),
             index,
             cell,
             camera_from_object,
@@ -83,9 +83,33 @@ impl Selector {
     /// on its approach with the part or the cell's obstacles (placed for the current part
     /// pose, and again whenever it changes).
     pub fn with_collisions(mut self, check: ApproachCheck) -> Self {
-        self.collisions = Some(CollisionCache::new(check, &self.store.candidates));
+        self.collisions = Some(CollisionCache::new(check, self.index.len()));
         self.update_frames();
         self
+    }
+
+    /// [`Selector::with_collisions`], with a background thread checking every candidate's
+    /// approach ahead of the pen (and again whenever the part moves): near a wall, where
+    /// every candidate close to the tip may be refused, the search then reads verdicts
+    /// instead of running out of checks.
+    pub fn with_collisions_swept(mut self, check: ApproachCheck) -> std::io::Result<Self> {
+        let candidate_of_entry: std::sync::Arc<[u32]> = self.index.candidate_of_entry().into();
+        let cache = CollisionCache::new(check, self.index.len()).with_sweep(
+            &self.cell.obstacles,
+            &self.robot_from_object,
+            std::sync::Arc::clone(&self.store),
+            candidate_of_entry,
+        )?;
+        self.collisions = Some(cache);
+        Ok(self)
+    }
+
+    /// Whether every candidate's approach verdict is known for the part's current pose
+    /// (false without a sweep).
+    pub fn collision_verdicts_complete(&self) -> bool {
+        self.collisions
+            .as_ref()
+            .is_some_and(CollisionCache::complete)
     }
 
     /// Pen samples dropped so far for being older than the maximum age on arrival.

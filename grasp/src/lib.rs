@@ -62,5 +62,6 @@ pub use selection::index::{
 };
 pub use selection::refusals::{CollisionCache, RefusalFilter};
 pub use selection::ugm::DEFAULT_EPSILON_M;
+pub use selection::verdicts::VerdictSweep;
 pub use storage::npy::{encode_f32, parse_npy, read_npy, NpyArray};
 pub use storage::store::{CandidateStore, Candidates, StoreMeta};

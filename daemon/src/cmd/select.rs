@@ -120,7 +120,7 @@ pub(crate) fn run(prefix: &str, args: SelectArgs) -> Result<()> {
     let check = approach_check(&args, &cell, &store)?;
     let mut selector = Selector::new(store, cell).with_max_age_ms(args.max_age_ms);
     if let Some(check) = check {
-        selector = selector.with_collisions(check);
+        selector = selector.with_collisions_swept(check)?;
     }
     crate::selector_service::serve(prefix, selector, &library)
 }

@@ -49,6 +49,7 @@ impl GraspPlacement {
 }
 
 /// The part's mesh, the tool and the cell's solids placed in the object frame.
+#[derive(Clone)]
 pub struct ApproachCheck {
     /// The part's mesh; `None` checks the cell's obstacles only.
     part: Option<TriMesh>,

@@ -106,8 +106,9 @@ impl<const K: usize> TopK<K> {
 /// costly check, such as a collision test, runs on few candidates). A refused hit is left
 /// out and the search goes on, so the K returned are the best admitted ones.
 pub trait Admit {
-    /// Whether `hit` may enter.
-    fn admit(&mut self, hit: &Hit) -> bool;
+    /// Whether `hit`, the search's entry `entry` (the index's entry, or the candidate
+    /// index in the brute force), may enter.
+    fn admit(&mut self, hit: &Hit, entry: usize) -> bool;
 
     /// The first index entry in `entry..end` not known to be refused (`end` when all are):
     /// an admitter that remembers refusals lets the search skip them. Entries are the
@@ -121,8 +122,8 @@ pub trait Admit {
     fn refused(&mut self, _entry: usize) {}
 
     /// Tells of a known-refused run of entries the search skips without scoring, by its
-    /// first entry (the run's best quality) scored as `hit`.
-    fn skipped(&mut self, _hit: &Hit) {}
+    /// first entry `entry` (the run's best quality) scored as `hit`.
+    fn skipped(&mut self, _hit: &Hit, _entry: usize) {}
 }
 
 /// Index entries known to be refused, skipped in O(1) amortised: each entry points at a
@@ -170,7 +171,7 @@ impl RefusedEntries {
 pub struct AdmitAll;
 
 impl Admit for AdmitAll {
-    fn admit(&mut self, _hit: &Hit) -> bool {
+    fn admit(&mut self, _hit: &Hit, _entry: usize) -> bool {
         true
     }
 }
@@ -181,12 +182,13 @@ impl<const K: usize> TopK<K> {
         K > 0 && (self.len < K || Self::better(hit, &self.hits[K - 1]))
     }
 
-    /// Offers `hit` if it would enter and `admit` admits it; true when `admit` refused it.
-    fn offer_admitted<A: Admit>(&mut self, hit: Hit, admit: &mut A) -> bool {
+    /// Offers `hit`, the search's entry `entry`, if it would enter and `admit` admits it;
+    /// true when `admit` refused it.
+    fn offer_admitted<A: Admit>(&mut self, hit: Hit, entry: usize, admit: &mut A) -> bool {
         if !self.would_enter(&hit) {
             return false;
         }
-        if admit.admit(&hit) {
+        if admit.admit(&hit, entry) {
             self.offer(hit);
             return false;
         }
@@ -261,7 +263,7 @@ pub fn brute_force_top_k_admitted<const K: usize, A: Admit>(
                 distance_m: d,
                 quality: q,
             };
-            top.offer_admitted(hit, admit);
+            top.offer_admitted(hit, i, admit);
         }
     }
     stats
@@ -373,6 +375,12 @@ impl CandidateIndex {
         } else {
             coarse
         }
+    }
+
+    /// The candidate index of every entry, in the index's order (cells, then decreasing
+    /// quality): what a [`crate::CollisionCache`]'s sweep walks.
+    pub fn candidate_of_entry(&self) -> &[u32] {
+        &self.index
     }
 
     /// Number of indexed candidates.
@@ -501,7 +509,7 @@ impl CandidateIndex {
                         distance_m: d,
                         quality: q,
                     };
-                    if top.offer_admitted(hit, admit) {
+                    if top.offer_admitted(hit, e, admit) {
                         admit.refused(e);
                     }
                 }
@@ -526,12 +534,13 @@ impl CandidateIndex {
             let q = f64::from(self.quality[entry]);
             let score = ugm(q, d, query.epsilon_m);
             if score > 0.0 {
-                admit.skipped(&Hit {
+                let hit = Hit {
                     index: self.index[entry],
                     ugm: score,
                     distance_m: d,
                     quality: q,
-                });
+                };
+                admit.skipped(&hit, entry);
             }
         }
         open
@@ -706,7 +715,7 @@ mod tests {
         ) {
             struct RefuseThird;
             impl Admit for RefuseThird {
-                fn admit(&mut self, hit: &Hit) -> bool {
+                fn admit(&mut self, hit: &Hit, _entry: usize) -> bool {
                     !hit.index.wrapping_mul(2_654_435_761).is_multiple_of(3)
                 }
             }
@@ -718,14 +727,14 @@ mod tests {
             brute_force_top_k_admitted(&candidates, &query, &mut slow, &mut RefuseThird);
             prop_assert_eq!(fast.hits(), slow.hits());
             for hit in fast.hits() {
-                prop_assert!(RefuseThird.admit(hit));
+                prop_assert!(RefuseThird.admit(hit, 0));
             }
             // Remembering the refused entries from query to query (as the selector does)
             // changes nothing either, tip after tip.
             struct Remembering(RefusedEntries);
             impl Admit for Remembering {
-                fn admit(&mut self, hit: &Hit) -> bool {
-                    RefuseThird.admit(hit)
+                fn admit(&mut self, hit: &Hit, entry: usize) -> bool {
+                    RefuseThird.admit(hit, entry)
                 }
                 fn next_open(&mut self, entry: usize, end: usize) -> usize {
                     self.0.next_open(entry, end)

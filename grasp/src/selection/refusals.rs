@@ -1,62 +1,87 @@
 //! The approach check inside the UGM search: a candidate whose gripper would collide is
 //! refused, the refusals are counted and the best refused one is kept with its reason.
-//! Verdicts are cached per candidate: the part's for good (it does not move in its own
+//! Verdicts are cached per index entry (the order the search visits them in, so the cache
+//! is read in step with the index): the part's for good (it does not move in its own
 //! frame), the cell's until the part's pose changes. Nothing allocates per search.
 
 use crate::collision::approach_check::{ApproachCheck, GraspPlacement};
 use crate::collision::obstacles::CellObstacles;
 use crate::selection::index::{ranks_above, Admit, Hit, RefusedEntries};
-use crate::storage::store::Candidates;
+use crate::selection::verdicts::{VerdictSweep, Verdicts};
+use crate::storage::store::{CandidateStore, Candidates};
 use base::frames::Pose;
 use shm_types::Obstacle;
+use std::sync::Arc;
 
-/// Cached verdict: not checked yet.
-const UNKNOWN: u8 = 0;
-/// Cached verdict: clear.
-const CLEAR: u8 = 255;
-
-/// The approach check with a verdict cache over one store's candidates (and over the
-/// entries of the index built from them, which the search then skips).
+/// The approach check with its verdicts over the entries of one candidate index (and the
+/// entries refused, which the search then skips), optionally filled ahead by a
+/// [`VerdictSweep`].
 pub struct CollisionCache {
     check: ApproachCheck,
-    /// Per candidate: `UNKNOWN`, `CLEAR`, or `Obstacle::Part`'s code.
-    part: Vec<u8>,
-    /// Per candidate: `UNKNOWN`, `CLEAR`, or the code of the bin or the table, valid while
-    /// `cell_epoch` equals `epoch`.
-    cell: Vec<u8>,
-    cell_epoch: Vec<u32>,
-    epoch: u32,
+    verdicts: Arc<Verdicts>,
     /// The index entries refused, for the search to skip; forgotten when the part moves.
     refused_entries: RefusedEntries,
+    sweep: Option<VerdictSweep>,
 }
 
 impl CollisionCache {
-    /// A cache for `candidates` checked with `check`.
-    pub fn new(check: ApproachCheck, candidates: &Candidates) -> Self {
-        let n = candidates.len();
+    /// A cache for a search over `entries` entries (the candidate index's length, which is
+    /// the store's candidate count), checked with `check` as the search asks.
+    pub fn new(check: ApproachCheck, entries: usize) -> Self {
         Self {
             check,
-            part: vec![UNKNOWN; n],
-            cell: vec![UNKNOWN; n],
-            cell_epoch: vec![0; n],
-            epoch: 1,
-            refused_entries: RefusedEntries::new(n),
+            verdicts: Arc::new(Verdicts::new(entries)),
+            refused_entries: RefusedEntries::new(entries),
+            sweep: None,
         }
+    }
+
+    /// The same cache with a background thread checking every entry ahead of the search
+    /// (`obstacles` placed for `robot_from_object`, as [`CollisionCache::place_obstacles`]
+    /// is told later); entry `e` of the index is candidate `candidate_of_entry[e]` of
+    /// `store`.
+    pub fn with_sweep(
+        mut self,
+        obstacles: &CellObstacles,
+        robot_from_object: &Pose,
+        store: Arc<CandidateStore>,
+        candidate_of_entry: Arc<[u32]>,
+    ) -> std::io::Result<Self> {
+        self.check.place_obstacles(obstacles, robot_from_object);
+        self.sweep = Some(VerdictSweep::start(
+            Arc::clone(&self.verdicts),
+            self.check.clone(),
+            *obstacles,
+            *robot_from_object,
+            store,
+            candidate_of_entry,
+        )?);
+        Ok(self)
+    }
+
+    /// Whether every entry's verdict is known for the part's current pose (false without a
+    /// sweep until the search has asked for all).
+    pub fn complete(&self) -> bool {
+        self.sweep.as_ref().is_some_and(VerdictSweep::complete)
     }
 
     /// Places the cell's obstacles (robot frame) for a part at `robot_from_object`; the
     /// cell's verdicts are checked again from now on.
     pub fn place_obstacles(&mut self, obstacles: &CellObstacles, robot_from_object: &Pose) {
         self.check.place_obstacles(obstacles, robot_from_object);
-        self.epoch = self.epoch.wrapping_add(1).max(1);
+        let epoch = self.verdicts.next_epoch();
         self.refused_entries.reset();
+        if let Some(sweep) = &self.sweep {
+            sweep.moved(epoch, robot_from_object);
+        }
     }
 
-    /// What candidate `i` of `candidates` (the store the cache was built for) would hit
-    /// on its approach; `None` when it is clear.
-    pub fn verdict(&mut self, candidates: &Candidates, i: usize) -> Option<Obstacle> {
+    /// What candidate `i` of `candidates`, at index entry `entry`, would hit on its
+    /// approach; `None` when it is clear.
+    pub fn verdict(&mut self, candidates: &Candidates, i: usize, entry: usize) -> Option<Obstacle> {
         let mut unlimited = u32::MAX;
-        self.verdict_within(candidates, i, &mut unlimited).flatten()
+        self.verdict_within(candidates, i, entry, &mut unlimited)
+            .flatten()
     }
 
     /// [`CollisionCache::verdict`], checking the part or the cell only while `checks_left`
@@ -65,38 +90,20 @@ impl CollisionCache {
         &mut self,
         candidates: &Candidates,
         i: usize,
+        entry: usize,
         checks_left: &mut u32,
     ) -> Option<Option<Obstacle>> {
-        let needs_part = self.part[i] == UNKNOWN;
-        let needs_cell = self.cell_epoch[i] != self.epoch;
-        if (needs_part || needs_cell) && *checks_left == 0 {
-            if !needs_part && self.part[i] != CLEAR {
-                return Some(Some(Obstacle::Part));
+        let epoch = self.verdicts.epoch();
+        let mut slot = self.verdicts.load(entry);
+        if slot.needs_check(epoch) {
+            if *checks_left == 0 {
+                return None;
             }
-            return None;
-        }
-        if needs_part || needs_cell {
             *checks_left -= 1;
+            let placement = GraspPlacement::of_candidate(candidates, i);
+            slot = self.verdicts.fill(&self.check, &placement, entry, epoch);
         }
-        let placement = || GraspPlacement::of_candidate(candidates, i);
-        if self.part[i] == UNKNOWN {
-            self.part[i] = if self.check.hits_part(&placement()) {
-                Obstacle::Part.code() as u8
-            } else {
-                CLEAR
-            };
-        }
-        if self.part[i] != CLEAR {
-            return Some(Some(Obstacle::Part));
-        }
-        if self.cell_epoch[i] != self.epoch {
-            self.cell[i] = self
-                .check
-                .hits_cell(&placement())
-                .map_or(CLEAR, |o| o.code() as u8);
-            self.cell_epoch[i] = self.epoch;
-        }
-        Some(Obstacle::from_code(u32::from(self.cell[i])))
+        Some(slot.obstacle())
     }
 
     /// What a grasp that is no stored candidate (a symmetric copy) would hit on its
@@ -144,11 +151,13 @@ pub struct RefusalFilter<'a> {
 }
 
 impl Admit for RefusalFilter<'_> {
-    fn admit(&mut self, hit: &Hit) -> bool {
-        match self
-            .cache
-            .verdict_within(self.candidates, hit.index as usize, &mut self.checks_left)
-        {
+    fn admit(&mut self, hit: &Hit, entry: usize) -> bool {
+        match self.cache.verdict_within(
+            self.candidates,
+            hit.index as usize,
+            entry,
+            &mut self.checks_left,
+        ) {
             Some(None) => true,
             Some(Some(obstacle)) => {
                 self.last_pending = false;
@@ -173,8 +182,11 @@ impl Admit for RefusalFilter<'_> {
         }
     }
 
-    fn skipped(&mut self, hit: &Hit) {
-        if let Some(obstacle) = self.cache.verdict(self.candidates, hit.index as usize) {
+    fn skipped(&mut self, hit: &Hit, entry: usize) {
+        if let Some(obstacle) = self
+            .cache
+            .verdict(self.candidates, hit.index as usize, entry)
+        {
             self.note_refused(hit, obstacle);
         }
     }
