@@ -279,16 +279,13 @@ impl GraspLibrary {
                     .enumerate()
                     .map(|(k, symmetry)| symmetric_copy_json(g, k + 1, symmetry, jaw, motion))
                     .collect();
-                json!({
+                let mut entry = json!({
                     "id": g.id,
                     "priority": g.priority,
                     "gripper": g.gripper,
-                    "position_m": object["position_m"],
-                    "quaternion_xyzw": object["quaternion_xyzw"],
-                    "approach": object["approach"],
-                    "closing_axis": object["closing_axis"],
-                    "pre_grasp_position_m": object["pre_grasp_position_m"],
-                    "retreat_position_m": object["retreat_position_m"],
+                });
+                extend_with(&mut entry, object);
+                let rest = json!({
                     "approach_distance_m": motion.approach_m,
                     "retreat_distance_m": motion.retreat_m,
                     "in_robot": robot,
@@ -299,7 +296,9 @@ impl GraspLibrary {
                     "guess_m": g.guess_in_object,
                     "taught_unix_time_s": g.unix_time_s,
                     "symmetric_copies": copies,
-                })
+                });
+                extend_with(&mut entry, rest);
+                entry
             })
             .collect();
         let symmetries: Vec<_> = symmetries
@@ -553,17 +552,20 @@ fn symmetric_copy_json(
     let robot_from_object = robot_from_grasp * object_from_grasp.inverse();
     let (robot_position, robot_quaternion) =
         base::frames::pose_to_parts(&(robot_from_object * pose_from_parts(position, quaternion)));
-    let object = frame_json(position, quaternion, jaw, motion);
-    json!({
-        "symmetry": index,
-        "position_m": object["position_m"],
-        "quaternion_xyzw": object["quaternion_xyzw"],
-        "approach": object["approach"],
-        "closing_axis": object["closing_axis"],
-        "pre_grasp_position_m": object["pre_grasp_position_m"],
-        "retreat_position_m": object["retreat_position_m"],
-        "in_robot": frame_json(robot_position, robot_quaternion, jaw, motion),
-    })
+    let mut copy = json!({ "symmetry": index });
+    extend_with(&mut copy, frame_json(position, quaternion, jaw, motion));
+    extend_with(
+        &mut copy,
+        json!({ "in_robot": frame_json(robot_position, robot_quaternion, jaw, motion) }),
+    );
+    copy
+}
+
+/// Appends `more`'s keys to the object `to`, in their order.
+fn extend_with(to: &mut serde_json::Value, more: serde_json::Value) {
+    if let (Some(to), serde_json::Value::Object(more)) = (to.as_object_mut(), more) {
+        to.extend(more);
+    }
 }
 
 /// Where one part's taught grasps go: the library file and the part it must belong to.

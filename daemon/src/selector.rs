@@ -3,7 +3,7 @@
 //! sample; the process around it is `selector_service`.
 
 use crate::cell::Cell;
-use base::frames::{pose_from_parts, pose_to_parts, rotation_with_z, rotation_with_z_and_x, Pose};
+use base::frames::{pose_from_parts, pose_to_parts, Pose};
 use grasp::CandidateStore;
 use grasp::{ranks_above, ApproachCheck, CandidateIndex, CollisionCache, TipQuery, TopK};
 use nalgebra::{Point3, Vector3};
@@ -347,13 +347,9 @@ impl Selector {
     fn grasp(&self, hit: &grasp::Hit) -> Grasp {
         let c = &self.store.candidates;
         let i = hit.index as usize;
-        let approach = Vector3::from(c.approach[i].map(f64::from));
-        let axis = Vector3::from(c.axis[i].map(f64::from));
-        let stored = if axis.norm_squared() > 0.5 {
-            rotation_with_z_and_x(&approach, &axis)
-        } else {
-            rotation_with_z(&approach)
-        };
+        let stored = grasp::GraspPlacement::of_candidate(c, i)
+            .object_from_grasp
+            .rotation;
         let (symmetry_copy, p, object_from_grasp) = self.preferred_copy(
             c.gripper[i],
             f64::from(c.width[i]),
@@ -426,6 +422,20 @@ mod tests {
             symmetries: Vec::new(),
         };
         CandidateStore { meta, candidates }
+    }
+
+    /// A jaw grasp 30 mm up, from above, closing along the part's y over 30 mm.
+    fn jaw_candidate() -> Candidate {
+        Candidate {
+            position: [0.0, 0.0, 0.03],
+            approach: [0.0, 0.0, -1.0],
+            axis: [0.0, 1.0, 0.0],
+            quality: 1.0,
+            width: 0.03,
+            view: 0,
+            pixel: [100.0, 80.0],
+            gripper: shm_types::Gripper::ParallelJaw,
+        }
     }
 
     fn sample_at(tip_in_tracker: [f64; 3], status: PenStatus) -> PenSample {
@@ -542,16 +552,7 @@ mod tests {
     #[test]
     fn a_parallel_jaw_grasp_carries_its_jaw_axis_in_both_frames() {
         let mut store = store();
-        store.candidates.push(&Candidate {
-            position: [0.0, 0.0, 0.03],
-            approach: [0.0, 0.0, -1.0],
-            axis: [0.0, 1.0, 0.0],
-            quality: 1.0,
-            width: 0.03,
-            view: 0,
-            pixel: [100.0, 80.0],
-            gripper: shm_types::Gripper::ParallelJaw,
-        });
+        store.candidates.push(&jaw_candidate());
         let tip_at = |cell: &Cell| {
             let tip = cell.tracker_from_object(&cell.default_camera_from_object)
                 * Point3::new(0.0, 0.0, 0.04);
@@ -705,16 +706,7 @@ mod tests {
     fn the_symmetric_copy_nearest_the_preferred_tool_orientation_is_previewed() {
         // A jaw grasp closing along the part's y, on a part with a four-fold z axis.
         let mut store = store();
-        store.candidates.push(&Candidate {
-            position: [0.0, 0.0, 0.03],
-            approach: [0.0, 0.0, -1.0],
-            axis: [0.0, 1.0, 0.0],
-            quality: 1.0,
-            width: 0.03,
-            view: 0,
-            pixel: [100.0, 80.0],
-            gripper: shm_types::Gripper::ParallelJaw,
-        });
+        store.candidates.push(&jaw_candidate());
         let centre = Point3::new(0.0, 0.0, 0.02);
         store.meta.symmetries =
             grasp::SymmetryGroup::from_symmetries(&[grasp::Symmetry::rotation(

@@ -105,6 +105,14 @@ impl Slab {
     fn half_length(&self) -> f64 {
         0.5 * (self.z_near - self.z_far)
     }
+    /// The slab `length_m` long right behind this one.
+    fn behind(&self, length_m: f64) -> Self {
+        Self {
+            z_far: self.z_far - length_m,
+            z_near: self.z_far,
+        }
+    }
+
     /// The slab reaching `sweep_m` further back.
     fn swept(self, sweep_m: f64) -> Self {
         Self {
@@ -139,13 +147,11 @@ fn cuboid(half_x_m: f64, half_y_m: f64, slab: Slab, at_x_m: f64) -> Piece {
 /// The flange and the tool cylinder behind a gripper whose back face is at `z_back`.
 fn flange_and_tool(tool: &ToolGeometry, z_back: f64, sweep_m: f64) -> [Piece; 2] {
     let flange = Slab {
-        z_far: z_back - tool.flange_thickness_m,
+        z_far: z_back,
         z_near: z_back,
-    };
-    let wrist = Slab {
-        z_far: flange.z_far - tool.tool_length_m,
-        z_near: flange.z_far,
-    };
+    }
+    .behind(tool.flange_thickness_m);
+    let wrist = flange.behind(tool.tool_length_m);
     [
         cylinder(tool.flange_radius_m, flange.swept(sweep_m), 0.0),
         cylinder(tool.tool_radius_m, wrist.swept(sweep_m), 0.0),
@@ -161,14 +167,8 @@ pub(crate) fn suction_tool(cup: &SuctionCup, tool: &ToolGeometry, sweep_m: f64) 
         z_far: -cup.height_m.max(tool.contact_clearance_m + 1e-4),
         z_near: -tool.contact_clearance_m,
     };
-    let bellows = Slab {
-        z_far: cup_slab.z_far - tool.bellows_length_m,
-        z_near: cup_slab.z_far,
-    };
-    let shaft = Slab {
-        z_far: bellows.z_far - tool.shaft_length_m,
-        z_near: bellows.z_far,
-    };
+    let bellows = cup_slab.behind(tool.bellows_length_m);
+    let shaft = bellows.behind(tool.shaft_length_m);
     let [flange, wrist] = flange_and_tool(tool, shaft.z_far, sweep_m);
     [
         cylinder(cup.radius_m, cup_slab.swept(sweep_m), 0.0),
@@ -194,10 +194,7 @@ pub(crate) fn jaw_tool(
         z_far: jaw.tip_below_centre_m - jaw.finger_length_m,
         z_near: jaw.tip_below_centre_m,
     };
-    let palm = Slab {
-        z_far: finger.z_far - tool.palm_thickness_m,
-        z_near: finger.z_far,
-    };
+    let palm = finger.behind(tool.palm_thickness_m);
     let finger_x = 0.5 * (open + jaw.finger_thickness_m);
     let finger_piece = |side: f64| {
         cuboid(

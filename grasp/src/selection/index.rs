@@ -498,17 +498,10 @@ impl CandidateIndex {
                 break;
             }
             if gripper_mask & self.gripper[e].bit() != 0 {
-                let d = distance(tip, &self.position[e]);
+                let (d, hit) = self.scored(e, tip, epsilon_m);
                 stats.examined += 1;
                 stats.nearest_distance_m = stats.nearest_distance_m.min(d);
-                let score = ugm(q, d, epsilon_m);
-                if score > 0.0 {
-                    let hit = Hit {
-                        index: self.index[e],
-                        ugm: score,
-                        distance_m: d,
-                        quality: q,
-                    };
+                if let Some(hit) = hit {
                     if top.offer_admitted(hit, e, admit) {
                         admit.refused(e);
                     }
@@ -530,20 +523,25 @@ impl CandidateIndex {
     ) -> usize {
         let open = admit.next_open(entry, end);
         if open > entry && query.gripper_mask & self.gripper[entry].bit() != 0 {
-            let d = distance(&query.tip_in_object, &self.position[entry]);
-            let q = f64::from(self.quality[entry]);
-            let score = ugm(q, d, query.epsilon_m);
-            if score > 0.0 {
-                let hit = Hit {
-                    index: self.index[entry],
-                    ugm: score,
-                    distance_m: d,
-                    quality: q,
-                };
+            if let (_, Some(hit)) = self.scored(entry, &query.tip_in_object, query.epsilon_m) {
                 admit.skipped(&hit, entry);
             }
         }
         open
+    }
+
+    /// Entry `e`'s distance from `tip` (m) and, when within ε, its hit.
+    fn scored(&self, e: usize, tip: &[f64; 3], epsilon_m: f64) -> (f64, Option<Hit>) {
+        let d = distance(tip, &self.position[e]);
+        let q = f64::from(self.quality[e]);
+        let score = ugm(q, d, epsilon_m);
+        let hit = (score > 0.0).then_some(Hit {
+            index: self.index[e],
+            ugm: score,
+            distance_m: d,
+            quality: q,
+        });
+        (d, hit)
     }
 
     /// Exact distance to the nearest allowed candidate, searching boxes of doubling size.
