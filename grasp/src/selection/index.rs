@@ -282,6 +282,9 @@ pub struct CandidateIndex {
     /// `cell_start[c]..cell_start[c + 1]` are cell c's entries in the sorted arrays.
     cell_start: Vec<u32>,
     cell_max_quality: Vec<f32>,
+    /// Per cell, the box of its candidates (m): tighter than the cell for the bound, a
+    /// surface's candidates lying on a plane through it.
+    cell_box: Vec<[[f64; 3]; 2]>,
     /// Per entry, in cell order and decreasing quality within a cell.
     index: Vec<u32>,
     position: Vec<[f32; 3]>,
@@ -313,6 +316,7 @@ impl CandidateIndex {
             dims,
             cell_start: Vec::new(),
             cell_max_quality: Vec::new(),
+            cell_box: Vec::new(),
             index: Vec::new(),
             position: Vec::new(),
             quality: Vec::new(),
@@ -333,10 +337,17 @@ impl CandidateIndex {
         });
         grid.cell_start = vec![0; cells + 1];
         grid.cell_max_quality = vec![0.0; cells];
+        grid.cell_box = vec![[[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]]; cells];
         for &i in &order {
             let c = cell_of[i as usize];
             grid.cell_start[c + 1] += 1;
             grid.cell_max_quality[c] = grid.cell_max_quality[c].max(candidates.quality[i as usize]);
+            let p = candidates.position[i as usize];
+            let [lo, hi] = &mut grid.cell_box[c];
+            for k in 0..3 {
+                lo[k] = lo[k].min(f64::from(p[k]));
+                hi[k] = hi[k].max(f64::from(p[k]));
+            }
         }
         for c in 0..cells {
             grid.cell_start[c + 1] += grid.cell_start[c];
@@ -415,6 +426,20 @@ impl CandidateIndex {
         sum.sqrt()
     }
 
+    /// Distance from `tip` to the box of cell `c`'s candidates (infinite for an empty cell).
+    fn candidates_distance(&self, tip: &[f64; 3], c: usize) -> f64 {
+        let [lo, hi] = &self.cell_box[c];
+        if lo[0] > hi[0] {
+            return f64::INFINITY;
+        }
+        let mut sum = 0.0;
+        for k in 0..3 {
+            let gap = (lo[k] - tip[k]).max(tip[k] - hi[k]).max(0.0);
+            sum += gap * gap;
+        }
+        sum.sqrt()
+    }
+
     /// Cell coordinate ranges covering the box `tip ± radius`, `None` if it misses the grid.
     fn range(&self, tip: &[f64; 3], radius: f64) -> Option<[(usize, usize); 3]> {
         let mut out = [(0, 0); 3];
@@ -481,11 +506,11 @@ impl CandidateIndex {
             epsilon_m,
             gripper_mask,
         } = query;
-        let d_min = self.cell_distance(tip, cell);
+        let c = (cell[2] * self.dims[1] + cell[1]) * self.dims[0] + cell[0];
+        let d_min = self.candidates_distance(tip, c);
         if d_min >= epsilon_m {
             return;
         }
-        let c = (cell[2] * self.dims[1] + cell[1]) * self.dims[0] + cell[0];
         let falloff = 1.0 - d_min / epsilon_m;
         if (f64::from(self.cell_max_quality[c]) * falloff).sqrt() < top.threshold() {
             return;
