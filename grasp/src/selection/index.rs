@@ -1,11 +1,13 @@
 //! Re-scoring the candidates near the pen tip with the UGM: a uniform-grid index with
 //! bound-based pruning, and the brute-force reference it must agree with exactly.
 //!
-//! The grid's cells hold their candidates sorted by decreasing quality. A cell is skipped
-//! when it lies farther than ε from the tip, or when its best possible UGM,
-//! `sqrt(Q_max · (1 − d_min/ε))`, is below the K-th best found so far; inside a cell the
-//! scan stops at the first candidate whose bound falls below it. Ties in UGM go to the lower
-//! candidate index, so both paths return the same grasps. No method allocates.
+//! The grid's cells hold their candidates sorted by decreasing quality, with the box of
+//! their positions. A cell is skipped when that box lies farther than ε from the tip, or
+//! when its best possible UGM, `sqrt(Q_max · (1 − d_min/ε))` with `d_min` the distance to
+//! the box, is below the K-th best found so far; inside a cell the scan stops at the first
+//! candidate whose bound falls below it. An [`Admit`] may refuse candidates (the approach
+//! check); the refused ones it remembers are skipped. Ties in UGM go to the lower candidate
+//! index, so both paths return the same grasps. No method allocates.
 
 use crate::selection::ugm::ugm;
 use crate::storage::store::Candidates;
