@@ -296,37 +296,51 @@ impl Selector {
         let Some(preferred) = self.cell.preferred_tool_orientation else {
             return (0, p, object_from_grasp);
         };
+        // How well a copy's axes (approach z and closing x, robot frame) fit the preferred
+        // tool's: the cosine of the approach's angle for a cup (it turns freely about the
+        // approach), else the trace of preferred⁻¹ · robot_from_grasp, whose angle falls as
+        // it rises, the better of the jaws and the jaws turned half about the approach.
         let robot_from_object = self.robot_from_object.rotation;
-        let misfit = |object_from_grasp: &nalgebra::UnitQuaternion<f64>| {
-            let robot_from_grasp = robot_from_object * object_from_grasp;
+        let (px, py, pz) = (
+            preferred * Vector3::x(),
+            preferred * Vector3::y(),
+            preferred * Vector3::z(),
+        );
+        let fit = |x: &Vector3<f64>, z: &Vector3<f64>| {
+            let (x, z) = (robot_from_object * x, robot_from_object * z);
             match gripper {
-                // A cup turns freely about its approach: only the approach counts.
-                shm_types::Gripper::Suction => {
-                    (robot_from_grasp * Vector3::z()).angle(&(preferred * Vector3::z()))
-                }
-                // Two jaws are the same after a half turn about the approach.
+                shm_types::Gripper::Suction => z.dot(&pz),
                 shm_types::Gripper::ParallelJaw => {
-                    let flipped = robot_from_grasp
-                        * nalgebra::UnitQuaternion::from_axis_angle(
-                            &Vector3::z_axis(),
-                            core::f64::consts::PI,
-                        );
-                    robot_from_grasp
-                        .angle_to(&preferred)
-                        .min(flipped.angle_to(&preferred))
+                    let turned = px.dot(&x) + py.dot(&z.cross(&x));
+                    turned.abs() + pz.dot(&z)
                 }
             }
         };
-        let mut best = (0, p, object_from_grasp, misfit(&object_from_grasp));
-        let (_, stored_q) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
+        let (x, z) = (
+            object_from_grasp * Vector3::x(),
+            object_from_grasp * Vector3::z(),
+        );
+        let mut best = (0usize, fit(&x, &z));
         for (k, symmetry) in self.store.meta.symmetries.iter().enumerate() {
-            let (position, q) = crate::library::symmetric_pose(symmetry, p, stored_q);
-            let rotation = pose_from_parts([0.0; 3], q).rotation;
-            let angle = misfit(&rotation);
-            if angle < best.3 - 1e-9 {
-                best = (k as u32 + 1, position, rotation, angle);
+            let score = fit(&symmetry.vector(&x), &symmetry.vector(&z));
+            if score > best.1 + 1e-9 {
+                best = (k + 1, score);
             }
         }
+        let Some(symmetry) = best
+            .0
+            .checked_sub(1)
+            .and_then(|k| self.store.meta.symmetries.get(k))
+        else {
+            return (0, p, object_from_grasp);
+        };
+        let (_, stored_q) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
+        let (position, q) = crate::library::symmetric_pose(symmetry, p, stored_q);
+        let best = (
+            best.0 as u32,
+            position,
+            pose_from_parts([0.0; 3], q).rotation,
+        );
         // A copy stands elsewhere on the part: previewed only when its approach is clear too.
         if let (Some(collisions), true) = (&self.collisions, best.0 != 0) {
             let placement = grasp::GraspPlacement {

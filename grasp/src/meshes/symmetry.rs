@@ -254,12 +254,23 @@ impl SymmetryGroup {
             "{} symmetric copies of every grasp",
             self.symmetries.len()
         ));
+        if self.symmetries.len() + 1 >= MAX_GROUP {
+            lines.push(format!(
+                "the group reached its limit of {MAX_GROUP} without closing: the symmetries found do not agree with each other; give them with --symmetry"
+            ));
+        }
         lines
     }
 }
 
-/// The non-identity elements of the group `generators` generate, each once (to 1e-6),
-/// at most [`MAX_GROUP`] − 1 of them.
+/// Matrix entries and translations (m) within which two products of generators are the
+/// same symmetry. A mesh written with 6 decimals gives axes a few 1e-6 off, and products of
+/// such generators drift apart by as much; two distinct symmetries of a finite group differ
+/// by at least a 64th of a turn (entries ~0.1 apart).
+const SAME_SYMMETRY: f64 = 1e-3;
+
+/// The non-identity elements of the group `generators` generate, each once (to
+/// [`SAME_SYMMETRY`]), at most [`MAX_GROUP`] − 1 of them.
 fn closure(generators: &[Symmetry]) -> Vec<Symmetry> {
     let identity = Symmetry::identity();
     let mut group = vec![identity];
@@ -267,7 +278,7 @@ fn closure(generators: &[Symmetry]) -> Vec<Symmetry> {
     while let Some(g) = frontier.pop() {
         for s in generators {
             let next = s.after(&g);
-            if group.iter().all(|h| !h.approx_eq(&next, 1e-6)) && group.len() < MAX_GROUP {
+            if group.iter().all(|h| !h.approx_eq(&next, SAME_SYMMETRY)) && group.len() < MAX_GROUP {
                 group.push(next);
                 frontier.push(next);
             }
@@ -600,6 +611,36 @@ mod tests {
         // D6h: 6 two-fold axes across the six-fold one.
         assert_eq!(hex.rotation_orders(), vec![6, 2, 2, 2, 2, 2, 2]);
         assert_eq!(hex.symmetries.len(), 23);
+    }
+
+    #[test]
+    fn the_bundled_obj_files_rounded_to_micrometres_give_the_same_groups() {
+        for (text, orders, count) in [
+            (
+                include_str!("../../../assets/parts/hex-bar.obj"),
+                vec![6, 2, 2, 2, 2, 2, 2],
+                23,
+            ),
+            (
+                include_str!("../../../assets/parts/u-channel.obj"),
+                vec![2],
+                3,
+            ),
+        ] {
+            let mesh = Mesh::parse_obj(text, "part.obj", 1.0).unwrap();
+            let group = detect(&mesh).unwrap();
+            assert_eq!(group.rotation_orders(), orders, "{:?}", group.elements);
+            assert_eq!(group.symmetries.len(), count);
+        }
+        let gear = Mesh::parse_obj(
+            include_str!("../../../assets/parts/gear.obj"),
+            "gear.obj",
+            1.0,
+        )
+        .unwrap();
+        let teeth = gear.vertices.len() / 8;
+        // D_Nh: N two-fold axes across the N-fold one, N + 1 mirror planes; 4N − 1.
+        assert_eq!(detect(&gear).unwrap().symmetries.len(), 4 * teeth - 1);
     }
 
     #[test]
