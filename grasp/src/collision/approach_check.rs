@@ -113,19 +113,9 @@ impl ApproachCheck {
         }
     }
 
-    /// Whether the part's mesh is checked.
-    pub fn checks_part(&self) -> bool {
-        self.part.is_some()
-    }
-
     /// Places the cell's `obstacles` (robot frame) for a part at `robot_from_object`.
     pub fn place_obstacles(&mut self, obstacles: &CellObstacles, robot_from_object: &FramePose) {
         self.placed = PlacedObstacles::place(obstacles, robot_from_object);
-    }
-
-    /// The approach distance checked (m).
-    pub fn approach_m(&self) -> f64 {
-        self.approach_m
     }
 
     fn pieces(&self, grasp: &GraspPlacement, swept: bool) -> [Piece; PIECES] {

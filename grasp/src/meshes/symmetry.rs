@@ -80,14 +80,6 @@ impl Symmetry {
         (self.linear - other.linear).amax() < tolerance
             && (self.translation - other.translation).amax() < tolerance
     }
-
-    /// The rotation's axis and angle (rad), `None` for a reflection or the identity.
-    pub fn axis_angle(&self) -> Option<(Unit<Vector3<f64>>, f64)> {
-        if self.is_mirror() {
-            return None;
-        }
-        Rotation3::from_matrix_unchecked(self.linear).axis_angle()
-    }
 }
 
 /// What the user asks `precompute --symmetry` for.
