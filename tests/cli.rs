@@ -998,6 +998,22 @@ fn grasps_export_follows_the_priorities_and_its_schema() {
         assert_eq!(g["approach_distance_m"].as_f64(), Some(0.1));
         assert_eq!(g["retreat_distance_m"].as_f64(), Some(0.2));
     }
+    // A store of another part is refused by name.
+    let other = dir.join("other.ppc");
+    store.meta.object_id = 2;
+    std::fs::write(&other, store.to_bytes()).unwrap();
+    let foreign = pinpoint(&[
+        "grasps",
+        "export",
+        lib,
+        "--candidates",
+        other.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&foreign.stderr);
+    assert!(
+        !foreign.status.success() && stderr.contains("the store is of part 2"),
+        "{stderr}"
+    );
     let refused = pinpoint(&["grasps", "export", lib, "--approach-distance-m=-0.1"]);
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(

@@ -109,6 +109,9 @@ fn readable(p: &GraspPreview, latency_us: f64) -> String {
             obstacle.name()
         ));
     }
+    if p.flags & PreviewFlags::CHECKS_PENDING != 0 {
+        line.push_str(" [collision checks pending]");
+    }
     if p.flags & PreviewFlags::STALE != 0 {
         line.push_str(" [stale]");
     }
