@@ -554,6 +554,10 @@ fn precompute_reads_stl_exports_views_and_inspect_validates_the_store() {
         store.candidates.len()
     );
     assert_eq!(summary["views"], 6);
+    assert_eq!(
+        summary["symmetries"],
+        serde_json::json!({"count": 1, "mirrors": 1})
+    );
     let mut bytes = std::fs::read(&ppc).unwrap();
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0x40;

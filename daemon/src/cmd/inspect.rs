@@ -52,6 +52,7 @@ pub(crate) fn run(args: InspectArgs) -> Result<()> {
             (l.min(*w), h.max(*w))
         });
     let width_range = (!jaw_widths.is_empty()).then_some([width_low, width_high]);
+    let mirrors = m.symmetries.iter().filter(|s| s.is_mirror()).count();
     let summary = json!({
         "file": args.store.display().to_string(),
         "object_id": m.object_id,
@@ -71,6 +72,7 @@ pub(crate) fn run(args: InspectArgs) -> Result<()> {
         "jaw_width_m": width_range,
         "quality": {"min": at(0.0), "median": at(0.5), "max": at(1.0), "above_0_5": above_half},
         "bounds_m": {"min": low, "max": high},
+        "symmetries": {"count": m.symmetries.len(), "mirrors": mirrors},
     });
     if args.json {
         println!("{summary}");
@@ -121,6 +123,10 @@ pub(crate) fn run(args: InspectArgs) -> Result<()> {
             at(0.0),
             at(0.5),
             at(1.0)
+        );
+        println!(
+            "  {} symmetries of the part ({mirrors} of them mirrors): every taught grasp has as many copies on export",
+            m.symmetries.len()
         );
         println!(
             "  candidates within [{:.1}, {:.1}] × [{:.1}, {:.1}] × [{:.1}, {:.1}] mm",

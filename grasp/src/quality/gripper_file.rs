@@ -279,7 +279,8 @@ impl GripperModel {
         Ok(model)
     }
 
-    /// The model as a gripper file, every key written.
+    /// The model as a gripper file, every key written; the `[tool]` section only when it
+    /// is not the built-in tool.
     pub fn to_toml(&self) -> String {
         let (cup, jaw) = (&self.cup, &self.jaw);
         let file = GripperFile {
@@ -304,7 +305,9 @@ impl GripperModel {
                 friction: Some(jaw.friction),
                 palm_width_m: Some(jaw.palm_width_m),
             }),
-            tool: Some(ToolSection {
+            // A store records no `[tool]` (it is not in the hash): the built-in one is left
+            // out rather than written as if it had been recorded.
+            tool: (self.tool != ToolGeometry::default()).then_some(ToolSection {
                 bellows_radius_m: Some(self.tool.bellows_radius_m),
                 bellows_length_m: Some(self.tool.bellows_length_m),
                 shaft_radius_m: Some(self.tool.shaft_radius_m),
