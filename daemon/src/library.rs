@@ -514,25 +514,6 @@ fn frame_json(
     })
 }
 
-/// The pose `object_from_grasp` (position, quaternion) moved by `symmetry`: the position
-/// and the approach and closing axes moved, the frame right-handed again (y = z × x).
-pub fn symmetric_pose(
-    symmetry: &grasp::Symmetry,
-    position_m: [f64; 3],
-    quaternion_xyzw: [f64; 4],
-) -> ([f64; 3], [f64; 4]) {
-    let rotation = pose_from_parts([0.0; 3], quaternion_xyzw).rotation;
-    let z = symmetry.vector(&(rotation * Vector3::z()));
-    let x = symmetry.vector(&(rotation * Vector3::x()));
-    let moved = nalgebra::UnitQuaternion::from_rotation_matrix(
-        &nalgebra::Rotation3::from_basis_unchecked(&[x, z.cross(&x), z]),
-    );
-    let p = symmetry.point(&Point3::from(position_m));
-    let (_, q) =
-        base::frames::pose_to_parts(&base::frames::Pose::from_parts(Default::default(), moved));
-    ([p.x, p.y, p.z], q)
-}
-
 /// One symmetric copy of `g` in the export: the copy in the object frame and, through the
 /// part's pose at the commit (`robot_from_grasp · grasp_from_object`), in the robot frame.
 fn symmetric_copy_json(
@@ -542,16 +523,13 @@ fn symmetric_copy_json(
     jaw: bool,
     motion: &ApproachRetreat,
 ) -> serde_json::Value {
-    let (position, quaternion) = symmetric_pose(
-        symmetry,
-        g.position_in_object,
-        g.quaternion_object_from_grasp,
-    );
     let object_from_grasp = pose_from_parts(g.position_in_object, g.quaternion_object_from_grasp);
+    let object_from_copy = symmetry.grasp_pose(&object_from_grasp);
     let robot_from_grasp = pose_from_parts(g.position_in_robot, g.quaternion_robot_from_grasp);
     let robot_from_object = robot_from_grasp * object_from_grasp.inverse();
+    let (position, quaternion) = base::frames::pose_to_parts(&object_from_copy);
     let (robot_position, robot_quaternion) =
-        base::frames::pose_to_parts(&(robot_from_object * pose_from_parts(position, quaternion)));
+        base::frames::pose_to_parts(&(robot_from_object * object_from_copy));
     let mut copy = json!({ "symmetry": index });
     extend_with(&mut copy, frame_json(position, quaternion, jaw, motion));
     extend_with(

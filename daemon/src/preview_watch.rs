@@ -175,8 +175,8 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
                 }
                 stages.add(&p, now);
                 preview_count += 1;
-                if let Some(obstacle) = Obstacle::from_code(p.refusal) {
-                    refusals[obstacle as usize - 1] += 1;
+                if let Some(k) = Obstacle::ALL.iter().position(|o| o.code() == p.refusal) {
+                    refusals[k] += 1;
                 }
                 let mut out = stdout.lock();
                 if args.json {
@@ -204,7 +204,8 @@ pub(crate) fn watch(prefix: &str, args: &WatchOptions) -> Result<()> {
             "split_us": stages.medians_json(),
             "previews_refusing_a_better_grasp": Obstacle::ALL
                 .iter()
-                .map(|o| (o.name().to_string(), json!(refusals[*o as usize - 1])))
+                .zip(refusals)
+                .map(|(o, count)| (o.name().to_string(), json!(count)))
                 .collect::<serde_json::Map<_, _>>(),
             "best": if last.best.gripper == 0 { Value::Null } else { grasp_json(&last.best) },
         });

@@ -104,14 +104,6 @@ impl Selector {
         Ok(self)
     }
 
-    /// Whether every candidate's approach verdict is known for the part's current pose
-    /// (false without a sweep).
-    pub fn collision_verdicts_complete(&self) -> bool {
-        self.collisions
-            .as_ref()
-            .is_some_and(CollisionCache::complete)
-    }
-
     /// Pen samples dropped so far for being older than the maximum age on arrival.
     pub fn samples_too_old(&self) -> u64 {
         self.samples_too_old
@@ -327,24 +319,19 @@ impl Selector {
                 best = (k + 1, score);
             }
         }
-        let Some(symmetry) = best
-            .0
+        let (copy, _) = best;
+        let Some(symmetry) = copy
             .checked_sub(1)
             .and_then(|k| self.store.meta.symmetries.get(k))
         else {
             return (0, p, object_from_grasp);
         };
-        let (_, stored_q) = pose_to_parts(&Pose::from_parts(Default::default(), object_from_grasp));
-        let (position, q) = crate::library::symmetric_pose(symmetry, p, stored_q);
-        let best = (
-            best.0 as u32,
-            position,
-            pose_from_parts([0.0; 3], q).rotation,
-        );
+        let object_from_copy =
+            symmetry.grasp_pose(&Pose::from_parts(Point3::from(p).into(), object_from_grasp));
         // A copy stands elsewhere on the part: previewed only when its approach is clear too.
-        if let (Some(collisions), true) = (&self.collisions, best.0 != 0) {
+        if let Some(collisions) = &self.collisions {
             let placement = grasp::GraspPlacement {
-                object_from_grasp: Pose::from_parts(Point3::from(best.1).into(), best.2),
+                object_from_grasp: object_from_copy,
                 gripper,
                 width_m,
             };
@@ -352,7 +339,8 @@ impl Selector {
                 return (0, p, object_from_grasp);
             }
         }
-        (best.0, best.1, best.2)
+        let t = object_from_copy.translation.vector;
+        (copy as u32, [t.x, t.y, t.z], object_from_copy.rotation)
     }
 
     /// The shared-memory grasp of a hit, in the object and the robot frame, with its

@@ -129,16 +129,63 @@ impl ApproachCheck {
         }
     }
 
-    /// Whether the tool, anywhere from the pre-grasp to the grasp, meets the part.
-    pub fn hits_part(&self, grasp: &GraspPlacement) -> bool {
+    /// The swept pieces of the tool at `grasp`, each with its pose in the object frame.
+    fn swept_in_object(&self, grasp: &GraspPlacement) -> [(Pose, Piece); PIECES] {
+        let object_from_grasp = parry_pose(&grasp.object_from_grasp);
+        self.pieces(grasp, true)
+            .map(|piece| (piece_in_object(&object_from_grasp, &piece), piece))
+    }
+
+    /// Whether a placed piece meets the part.
+    fn part_hit(&self, placed: &[(Pose, Piece)]) -> bool {
         let Some(part) = &self.part else {
             return false;
         };
-        let object_from_grasp = parry_pose(&grasp.object_from_grasp);
-        self.pieces(grasp, true).iter().any(|piece| {
-            let pose = piece_in_object(&object_from_grasp, piece);
-            self.holds_part_point(&pose, piece) || meets_part(part, &pose, piece)
+        placed.iter().any(|(pose, piece)| {
+            self.holds_part_point(pose, piece)
+                || intersects(&Pose::IDENTITY, part, pose, piece.solid.shape())
         })
+    }
+
+    /// Whether a placed piece meets the bin (a piece whose bounding sphere misses a slab
+    /// skips the exact test).
+    fn bin_hit(&self, placed: &[(Pose, Piece)]) -> bool {
+        let Some(slabs) = &self.placed.bin else {
+            return false;
+        };
+        placed.iter().any(|(pose, piece)| {
+            slabs.iter().any(|(slab_pose, slab)| {
+                distance_to_box(slab_pose, slab.half_extents, pose.translation)
+                    <= piece.bounding_radius
+                    && intersects(pose, piece.solid.shape(), slab_pose, slab)
+            })
+        })
+    }
+
+    /// Whether a placed piece reaches below the table plane.
+    fn table_hit(&self, placed: &[(Pose, Piece)]) -> bool {
+        let Some((plane_pose, plane)) = &self.placed.table else {
+            return false;
+        };
+        placed
+            .iter()
+            .any(|(pose, piece)| intersects(pose, piece.solid.shape(), plane_pose, plane))
+    }
+
+    /// The cell obstacle the placed pieces meet: the bin before the table.
+    fn cell_hit(&self, placed: &[(Pose, Piece)]) -> Option<Obstacle> {
+        if self.bin_hit(placed) {
+            Some(Obstacle::Bin)
+        } else if self.table_hit(placed) {
+            Some(Obstacle::Table)
+        } else {
+            None
+        }
+    }
+
+    /// Whether the tool, anywhere from the pre-grasp to the grasp, meets the part.
+    pub fn hits_part(&self, grasp: &GraspPlacement) -> bool {
+        self.part_hit(&self.swept_in_object(grasp))
     }
 
     /// Whether `piece` at `pose` holds a whole connected piece of the part.
@@ -151,56 +198,29 @@ impl ApproachCheck {
     /// Whether the tool, anywhere from the pre-grasp to the grasp, meets the bin's floor or
     /// walls (false without a bin).
     pub fn hits_bin(&self, grasp: &GraspPlacement) -> bool {
-        let Some(slabs) = &self.placed.bin else {
-            return false;
-        };
-        let object_from_grasp = parry_pose(&grasp.object_from_grasp);
-        self.pieces(grasp, true).iter().any(|piece| {
-            let pose = piece_in_object(&object_from_grasp, piece);
-            slabs.iter().any(|(slab_pose, slab)| {
-                distance_to_box(slab_pose, slab.half_extents, pose.translation)
-                    <= piece.bounding_radius
-                    && query::intersection_test(&pose, piece.solid.shape(), slab_pose, slab)
-                        .map(|hit| hit.intersecting)
-                        .unwrap_or(true)
-            })
-        })
+        self.bin_hit(&self.swept_in_object(grasp))
     }
 
     /// Whether the tool, anywhere from the pre-grasp to the grasp, reaches below the table
     /// plane (false without a table).
     pub fn hits_table(&self, grasp: &GraspPlacement) -> bool {
-        let Some((plane_pose, plane)) = &self.placed.table else {
-            return false;
-        };
-        let object_from_grasp = parry_pose(&grasp.object_from_grasp);
-        self.pieces(grasp, true).iter().any(|piece| {
-            let pose = piece_in_object(&object_from_grasp, piece);
-            query::intersection_test(&pose, piece.solid.shape(), plane_pose, plane)
-                .map(|hit| hit.intersecting)
-                .unwrap_or(true)
-        })
+        self.table_hit(&self.swept_in_object(grasp))
     }
 
     /// The cell obstacle the tool meets from the pre-grasp to the grasp: the bin before the
     /// table; `None` when it stays clear of both.
     pub fn hits_cell(&self, grasp: &GraspPlacement) -> Option<Obstacle> {
-        if self.hits_bin(grasp) {
-            Some(Obstacle::Bin)
-        } else if self.hits_table(grasp) {
-            Some(Obstacle::Table)
-        } else {
-            None
-        }
+        self.cell_hit(&self.swept_in_object(grasp))
     }
 
     /// What the tool meets from the pre-grasp to the grasp: the part, then the bin, then
     /// the table; `None` when the approach is free.
     pub fn check(&self, grasp: &GraspPlacement) -> Option<Obstacle> {
-        if self.hits_part(grasp) {
+        let placed = self.swept_in_object(grasp);
+        if self.part_hit(&placed) {
             return Some(Obstacle::Part);
         }
-        self.hits_cell(grasp)
+        self.cell_hit(&placed)
     }
 
     /// The reference for [`ApproachCheck::check`], obstacle by obstacle (part, bin,
@@ -222,9 +242,7 @@ impl ApproachCheck {
             for piece in &pieces {
                 let pose = piece_in_object(&tool, piece);
                 let meets = |at: &Pose, shape: &dyn Shape| {
-                    query::intersection_test(&pose, piece.solid.shape(), at, shape)
-                        .map(|hit| hit.intersecting)
-                        .unwrap_or(true)
+                    intersects(&pose, piece.solid.shape(), at, shape)
                 };
                 if let Some(part) = &self.part {
                     hits[0] |= self.holds_part_point(&pose, piece) || meets(&Pose::IDENTITY, part);
@@ -304,9 +322,9 @@ impl ApproachCheck {
     }
 }
 
-/// Whether `piece` at `pose` meets the mesh `part`'s surface.
-fn meets_part(part: &TriMesh, pose: &Pose, piece: &Piece) -> bool {
-    query::intersection_test(&Pose::IDENTITY, part, pose, piece.solid.shape())
+/// Whether two placed shapes intersect; a pair parry3d cannot test counts as meeting.
+fn intersects(pose1: &Pose, shape1: &dyn Shape, pose2: &Pose, shape2: &dyn Shape) -> bool {
+    query::intersection_test(pose1, shape1, pose2, shape2)
         .map(|hit| hit.intersecting)
         .unwrap_or(true)
 }

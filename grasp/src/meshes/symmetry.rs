@@ -8,8 +8,9 @@
 
 use crate::meshes::mesh::Mesh;
 use crate::meshes::surface_sampler::SurfaceSampler;
+use base::frames::Pose;
 use base::rng::XorShift64Star;
-use nalgebra::{Matrix3, Point3, Rotation3, SymmetricEigen, Unit, Vector3};
+use nalgebra::{Matrix3, Point3, Rotation3, SymmetricEigen, Unit, UnitQuaternion, Vector3};
 use parry3d::math::Vector as ParryVector;
 use parry3d::query::PointQuery;
 use parry3d::shape::TriMesh;
@@ -65,6 +66,22 @@ impl Symmetry {
     /// Where it turns the direction `v`.
     pub fn vector(&self, v: &Vector3<f64>) -> Vector3<f64> {
         self.linear * v
+    }
+
+    /// Where it moves the grasp frame `object_from_grasp` (object frame, m): its origin
+    /// and its approach (z) and closing (x) axes moved, the frame right-handed again after
+    /// a mirror (y = z × x).
+    pub fn grasp_pose(&self, object_from_grasp: &Pose) -> Pose {
+        let rotation = object_from_grasp.rotation;
+        let z = self.vector(&(rotation * Vector3::z()));
+        let x = self.vector(&(rotation * Vector3::x()));
+        let moved = UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[
+            x,
+            z.cross(&x),
+            z,
+        ]));
+        let origin = self.point(&Point3::from(object_from_grasp.translation.vector));
+        Pose::from_parts(origin.into(), moved)
     }
 
     /// `self` after `other`.

@@ -109,7 +109,8 @@ impl<const K: usize> TopK<K> {
 /// out and the search goes on, so the K returned are the best admitted ones.
 pub trait Admit {
     /// Whether `hit`, the search's entry `entry` (the index's entry, or the candidate
-    /// index in the brute force), may enter.
+    /// index in the brute force), may enter. An admitter that remembers refusals marks a
+    /// refused entry here, for [`Admit::next_open`] to skip from then on.
     fn admit(&mut self, hit: &Hit, entry: usize) -> bool;
 
     /// The first index entry in `entry..end` not known to be refused (`end` when all are):
@@ -118,10 +119,6 @@ pub trait Admit {
     fn next_open(&mut self, entry: usize, end: usize) -> usize {
         entry.min(end)
     }
-
-    /// Notes that index entry `entry` was left out by [`Admit::admit`]; an admitter that
-    /// remembers refusals marks it, to be skipped by [`Admit::next_open`] from then on.
-    fn refused(&mut self, _entry: usize) {}
 
     /// Tells of a known-refused run of entries the search skips without scoring, by its
     /// first entry `entry` (the run's best quality) scored as `hit`.
@@ -184,17 +181,11 @@ impl<const K: usize> TopK<K> {
         K > 0 && (self.len < K || Self::better(hit, &self.hits[K - 1]))
     }
 
-    /// Offers `hit`, the search's entry `entry`, if it would enter and `admit` admits it;
-    /// true when `admit` refused it.
-    fn offer_admitted<A: Admit>(&mut self, hit: Hit, entry: usize, admit: &mut A) -> bool {
-        if !self.would_enter(&hit) {
-            return false;
-        }
-        if admit.admit(&hit, entry) {
+    /// Offers `hit`, the search's entry `entry`, if it would enter and `admit` admits it.
+    fn offer_admitted<A: Admit>(&mut self, hit: Hit, entry: usize, admit: &mut A) {
+        if self.would_enter(&hit) && admit.admit(&hit, entry) {
             self.offer(hit);
-            return false;
         }
-        true
     }
 }
 
@@ -529,9 +520,7 @@ impl CandidateIndex {
                 stats.examined += 1;
                 stats.nearest_distance_m = stats.nearest_distance_m.min(d);
                 if let Some(hit) = hit {
-                    if top.offer_admitted(hit, e, admit) {
-                        admit.refused(e);
-                    }
+                    top.offer_admitted(hit, e, admit);
                 }
             }
             e = self.skip_refused(e + 1, end, query, admit);
@@ -759,13 +748,14 @@ mod tests {
             struct Remembering(RefusedEntries);
             impl Admit for Remembering {
                 fn admit(&mut self, hit: &Hit, entry: usize) -> bool {
-                    RefuseThird.admit(hit, entry)
+                    let admitted = RefuseThird.admit(hit, entry);
+                    if !admitted {
+                        self.0.mark(entry);
+                    }
+                    admitted
                 }
                 fn next_open(&mut self, entry: usize, end: usize) -> usize {
                     self.0.next_open(entry, end)
-                }
-                fn refused(&mut self, entry: usize) {
-                    self.0.mark(entry);
                 }
             }
             let mut remembering = Remembering(RefusedEntries::new(candidates.len()));

@@ -59,8 +59,8 @@ impl CollisionCache {
         Ok(self)
     }
 
-    /// Whether every entry's verdict is known for the part's current pose (false without a
-    /// sweep until the search has asked for all).
+    /// Whether the sweep has checked every entry for the part's current pose (false
+    /// without a sweep).
     pub fn complete(&self) -> bool {
         self.sweep.as_ref().is_some_and(VerdictSweep::complete)
     }
@@ -125,7 +125,6 @@ impl CollisionCache {
             cache: self,
             candidates,
             checks_left: max_new_checks,
-            last_pending: false,
             refused: 0,
             pending: 0,
             best_refused: None,
@@ -138,8 +137,6 @@ pub struct RefusalFilter<'a> {
     cache: &'a mut CollisionCache,
     candidates: &'a Candidates,
     checks_left: u32,
-    /// Whether the last candidate left out was left unchecked (not to be skipped later).
-    last_pending: bool,
     /// Candidates left out unchecked because the search's checks ran out.
     pub pending: u32,
     /// Refused candidates this search met: each asked about and refused, and each run of
@@ -160,12 +157,13 @@ impl Admit for RefusalFilter<'_> {
         ) {
             Some(None) => true,
             Some(Some(obstacle)) => {
-                self.last_pending = false;
+                // Refused for as long as the part stays where it is: later searches skip it.
+                self.cache.refused_entries.mark(entry);
                 self.note_refused(hit, obstacle);
                 false
             }
+            // Unchecked, not refused: asked about again by the next search.
             None => {
-                self.last_pending = true;
                 self.pending += 1;
                 false
             }
@@ -174,12 +172,6 @@ impl Admit for RefusalFilter<'_> {
 
     fn next_open(&mut self, entry: usize, end: usize) -> usize {
         self.cache.refused_entries.next_open(entry, end)
-    }
-
-    fn refused(&mut self, entry: usize) {
-        if !self.last_pending {
-            self.cache.refused_entries.mark(entry);
-        }
     }
 
     fn skipped(&mut self, hit: &Hit, entry: usize) {
