@@ -36,6 +36,8 @@ pub enum Command {
     Soak(cmd::soak::SoakArgs),
     /// Print the previews of a running selector.
     Watch(cmd::watch::WatchArgs),
+    /// Serve the live 3-D view (pen, part, grasps, tracking health, commit) to a browser.
+    View(cmd::view::ViewArgs),
     /// Ask the running selector to store the current grasp; prints the taught grasp.
     Commit(cmd::commit::CommitArgs),
     /// List or export a part's taught grasps.
@@ -78,6 +80,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Soak(args) => cmd::soak::run(&cli.prefix, args),
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
+        Command::View(args) => cmd::view::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dataset(args) => cmd::dataset::run(args),

@@ -39,6 +39,14 @@ pub const EXPORT_VERSION: u32 = 3;
 /// Farthest a taught position may be from the part's or the robot's origin (m).
 const MAX_POSITION_M: f64 = 100.0;
 
+/// The wall clock now (s since the Unix epoch), the time a commit records; 0 if the clock
+/// is before the epoch.
+pub fn unix_time_s() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
 /// One taught grasp, object frame unless named otherwise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TaughtEntry {

@@ -13,6 +13,7 @@ pub(crate) fn grasp_json(g: &Grasp) -> Value {
         "position_in_robot": g.position_in_robot,
         "quaternion_robot_from_grasp": g.quaternion_robot_from_grasp,
         "approach_in_object": g.approach_in_object(),
+        "width_m": g.width_m,
         "pre_grasp_in_object": g.pre_grasp_in_object,
         "retreat_in_object": g.retreat_in_object,
         "pre_grasp_in_robot": g.pre_grasp_in_robot,
@@ -49,7 +50,8 @@ pub(crate) fn preview_json(p: &GraspPreview, t_watch_ns: u64) -> Value {
         "candidates_refused": p.candidates_refused,
         "refused": refusal_json(p),
         "best": if p.best.gripper == 0 { Value::Null } else { grasp_json(&p.best) },
-        "alternatives": p.alternatives[..p.alternatives_count as usize].iter().map(grasp_json).collect::<Vec<_>>(),
+        "alternatives": p.alternatives.iter().take(p.alternatives_count as usize).map(grasp_json).collect::<Vec<_>>(),
+        "selected_alternative": p.selected_alternative,
     })
 }
 

@@ -209,9 +209,12 @@ impl Selector {
                 *slot = self.grasp(hit);
             }
             preview.alternatives_count = alternatives as u32;
+            // The operator's choice of alternative holds while the preview still has it.
+            if self.selected_alternative > alternatives {
+                self.selected_alternative = 0;
+            }
             self.last = preview;
             self.has_good = true;
-            self.selected_alternative = 0;
         } else {
             self.last.flags |= PreviewFlags::STALE;
         }
@@ -225,6 +228,7 @@ impl Selector {
         self.last.t_pen_publish_ns = sample.t_publish_ns;
         self.last.t_receive_ns = t_receive_ns;
         self.last.pen_samples_too_old = self.samples_too_old;
+        self.last.selected_alternative = self.selected_alternative as u32;
         *out = self.last;
         if !ok {
             // The stale marker belongs to this answer only; the next good sample clears it.
@@ -237,9 +241,19 @@ impl Selector {
     pub fn select_alternative(&mut self, n: usize) -> bool {
         if n == 0 || n <= self.last.alternatives_count as usize {
             self.selected_alternative = n;
+            self.last.selected_alternative = n as u32;
             return true;
         }
         false
+    }
+
+    /// Makes the next grasp of the last preview the one a commit stores (the best, then
+    /// each alternative, then the best again); returns its number (0 = best).
+    pub fn next_alternative(&mut self) -> usize {
+        let grasps = 1 + self.last.alternatives_count as usize;
+        self.selected_alternative = (self.selected_alternative + 1) % grasps;
+        self.last.selected_alternative = self.selected_alternative as u32;
+        self.selected_alternative
     }
 
     /// Forgets the last preview.
@@ -270,6 +284,8 @@ impl Selector {
             grasp,
         };
         self.taught_seq += 1;
+        self.selected_alternative = 0;
+        self.last.selected_alternative = 0;
         Some(taught)
     }
 
@@ -477,6 +493,55 @@ mod tests {
         assert!((got - expected).norm() < 1e-6);
         let approach = preview.best.approach_in_object();
         assert!((approach[2] + 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_chosen_alternative_holds_across_previews_until_a_commit() {
+        let cell = Cell::demo();
+        let tracker_from_object = cell.tracker_from_object(&cell.default_camera_from_object);
+        let mut selector = Selector::new(store(), cell);
+        let tip = tracker_from_object * Point3::new(0.0, 0.0, 0.043);
+        let sample = sample_at([tip.x, tip.y, tip.z], PenStatus::Ok);
+        let mut preview = GraspPreview::default();
+        selector.on_pen_sample(&sample, 1, &mut preview);
+        assert_eq!(
+            (preview.alternatives_count, preview.selected_alternative),
+            (1, 0)
+        );
+        // Best (candidate 1), alternative 1 (candidate 0), best again.
+        assert_eq!(selector.next_alternative(), 1);
+        selector.on_pen_sample(&sample, 2, &mut preview);
+        assert_eq!(preview.selected_alternative, 1);
+        selector.on_pen_sample(&sample, 3, &mut preview);
+        assert_eq!(
+            preview.selected_alternative, 1,
+            "the choice holds while the pen moves"
+        );
+        let taught = selector.commit(4).unwrap();
+        assert_eq!(
+            taught.grasp.candidate_index, 0,
+            "the chosen alternative is stored"
+        );
+        selector.on_pen_sample(&sample, 5, &mut preview);
+        assert_eq!(
+            preview.selected_alternative, 0,
+            "a commit returns to the best"
+        );
+        assert_eq!(selector.next_alternative(), 1);
+        assert_eq!(selector.next_alternative(), 0);
+        assert_eq!(selector.commit(6).unwrap().grasp.candidate_index, 1);
+        // A preview without that alternative goes back to the best.
+        assert_eq!(selector.next_alternative(), 1);
+        let far = tracker_from_object * Point3::new(0.06, 0.0, 0.043);
+        selector.on_pen_sample(
+            &sample_at([far.x, far.y, far.z], PenStatus::Ok),
+            7,
+            &mut preview,
+        );
+        assert_eq!(
+            (preview.alternatives_count, preview.selected_alternative),
+            (0, 0)
+        );
     }
 
     #[test]

@@ -104,11 +104,7 @@ fn handle_command(
                 }
                 return;
             };
-            let unix_time_s = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_secs_f64())
-                .unwrap_or(0.0);
-            let entry = TaughtEntry::from_taught(&taught, unix_time_s);
+            let entry = TaughtEntry::from_taught(&taught, crate::library::unix_time_s());
             match library
                 .append(entry)
                 .with_context(|| format!("commit to {}", library.path.display()))
@@ -138,6 +134,10 @@ fn handle_command(
             if !selector.select_alternative(command.argument as usize) {
                 tracing::warn!("no alternative {}", command.argument);
             }
+        }
+        Some(CommandKind::NextAlternative) => {
+            let n = selector.next_alternative();
+            tracing::info!("a commit now stores grasp {n} of the preview (0 = best)");
         }
         None => tracing::warn!("unknown command kind {}", command.kind),
     }

@@ -13,7 +13,7 @@
 
 #include <stdint.h>
 
-#define PINPOINT_MESSAGE_VERSION 4u
+#define PINPOINT_MESSAGE_VERSION 5u
 #define PINPOINT_MAX_ALTERNATIVES 4
 
 /* PenSample.status */
@@ -52,7 +52,8 @@ enum pinpoint_obstacle {
 enum pinpoint_command_kind {
     PINPOINT_COMMAND_COMMIT = 1,
     PINPOINT_COMMAND_CLEAR = 2,
-    PINPOINT_COMMAND_SELECT_ALTERNATIVE = 3
+    PINPOINT_COMMAND_SELECT_ALTERNATIVE = 3,
+    PINPOINT_COMMAND_NEXT_ALTERNATIVE = 4
 };
 
 /* One solved pen pose, tracker frame. Service "<prefix>/pen". */
@@ -129,6 +130,8 @@ typedef struct pinpoint_grasp_preview {
     uint32_t refusal; /* pinpoint_obstacle of the best refused candidate ranked above best */
     uint32_t refused_candidate_index; /* UINT32_MAX when refusal is NONE */
     float refused_ugm;
+    uint32_t selected_alternative; /* what a commit stores: 0 best, n alternatives[n-1] (version 5) */
+    uint32_t _reserved;
 } pinpoint_grasp_preview;
 
 /* Operator command. Service "<prefix>/command". */

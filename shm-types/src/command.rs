@@ -13,6 +13,9 @@ pub enum CommandKind {
     Clear = 2,
     /// Make alternative `argument` (0-based) the one a commit stores.
     SelectAlternative = 3,
+    /// Make the next grasp of the current preview the one a commit stores: the best, then
+    /// each alternative in turn, then the best again.
+    NextAlternative = 4,
 }
 
 impl CommandKind {
@@ -22,6 +25,7 @@ impl CommandKind {
             1 => Self::Commit,
             2 => Self::Clear,
             3 => Self::SelectAlternative,
+            4 => Self::NextAlternative,
             _ => return None,
         })
     }
@@ -144,7 +148,7 @@ mod tests {
 
     #[test]
     fn kinds_round_trip() {
-        for code in 1..4 {
+        for code in 1..5 {
             assert_eq!(CommandKind::from_u32(code).map(|k| k as u32), Some(code));
         }
         assert_eq!(CommandKind::from_u32(0), None);

@@ -76,6 +76,12 @@ pub struct GraspPreview {
     pub refused_candidate_index: u32,
     /// Its UGM, 0..1; 0 when `refusal` is 0.
     pub refused_ugm: f32,
+    /// The grasp a commit now stores: 0 the best, `n` the alternative `alternatives[n - 1]`
+    /// (chosen with a `SelectAlternative` or `NextAlternative` command; it holds across
+    /// previews until a commit, a clear or a preview with fewer alternatives).
+    pub selected_alternative: u32,
+    /// Always 0.
+    pub _reserved: u32,
 }
 
 impl Default for GraspPreview {
@@ -102,6 +108,8 @@ impl Default for GraspPreview {
             refusal: 0,
             refused_candidate_index: u32::MAX,
             refused_ugm: 0.0,
+            selected_alternative: 0,
+            _reserved: 0,
         }
     }
 }
@@ -111,7 +119,7 @@ mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};
 
-    const _: () = assert!(size_of::<GraspPreview>() == 104 + 264 * (1 + MAX_ALTERNATIVES) + 8 + 16);
+    const _: () = assert!(size_of::<GraspPreview>() == 104 + 264 * (1 + MAX_ALTERNATIVES) + 8 + 24);
     const _: () = assert!(align_of::<GraspPreview>() == 8);
 
     #[test]
@@ -124,5 +132,6 @@ mod tests {
         assert_eq!(offset_of!(GraspPreview, pen_samples_too_old), 1424);
         assert_eq!(offset_of!(GraspPreview, candidates_refused), 1432);
         assert_eq!(offset_of!(GraspPreview, refused_ugm), 1444);
+        assert_eq!(offset_of!(GraspPreview, selected_alternative), 1448);
     }
 }

@@ -96,7 +96,9 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
             candidates_refused,
             refusal,
             refused_candidate_index,
-            refused_ugm
+            refused_ugm,
+            selected_alternative,
+            _reserved
         ]
     );
     layout!(
@@ -220,6 +222,10 @@ fn c_header_constants_match_rust_values() {
         (
             "PINPOINT_COMMAND_SELECT_ALTERNATIVE",
             CommandKind::SelectAlternative as u32,
+        ),
+        (
+            "PINPOINT_COMMAND_NEXT_ALTERNATIVE",
+            CommandKind::NextAlternative as u32,
         ),
     ];
     // Every status and gripper of the Rust side is in the list.

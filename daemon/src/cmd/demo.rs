@@ -20,9 +20,9 @@ use std::time::Duration;
 /// Arguments of `pinpoint demo`.
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
-    /// How long the simulated pen moves (s).
-    #[arg(long, default_value_t = 10.0, value_parser = crate::options::positive(86_400.0))]
-    pub seconds: f64,
+    /// How long the simulated pen moves (s); 10 by default, 600 with --view.
+    #[arg(long, value_parser = crate::options::positive(86_400.0))]
+    pub seconds: Option<f64>,
     /// Pen sample rate (Hz): one base-station sweep per sample, stations in turn.
     #[arg(long, default_value_t = 120.0, value_parser = crate::options::positive(10_000.0))]
     pub rate: f64,
@@ -39,6 +39,10 @@ pub struct DemoArgs {
     /// the others only load the selector like more viewers would (1–15).
     #[arg(long, default_value_t = 1, value_parser = crate::options::size(1, 15))]
     pub watchers: usize,
+    /// Also serve the live 3-D view (`pinpoint view`) on ADDR (default 127.0.0.1:8080);
+    /// open the URL it prints in a browser.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = super::view::DEFAULT_LISTEN)]
+    pub view: Option<std::net::SocketAddr>,
     /// Keep the demo's working folder (candidate store, grasp library, stations file) when
     /// it ends; without it the folder is removed.
     #[arg(long)]
@@ -100,6 +104,9 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     // and reaped like at the end of a full run (or by `Daemon`'s drop on an error) and the
     // working folder is removed.
     crate::interrupt::install();
+    let seconds = args
+        .seconds
+        .unwrap_or(if args.view.is_some() { 600.0 } else { 10.0 });
     let mut private = PrivateDir::create("pinpoint-demo")?;
     if args.keep {
         private.keep();
@@ -114,7 +121,7 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     let serial = pty.slave_path().to_string_lossy().into_owned();
     eprintln!(
         "demo: simulated pen on {serial}, {:.0} Hz for {} s; services under `{prefix}/`",
-        args.rate, args.seconds
+        args.rate, seconds
     );
 
     let hop = crate::hop_floor::measure_hop(&prefix)?;
@@ -146,6 +153,27 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
             &cell,
         ],
     )?;
+    let view = match args.view {
+        None => None,
+        Some(addr) => {
+            let listen = addr.to_string();
+            Some(Daemon::spawn(
+                "view",
+                &prefix,
+                &[
+                    "view",
+                    "--candidates",
+                    &store_arg,
+                    "--cell",
+                    &cell,
+                    "--library",
+                    &library,
+                    "--listen",
+                    &listen,
+                ],
+            )?)
+        }
+    };
     let stations = dir.join("stations.yaml");
     write_atomically(&stations, StationSet::demo().to_yaml().as_bytes())?;
     let stations = stations.to_string_lossy().into_owned();
@@ -154,10 +182,15 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         &prefix,
         &["driver", "--serial", &serial, "--stations", &stations],
     )?;
-    wait_until_connected(&prefix, 1 + args.watchers, args.watchers)?;
+    let viewers = usize::from(view.is_some());
+    wait_until_connected(
+        &prefix,
+        1 + args.watchers + viewers,
+        args.watchers + viewers,
+    )?;
 
     let path = demo_path(&Cell::demo(), args.still);
-    let turns = crate::pen_player::turns(args.seconds, args.rate);
+    let turns = crate::pen_player::turns(seconds, args.rate);
     let played = play_pen_while(&pty, &path, args.rate, args.noise, |played| {
         played.sweeps < turns && !crate::interrupt::requested()
     })?;
@@ -166,6 +199,9 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     watcher.stop()?;
     for extra in extra_watchers {
         extra.stop()?;
+    }
+    if let Some(view) = view {
+        view.stop()?;
     }
     selector.stop()?;
     driver.stop()?;

@@ -15,4 +15,5 @@ pub(crate) mod select;
 pub(crate) mod simulate;
 pub(crate) mod soak;
 pub(crate) mod track;
+pub(crate) mod view;
 pub(crate) mod watch;

@@ -5,8 +5,8 @@ use crate::cell::Cell;
 use crate::library::LibraryFile;
 use crate::output_paths::{self, PathArg};
 use crate::selector::Selector;
-use anyhow::{anyhow, bail, Context, Result};
-use grasp::{ApproachCheck, CandidateStore, Mesh};
+use anyhow::{anyhow, Context, Result};
+use grasp::{ApproachCheck, CandidateStore};
 use std::path::PathBuf;
 
 /// Arguments of `pinpoint select`.
@@ -51,15 +51,7 @@ fn approach_check(
     let gripper = &cell.gripper;
     let check = match &mesh_path {
         Some(path) => {
-            let mesh = Mesh::load(path, 1.0).with_context(|| format!("{}", path.display()))?;
-            if mesh.content_hash() != store.meta.mesh_hash {
-                bail!(
-                    "{}: mesh {:016x} is not the mesh the candidates were computed from ({:016x}); the approach check needs the part's own mesh",
-                    path.display(),
-                    mesh.content_hash(),
-                    store.meta.mesh_hash
-                );
-            }
+            let mesh = crate::part_mesh::load_part_mesh(path, store)?;
             ApproachCheck::new(&mesh, gripper, &gripper.tool, sweep_m)
                 .with_context(|| format!("{}", path.display()))?
         }
