@@ -67,22 +67,21 @@ impl Board {
 
     /// Replaces the latest preview event.
     pub(crate) fn post_preview(&self, json: &str) {
-        let line = event_line(json);
-        let mut events = self.lock();
-        events.preview = Posted {
-            seq: events.preview.seq + 1,
-            line,
-        };
-        drop(events);
-        self.changed.notify_all();
+        self.replace(json, |events| &mut events.preview);
     }
 
     /// Replaces the latest health event.
     pub(crate) fn post_health(&self, json: &str) {
+        self.replace(json, |events| &mut events.health);
+    }
+
+    /// Replaces the event `slot` picks with `json`, one more in its count.
+    fn replace(&self, json: &str, slot: impl FnOnce(&mut Events) -> &mut Posted) {
         let line = event_line(json);
         let mut events = self.lock();
-        events.health = Posted {
-            seq: events.health.seq + 1,
+        let posted = slot(&mut events);
+        *posted = Posted {
+            seq: posted.seq + 1,
             line,
         };
         drop(events);
