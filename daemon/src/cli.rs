@@ -38,6 +38,8 @@ pub enum Command {
     Watch(cmd::watch::WatchArgs),
     /// Serve the live 3-D view (pen, part, grasps, tracking health, commit) to a browser.
     View(cmd::view::ViewArgs),
+    /// Publish the services on zenoh as ROS 2 messages (CDR), for ROS 2 and other machines.
+    Bridge(cmd::bridge::BridgeArgs),
     /// Ask the running selector to store the current grasp; prints the taught grasp.
     Commit(cmd::commit::CommitArgs),
     /// List or export a part's taught grasps.
@@ -81,6 +83,7 @@ pub fn main() -> std::process::ExitCode {
         Command::Soak(args) => cmd::soak::run(&cli.prefix, args),
         Command::Commit(args) => cmd::commit::run(&cli.prefix, args),
         Command::View(args) => cmd::view::run(&cli.prefix, args),
+        Command::Bridge(args) => cmd::bridge::run(&cli.prefix, args),
         Command::Precompute(args) => cmd::precompute::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dataset(args) => cmd::dataset::run(args),

@@ -45,6 +45,7 @@ mod prefix_lock;
 mod preview_watch;
 mod private_dir;
 mod progress;
+mod ros_bridge;
 pub mod selector;
 mod selector_service;
 mod soak;

@@ -43,6 +43,10 @@ pub struct DemoArgs {
     /// open the URL it prints in a browser.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = super::view::DEFAULT_LISTEN)]
     pub view: Option<std::net::SocketAddr>,
+    /// Also run the zenoh bridge (`pinpoint bridge`), listening on ENDPOINT (default
+    /// tcp/127.0.0.1:7447): the previews as ROS 2 messages for another process or machine.
+    #[arg(long, value_name = "ENDPOINT", num_args = 0..=1, default_missing_value = bridge::session::DEFAULT_LISTEN)]
+    pub bridge: Option<String>,
     /// Keep the demo's working folder (candidate store, grasp library, stations file) when
     /// it ends; without it the folder is removed.
     #[arg(long)]
@@ -182,7 +186,23 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
         &prefix,
         &["driver", "--serial", &serial, "--stations", &stations],
     )?;
-    let viewers = usize::from(view.is_some());
+    let bridge = match &args.bridge {
+        None => None,
+        Some(endpoint) => Some(Daemon::spawn(
+            "bridge",
+            &prefix,
+            &[
+                "bridge",
+                "--listen",
+                endpoint,
+                "--stations",
+                &stations,
+                "--cell",
+                &cell,
+            ],
+        )?),
+    };
+    let viewers = usize::from(view.is_some()) + usize::from(bridge.is_some());
     wait_until_connected(
         &prefix,
         1 + args.watchers + viewers,
@@ -202,6 +222,9 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     }
     if let Some(view) = view {
         view.stop()?;
+    }
+    if let Some(bridge) = bridge {
+        bridge.stop()?;
     }
     selector.stop()?;
     driver.stop()?;

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub(crate) mod bridge;
 pub(crate) mod calibrate;
 pub(crate) mod commit;
 pub(crate) mod dataset;
