@@ -111,6 +111,15 @@ pub(crate) fn run(prefix: &str, args: DemoArgs) -> Result<()> {
     let seconds = args
         .seconds
         .unwrap_or(if args.view.is_some() { 600.0 } else { 10.0 });
+    let preview_subscribers =
+        args.watchers + usize::from(args.view.is_some()) + usize::from(args.bridge.is_some());
+    if preview_subscribers > pinpoint_ipc::qos::MAX_SUBSCRIBERS {
+        anyhow::bail!(
+            "--watchers {} with the view and the bridge makes {preview_subscribers} subscribers of the previews; a service takes {}",
+            args.watchers,
+            pinpoint_ipc::qos::MAX_SUBSCRIBERS
+        );
+    }
     let mut private = PrivateDir::create("pinpoint-demo")?;
     if args.keep {
         private.keep();
