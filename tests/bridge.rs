@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{bundled_store, temp_dir, unique_prefix, Player, Proc};
+use common::{bundled_store, library_count, temp_dir, unique_prefix, Player, Proc};
 use drivers::{monotonic_ns, Pty};
 use pinpoint::children::wait_until_connected;
 use serde_json::Value;
@@ -139,15 +139,6 @@ fn wait_for_watcher(previews: &Mutex<Vec<Value>>) -> i128 {
         previews.lock().unwrap().len() > printed + 60
     });
     offset
-}
-
-fn library_count(path: &std::path::Path) -> usize {
-    std::fs::read_to_string(path).map_or(0, |text| {
-        serde_json::from_str::<Value>(&text).unwrap()["grasps"]
-            .as_array()
-            .unwrap()
-            .len()
-    })
 }
 
 /// Checks that every grasp message is a preview the watcher got (same pose in the robot

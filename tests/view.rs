@@ -6,7 +6,7 @@ mod common;
 #[path = "view_common.rs"]
 mod view_common;
 
-use common::{bundled_store, temp_dir, unique_prefix, Player, Proc};
+use common::{bundled_store, library_count, temp_dir, unique_prefix, Player, Proc};
 use drivers::Pty;
 use pinpoint::children::wait_until_connected;
 use std::io::BufReader;
@@ -23,17 +23,6 @@ fn start_view(prefix: &str, args: &[&str]) -> (Proc, SocketAddr, String) {
     let mut out = BufReader::new(view.child.stdout.take().unwrap());
     let (addr, token) = start_line(&mut out);
     (view, addr, token)
-}
-
-/// Taught grasps in the library file at `path` (0 when it does not exist yet).
-fn library_count(path: &std::path::Path) -> usize {
-    match std::fs::read_to_string(path) {
-        Err(_) => 0,
-        Ok(text) => serde_json::from_str::<serde_json::Value>(&text).unwrap()["grasps"]
-            .as_array()
-            .unwrap()
-            .len(),
-    }
 }
 
 /// The next `n` previews of `stream` and the rate they came at (per second).

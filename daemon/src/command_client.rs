@@ -63,8 +63,6 @@ impl CommandClient {
     /// refused with its status); `None` when none came. Answers to earlier commits still
     /// queued are skipped.
     pub(crate) fn commit(&mut self, timeout: Duration) -> Result<Option<TaughtGrasp>> {
-        while self.taught.receive()?.is_some() {}
-        self.taught.clear_events();
         let t_ns = monotonic_ns();
         self.send(CommandKind::Commit, 0)?;
         let deadline = t_ns + timeout.as_nanos() as u64;

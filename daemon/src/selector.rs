@@ -241,7 +241,6 @@ impl Selector {
     pub fn select_alternative(&mut self, n: usize) -> bool {
         if n == 0 || n <= self.last.alternatives_count as usize {
             self.selected_alternative = n;
-            self.last.selected_alternative = n as u32;
             return true;
         }
         false
@@ -252,7 +251,6 @@ impl Selector {
     pub fn next_alternative(&mut self) -> usize {
         let grasps = 1 + self.last.alternatives_count as usize;
         self.selected_alternative = (self.selected_alternative + 1) % grasps;
-        self.last.selected_alternative = self.selected_alternative as u32;
         self.selected_alternative
     }
 
@@ -285,7 +283,6 @@ impl Selector {
         };
         self.taught_seq += 1;
         self.selected_alternative = 0;
-        self.last.selected_alternative = 0;
         Some(taught)
     }
 

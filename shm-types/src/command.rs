@@ -29,6 +29,28 @@ impl CommandKind {
             _ => return None,
         })
     }
+
+    /// The command an operator names with `word` (`commit`, `clear` or `next`: the view's
+    /// `POST /command` and the bridge's `command` topic); `None` for any other word.
+    /// `SelectAlternative` has no word: it needs its argument.
+    pub fn from_word(word: &str) -> Option<Self> {
+        Some(match word {
+            "commit" => Self::Commit,
+            "clear" => Self::Clear,
+            "next" => Self::NextAlternative,
+            _ => return None,
+        })
+    }
+
+    /// The word of [`Self::from_word`] (`select_alternative` for the one without a word).
+    pub fn word(self) -> &'static str {
+        match self {
+            Self::Commit => "commit",
+            Self::Clear => "clear",
+            Self::SelectAlternative => "select_alternative",
+            Self::NextAlternative => "next",
+        }
+    }
 }
 
 /// An operator command from a pedal, UI or the CLI.
@@ -152,5 +174,13 @@ mod tests {
             assert_eq!(CommandKind::from_u32(code).map(|k| k as u32), Some(code));
         }
         assert_eq!(CommandKind::from_u32(0), None);
+        for word in ["commit", "clear", "next"] {
+            assert_eq!(
+                CommandKind::from_word(word).map(CommandKind::word),
+                Some(word)
+            );
+        }
+        assert_eq!(CommandKind::from_word("select_alternative"), None);
+        assert_eq!(CommandKind::from_word("Commit"), None);
     }
 }

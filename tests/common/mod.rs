@@ -87,6 +87,16 @@ pub fn bundled_store(dir: &std::path::Path) -> PathBuf {
     path
 }
 
+/// Taught grasps in the grasp library file at `path` (0 while it does not exist).
+pub fn library_count(path: &std::path::Path) -> usize {
+    std::fs::read_to_string(path).map_or(0, |text| {
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["grasps"]
+            .as_array()
+            .unwrap()
+            .len()
+    })
+}
+
 /// A `pinpoint` child process, killed when dropped.
 pub struct Proc {
     pub child: Child,

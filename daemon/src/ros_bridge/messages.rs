@@ -246,9 +246,7 @@ impl Counters {
     pub(super) fn start_window(&mut self) {
         self.pen_samples = 0;
         self.previews = 0;
-        if self.pen_status.is_some() {
-            // A window without samples reports no_samples.
-            self.pen_status = None;
-        }
+        // A window without samples reports no_samples.
+        self.pen_status = None;
     }
 }

@@ -237,11 +237,12 @@ pub(crate) fn serve(prefix: &str, setup: &BridgeSetup) -> Result<()> {
         while let Ok(Some(sample)) = commands_in.try_recv() {
             let payload = sample.payload().to_bytes();
             let text = CdrReader::new(&payload).and_then(|mut r| r.string().map(str::to_string));
-            let kind = match text.as_deref() {
-                Ok("commit") => Some(CommandKind::Commit),
-                Ok("clear") => Some(CommandKind::Clear),
-                Ok("next") => Some(CommandKind::NextAlternative),
-                Ok(other) => {
+            let kind = match text
+                .as_deref()
+                .map(|word| (word, CommandKind::from_word(word)))
+            {
+                Ok((_, Some(kind))) => Some(kind),
+                Ok((other, None)) => {
                     counters.commands_invalid += 1;
                     tracing::warn!(
                         "{command_key}: unknown command `{}`",

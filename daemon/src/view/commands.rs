@@ -15,48 +15,17 @@ const COMMIT_TIMEOUT: Duration = Duration::from_secs(2);
 /// Requests queued for the command thread; more wait in their connection.
 const QUEUE: usize = 8;
 
-/// The commands the page and `POST /command` know.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum CommandKindName {
-    /// Store the previewed (or chosen) grasp.
-    Commit,
-    /// Forget the preview and the chosen alternative.
-    Clear,
-    /// Choose the next alternative for the commit.
-    Next,
-}
-
-impl CommandKindName {
-    /// Parses `commit`, `clear` or `next`.
-    pub(crate) fn parse(text: &str) -> Option<Self> {
-        Some(match text {
-            "commit" => Self::Commit,
-            "clear" => Self::Clear,
-            "next" => Self::Next,
-            _ => return None,
-        })
-    }
-
-    fn name(self) -> &'static str {
-        match self {
-            Self::Commit => "commit",
-            Self::Clear => "clear",
-            Self::Next => "next",
-        }
-    }
-}
-
 type Answer = (u16, Value);
 
 /// The connections' handle on the command thread.
 #[derive(Clone)]
 pub(crate) struct CommandRequests {
-    queue: SyncSender<(CommandKindName, SyncSender<Answer>)>,
+    queue: SyncSender<(CommandKind, SyncSender<Answer>)>,
 }
 
 impl CommandRequests {
     /// Runs `kind` on the command thread; its HTTP status and JSON answer.
-    pub(crate) fn run(&self, kind: CommandKindName) -> Answer {
+    pub(crate) fn run(&self, kind: CommandKind) -> Answer {
         let (reply, answer) = sync_channel(1);
         if self.queue.send((kind, reply)).is_err() {
             return (503, json!({"error": "the command thread has stopped"}));
@@ -91,31 +60,30 @@ pub(crate) fn start(prefix: &str) -> Result<CommandRequests> {
     Ok(CommandRequests { queue })
 }
 
-fn serve(mut client: CommandClient, requests: Receiver<(CommandKindName, SyncSender<Answer>)>) {
+fn serve(mut client: CommandClient, requests: Receiver<(CommandKind, SyncSender<Answer>)>) {
     for (kind, reply) in requests {
         let answer = answer(&mut client, kind).unwrap_or_else(|e| {
             (
                 500,
-                json!({"command": kind.name(), "error": format!("{e:#}")}),
+                json!({"command": kind.word(), "error": format!("{e:#}")}),
             )
         });
         let _ = reply.send(answer);
     }
 }
 
-fn answer(client: &mut CommandClient, kind: CommandKindName) -> Result<Answer> {
+fn answer(client: &mut CommandClient, kind: CommandKind) -> Result<Answer> {
     if !client.selector_listening()? {
         return Ok((
             503,
-            json!({"command": kind.name(), "error": format!("no selector is listening on `{}`", client.service())}),
+            json!({"command": kind.word(), "error": format!("no selector is listening on `{}`", client.service())}),
         ));
     }
-    match kind {
-        CommandKindName::Clear => client.send(CommandKind::Clear, 0)?,
-        CommandKindName::Next => client.send(CommandKind::NextAlternative, 0)?,
-        CommandKindName::Commit => return commit(client),
+    if kind == CommandKind::Commit {
+        return commit(client);
     }
-    Ok((200, json!({"command": kind.name(), "status": "sent"})))
+    client.send(kind, 0)?;
+    Ok((200, json!({"command": kind.word(), "status": "sent"})))
 }
 
 fn commit(client: &mut CommandClient) -> Result<Answer> {

@@ -6,7 +6,7 @@
 use super::access::{authorize_command, Hosts, Token};
 use super::assets;
 use super::board::{Board, Sent};
-use super::commands::{CommandKindName, CommandRequests};
+use super::commands::CommandRequests;
 use super::http::{event_stream_head, read_request, Method, Request, Response};
 use std::io::Write;
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -141,7 +141,7 @@ fn command(request: &Request, site: &Site) -> Response {
     let Some(kind) = body
         .get("command")
         .and_then(|c| c.as_str())
-        .and_then(CommandKindName::parse)
+        .and_then(shm_types::CommandKind::from_word)
     else {
         return Response::error(400, "`command` must be \"commit\", \"clear\" or \"next\"");
     };
