@@ -621,9 +621,11 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     assert_ne!(store.meta.model_hash, 0);
     let n = store.candidates.len();
     assert!(n > 300, "{n} candidates");
-    // The network likes the block's broad flat top more than its sides.
+    // Seen from nearly above (the first ring, 5° from vertical: views 0 and 1), the network
+    // likes the block's broad flat top more than the faces it sees obliquely.
     let mean = |top: bool| {
         let q: Vec<f32> = (0..n)
+            .filter(|&i| store.candidates.view[i] < 2)
             .filter(|&i| (store.candidates.approach[i][2] < -0.9) == top)
             .map(|i| store.candidates.quality[i])
             .collect();
@@ -777,13 +779,15 @@ fn precompute_both_grippers_then_inspect_and_evaluate_parallel_jaw() {
         jaw.len()
     );
     assert_eq!(store.meta.model_name, "analytic-seal+antipodal");
-    // Every jaw grasp closes within the 50 mm opening; the block is 30 mm deep, 75 mm long
-    // and its step section 25 mm long, so no closing is wider than the 30 mm depth seen
-    // along an axis at most two angle bins (16.9°) from y in a view tilted at most 15°:
-    // 30 mm / cos 31.9° = 35.3 mm.
+    // Every jaw grasp closes within the 50 mm opening; from the first ring (views 0 and 1,
+    // 5° from vertical) the block is 30 mm deep, 75 mm long and its step section 25 mm
+    // long, so no closing there is wider than the 30 mm depth seen along an axis at most
+    // two angle bins (16.9°) from y in a view tilted at most 15°: 30 mm / cos 31.9° =
+    // 35.3 mm.
     for &i in &jaw {
+        let widest = if c.view[i] < 2 { 0.0354 } else { 0.050 };
         assert!(
-            (0.002..=0.0354).contains(&c.width[i]),
+            (0.002..=widest).contains(&c.width[i]),
             "width {}",
             c.width[i]
         );

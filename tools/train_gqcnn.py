@@ -161,6 +161,33 @@ def dihedral(x, k):
     return x[:, :, :, ::-1] if k >= 4 else x
 
 
+def logit_difference(params, x, batch=2048):
+    """The network's logit of a seal against none, z1 - z0, per patch."""
+    out = []
+    for s in range(0, len(x), batch):
+        logits, _ = forward([tuple(p) for p in params], x[s:s + batch])
+        out.append(logits[:, 1] - logits[:, 0])
+    return np.concatenate(out).astype(np.float64)
+
+
+def platt(s, y, iterations=50):
+    """(a, b) minimising the cross-entropy of sigmoid(a * s + b) against the soft labels y
+    (Newton's method on a convex problem; deterministic)."""
+    a, b = 1.0, 0.0
+    y = y.astype(np.float64)
+    for _ in range(iterations):
+        p = 1.0 / (1.0 + np.exp(-(a * s + b)))
+        r = p - y
+        w = p * (1 - p) + 1e-12
+        gradient = np.array([(r * s).sum(), r.sum()])
+        hessian = np.array([[(w * s * s).sum(), (w * s).sum()], [(w * s).sum(), w.sum()]])
+        step = np.linalg.solve(hessian + 1e-9 * np.eye(2), gradient)
+        a, b = a - step[0], b - step[1]
+        if np.abs(step).max() < 1e-10:
+            break
+    return float(a), float(b)
+
+
 def train(train_dir, test_dir, epochs, seed):
     rng = np.random.default_rng(seed)
     x, y, parts = load(train_dir)
@@ -213,12 +240,16 @@ def train(train_dir, test_dir, epochs, seed):
         history.append({"epoch": epoch + 1, "loss": total / len(xt), "validation_auc": val_auc})
         print(f"epoch {epoch + 1}: loss {total / len(xt):.4f}, validation AUC {val_auc:.3f}", flush=True)
         lr *= 0.7
-    # The balanced loss inflates the odds of a seal by (1 - rate) / rate; take that back
-    # out of the last layer's bias (prior correction), so that the output is a probability
-    # again for parts like the training ones. The ranking, and so the AUC, is unchanged.
-    prior_shift = float(np.log((1 - positive_rate) / positive_rate))
-    params[-1][1] = params[-1][1].copy()
-    params[-1][1][1] -= np.float32(prior_shift)
+    # The balanced loss inflates the odds of a seal by (1 - rate) / rate, and a small
+    # network's confidence is off besides. Platt scaling on the validation parts (never
+    # trained on): fit P = sigmoid(a * s + b) to their labels, s the network's logit
+    # difference, and fold a and b into the last layer, so that the output is a probability
+    # again for parts like the training ones. a > 0, so the ranking (and every AUC) is
+    # unchanged.
+    a, b = platt(logit_difference(params, xv), yv)
+    params[-1][0] = (params[-1][0] * np.float32(a)).astype(np.float32)
+    params[-1][1] = (params[-1][1] * np.float32(a)).astype(np.float32)
+    params[-1][1][1] += np.float32(b)
     test_scores = predict([tuple(p) for p in params], norm(x_test))
     test_auc = auc(test_scores, y_test >= 0.5)
     report = {
@@ -228,7 +259,10 @@ def train(train_dir, test_dir, epochs, seed):
         "train_positive_rate": positive_rate,
         "test_positive_rate": float((y_test >= 0.5).mean()),
         "test_auc": test_auc,
-        "prior_shift": prior_shift,
+        "platt_scale": a,
+        "platt_shift": b,
+        "validation_mean_prediction": float(predict([tuple(p) for p in params], xv).mean()),
+        "validation_mean_label": float(yv.mean()),
         "test_mean_prediction": float(test_scores.mean()),
         "test_mean_label": float(y_test.mean()),
         "history": history,
@@ -279,7 +313,7 @@ def export(params, im_mean, report, path):
         "pinpoint.quality": "seal",
         "pinpoint.label": "analytic robust seal probability (2 mm, 2 deg, 8 samples), cup radius 10 mm",
         "pinpoint.test_auc": f"{report['test_auc']:.4f}",
-        "pinpoint.calibration": f"prior-corrected (balanced loss, logit shift {report['prior_shift']:.4f})",
+        "pinpoint.calibration": f"Platt scaling on the validation parts (logit x {report['platt_scale']:.4f} {report['platt_shift']:+.4f})",
         "pinpoint.source": "Pinpoint's own synthetic data (pinpoint dataset); licence as the project",
     })
     onnx.checker.check_model(model)

@@ -94,7 +94,7 @@ pub(crate) fn run_experiment(
     config: &ExperimentConfig,
     suffix: &str,
 ) -> Result<Experiment> {
-    let views = ViewSphere::dexnet_default().views();
+    let views = ViewSphere::teaching_default().views();
     let evaluation = &config.evaluation;
     let mut rows = Vec::new();
     let mut pooled: Vec<GuessOutcome> = Vec::new();

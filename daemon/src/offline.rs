@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use base::hash::fnv1a;
 use grasp::Gqcnn;
 use grasp::Mesh;
-use grasp::{gripper_depths, jaw_candidates, render, suction_candidates};
+use grasp::{gripper_depths, jaw_candidates, render, robust_suction_map, suction_candidates};
 use grasp::{Candidate, CandidateConfig, GripperModel, Scene};
 use grasp::{CandidateStore, Candidates, StoreMeta};
 use grasp::{CellSpan, QualityMap, RenderedView, Window};
@@ -16,15 +16,15 @@ use grasp::{View, ViewSphere};
 use shm_types::{Gripper, Grippers};
 use std::path::{Path, PathBuf};
 
-/// The `count` views of the Dex-Net-like view sphere (three rings; `count` a multiple of
-/// 3, at least 3).
+/// The `count` views of the teaching view sphere (`ViewSphere::teaching_default`: three
+/// rings from 5° to 75° off vertical; `count` a multiple of 3, at least 3).
 pub fn view_sphere(count: usize) -> Result<Vec<View>> {
     if count < 3 || !count.is_multiple_of(3) {
         anyhow::bail!("--views {count}: give a multiple of 3 (three rings), at least 3");
     }
     Ok(ViewSphere {
         azimuths: count / 3,
-        ..ViewSphere::dexnet_default()
+        ..ViewSphere::teaching_default()
     }
     .views())
 }
@@ -283,7 +283,7 @@ pub fn model_candidates(
                 .collect::<Result<Vec<_>>>()?;
             jaw_candidates(scene, view, index as u32, r, &maps, &config.jaw)
         } else {
-            let map = run(0.0)?;
+            let map = robust_suction_map(r, &run(0.0)?);
             let mut candidates = suction_candidates(scene, view, index as u32, r, &map);
             if model.contract().seal_only {
                 for c in &mut candidates {

@@ -3,7 +3,7 @@
 //!
 //! One folder per stage, the types a user needs re-exported here:
 //! - `meshes/`: loading and checking a part (OBJ, STL, PLY), the bundled and generated parts;
-//! - `rendering/`: Dex-Net-like virtual cameras, depth images rendered by ray casting;
+//! - `rendering/`: virtual cameras on rings around the part, depth images rendered by ray casting;
 //! - `quality/`: the analytic suction seal and parallel-jaw metric, the resistance to the
 //!   part's weight, the FC-GQ-CNN run by tract and its training data;
 //! - `storage/`: the `.ppc` candidate store and NumPy arrays;
@@ -53,7 +53,7 @@ pub use quality::suction_cup::{CupSeal, SealFailure, SuctionCup, PERIMETER_VERTI
 pub use quality::weight::DEFAULT_DENSITY_KG_M3;
 pub use rendering::depth_image::{DepthImage, Mask};
 pub use rendering::render::{
-    gripper_depths, jaw_candidates, render, suction_candidates, RenderedView,
+    gripper_depths, jaw_candidates, render, robust_suction_map, suction_candidates, RenderedView,
 };
 pub use rendering::views::{Intrinsics, View, ViewSphere};
 pub use selection::index::{

@@ -94,7 +94,7 @@ pub(crate) fn run_figure(args: FigureArgs) -> Result<()> {
     inputs.extend(if_file(&args.model).map(|p| PathArg::new("--model", p)));
     output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &[])?;
     let mesh = load_and_check(&args.mesh, 1.0)?;
-    let views = ViewSphere::dexnet_default().views();
+    let views = ViewSphere::teaching_default().views();
     let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
     let scene = Scene::with_density(&mesh, args.density)?;
     let config = EvaluationConfig {
@@ -162,7 +162,7 @@ pub(crate) fn run(args: EvaluateArgs) -> Result<()> {
             .map(|p| Ok((p.display().to_string(), load_and_check(p, 1.0)?)))
             .collect::<Result<_>>()?
     };
-    let views = ViewSphere::dexnet_default().views();
+    let views = ViewSphere::teaching_default().views();
     let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
     let config = ExperimentConfig {
         evaluation: EvaluationConfig {

@@ -15,6 +15,11 @@ use nalgebra::{Point3, Vector3};
 /// Side of a patch (px): the receptive field of the project's network.
 pub const PATCH_PX: usize = 32;
 
+/// Largest tilt of a dataset camera from vertical (rad): 80°, a little beyond the lowest
+/// ring of [`ViewSphere::teaching_default`] (75°), so the network sees the part from every
+/// height precompute will render it from.
+pub(crate) const MAX_CAMERA_TILT_RAD: f64 = 80.0 * core::f64::consts::PI / 180.0;
+
 /// What to generate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DatasetConfig {
@@ -24,7 +29,8 @@ pub struct DatasetConfig {
     pub parts: usize,
     /// Random views per part.
     pub views_per_part: usize,
-    /// Patches sampled per view.
+    /// Pixels drawn on the part per view; those whose approach no network may rate
+    /// (`render::suction_approach_in_view`) give no patch.
     pub patches_per_view: usize,
     /// Standard deviation of the depth noise (m).
     pub depth_noise_m: f64,
@@ -107,7 +113,7 @@ pub fn generate_dataset(config: &DatasetConfig, progress: &dyn Fn(usize, usize))
         for v in 0..config.views_per_part {
             let z = mix(seed * 1000 + v as u64);
             let view = ViewSphere {
-                rings: vec![(0.5 + 0.3 * unit(z), (15.0 * unit(mix(z))).to_radians())],
+                rings: vec![(0.5 + 0.3 * unit(z), MAX_CAMERA_TILT_RAD * unit(mix(z)))],
                 azimuths: 1,
                 target_in_object: target,
                 intrinsics: Intrinsics::PHOXI,
@@ -221,13 +227,14 @@ mod tests {
     #[test]
     fn patches_are_labelled_and_both_classes_occur() {
         let config = DatasetConfig {
-            parts: 4,
-            views_per_part: 1,
+            parts: 6,
+            views_per_part: 2,
             patches_per_view: 40,
             ..DatasetConfig::default()
         };
         let data = generate_dataset(&config, &|_, _| {});
-        assert!(data.len() >= 120, "{}", data.len());
+        // 480 draws; a view from the side sees many of them edge-on (no patch).
+        assert!(data.len() >= 80, "{}", data.len());
         assert_eq!(data.patches.len(), data.len() * PATCH_PX * PATCH_PX);
         let good = data.labels.iter().filter(|l| **l >= 0.5).count();
         assert!(

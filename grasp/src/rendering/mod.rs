@@ -1,4 +1,4 @@
-//! Rendering and views: Dex-Net-like virtual cameras ([`views`]), depth images
+//! Rendering and views: virtual cameras on rings around the part ([`views`]), depth images
 //! ([`depth_image`]) rendered by ray casting ([`render`]), and a depth image's surface as a
 //! mesh ([`depth_mesh`]).
 

@@ -69,6 +69,43 @@ pub(crate) fn suction_approach_in_view(view: &View, normal: &Vector3<f64>) -> bo
     (-normal).dot(&view.optical_axis()) >= MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD.cos()
 }
 
+/// The suction map a network candidate takes its quality from: each cell's P(seal)
+/// averaged over the cell and its eight neighbours, a neighbour whose pixel does not see
+/// the part (or lies outside the map) counting as 0.
+///
+/// That is the expected seal when the cup lands up to one cell (4 px, 4–6 mm at the
+/// views' distances) from where it was aimed, in the spirit of Dex-Net's robust quality
+/// (the expectation over pose error). A small network's errors are isolated cells: the
+/// raw map's single best cell, over 36 views, was where it erred most (EVALUATION.md,
+/// "Against the targets"). Only bin 0 is averaged; a map of several bins
+/// (parallel jaw) comes back unchanged.
+pub fn robust_suction_map(rendered: &RenderedView, map: &QualityMap) -> QualityMap {
+    if map.bins != 1 {
+        return map.clone();
+    }
+    let width = rendered.depth.width;
+    let height = rendered.depth.height;
+    let sees_part = |h: usize, w: usize| {
+        let (u, v) = map.pixel(h, w);
+        u < width && v < height && rendered.part_mask[v * width + u]
+    };
+    let mut out = map.clone();
+    for h in 0..map.rows {
+        for w in 0..map.cols {
+            let mut sum = 0.0f32;
+            for nh in h.saturating_sub(1)..(h + 2).min(map.rows) {
+                for nw in w.saturating_sub(1)..(w + 2).min(map.cols) {
+                    if sees_part(nh, nw) {
+                        sum += map.at(0, nh, nw).clamp(0.0, 1.0);
+                    }
+                }
+            }
+            out.q[h * map.cols + w] = sum / 9.0;
+        }
+    }
+    out
+}
+
 /// Suction candidates of a view from the network's quality map: every output cell whose
 /// pixel sees the part becomes a candidate at the ray's hit, approaching along −normal,
 /// with the network's P(success) as its quality, unless its approach is more than
@@ -115,17 +152,29 @@ pub fn suction_candidates(
 
 /// Gripper depths (m, camera z) at which a parallel-jaw FC-GQ-CNN is evaluated, as the
 /// Dex-Net 4.0 reference does (data/dexnet4/reference/README.md): `bins` bin centres
-/// between the part's nearest depth and the farthest depth of the whole image.
+/// between the part's nearest depth and the farthest depth of the image, here within the
+/// part's pixel box. From above that is the table beside the part, as the reference's
+/// whole image is; a view from the side sees the table to the horizon, tens of metres
+/// away, where no grasp of the part can be.
 pub fn gripper_depths(rendered: &RenderedView, bins: usize) -> Vec<f64> {
     let depth = &rendered.depth.depth_m;
-    let near = depth
-        .iter()
-        .zip(&rendered.part_mask)
-        .filter(|(d, on)| **on && **d > 0.0)
-        .map(|(d, _)| *d)
-        .fold(f32::INFINITY, f32::min);
-    let far = depth.iter().copied().fold(0.0f32, f32::max);
-    if !near.is_finite() || far <= near {
+    let width = rendered.depth.width;
+    let mut near = f32::INFINITY;
+    let (mut u0, mut v0, mut u1, mut v1) = (usize::MAX, usize::MAX, 0, 0);
+    for (i, (d, on)) in depth.iter().zip(&rendered.part_mask).enumerate() {
+        if *on && *d > 0.0 {
+            near = near.min(*d);
+            let (u, v) = (i % width, i / width);
+            (u0, v0, u1, v1) = (u0.min(u), v0.min(v), u1.max(u), v1.max(v));
+        }
+    }
+    if !near.is_finite() {
+        return Vec::new();
+    }
+    let far = (v0..=v1)
+        .flat_map(|v| depth[v * width + u0..=v * width + u1].iter().copied())
+        .fold(0.0f32, f32::max);
+    if far <= near {
         return Vec::new();
     }
     let (near, far) = (f64::from(near), f64::from(far));
@@ -221,6 +270,78 @@ mod tests {
         .views()[0]
     }
 
+    /// A suction network's map of `view` (stride 4, cell (h, w) at pixel (4w, 4h)) that
+    /// rates every cell 1.
+    fn map_rating_every_cell_1(view: &View) -> QualityMap {
+        let k = view.intrinsics;
+        let (rows, cols) = (k.height as usize / 4, k.width as usize / 4);
+        QualityMap {
+            rows,
+            cols,
+            bins: 1,
+            q: vec![1.0; rows * cols],
+            stride_px: 4,
+            offset_px: 0,
+        }
+    }
+
+    #[test]
+    fn gripper_depths_stay_near_the_part_in_a_view_from_the_side() {
+        let scene = Scene::new(&box_mesh()).unwrap();
+        for tilt in [5.0, 75.0] {
+            let rendered = render(&scene, &view_tilted(tilt), 0.0, 1);
+            let image_far = rendered
+                .depth
+                .depth_m
+                .iter()
+                .copied()
+                .fold(0.0f32, f32::max);
+            let depths = gripper_depths(&rendered, 4);
+            assert_eq!(depths.len(), 4);
+            // The camera is 0.6 m from a 30 mm-high box: every depth within 0.4 m of it.
+            assert!(
+                depths.iter().all(|d| (0.5..1.0).contains(d)),
+                "tilt {tilt}: {depths:?} (image reaches {image_far} m)"
+            );
+            if tilt > 45.0 {
+                assert!(
+                    image_far > 2.0,
+                    "the view from the side sees far: {image_far}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_robust_map_averages_a_cell_with_its_neighbours_on_the_part() {
+        let scene = Scene::new(&box_mesh()).unwrap();
+        let view = view_tilted(0.0);
+        let rendered = render(&scene, &view, 0.0, 1);
+        let k = view.intrinsics;
+        let mut map = map_rating_every_cell_1(&view);
+        let (rows, cols) = (map.rows, map.cols);
+        let on_part = |h: usize, w: usize| rendered.part_mask[4 * h * k.width as usize + 4 * w];
+        // A cell in the middle of the top face, all of whose neighbours see the part.
+        let (h, w) = (rows / 2, cols / 2);
+        assert!((h - 1..=h + 1).all(|a| (w - 1..=w + 1).all(|b| on_part(a, b))));
+        // One bad neighbour: (8 · 1 + 0) / 9.
+        map.q[(h - 1) * cols + w] = 0.0;
+        let robust = robust_suction_map(&rendered, &map);
+        assert!((robust.at(0, h, w) - 8.0 / 9.0).abs() < 1e-6);
+        assert!((robust.at(0, h + 1, w) - 1.0).abs() < 1e-6);
+        // A cell at the face's edge: its neighbours off the part count 0.
+        let edge = (0..cols).find(|&b| on_part(h, b)).unwrap();
+        let seen = (h - 1..=h + 1)
+            .flat_map(|a| (edge - 1..=edge + 1).map(move |b| (a, b)))
+            .filter(|&(a, b)| on_part(a, b))
+            .count();
+        assert!(seen < 9, "{seen}");
+        let robust = robust_suction_map(&rendered, &map);
+        assert!((robust.at(0, h, edge) - seen as f32 / 9.0).abs() < 1e-6);
+        // A table cell far from the part: no neighbour sees the part.
+        assert_eq!(robust.at(0, 2, 2), 0.0);
+    }
+
     #[test]
     fn network_suction_candidates_keep_to_the_optical_axis_cone() {
         // A view 40° from vertical: the box's top (40° from the optical axis) and the side
@@ -228,17 +349,7 @@ mod tests {
         let scene = Scene::new(&box_mesh()).unwrap();
         let view = view_tilted(40.0);
         let rendered = render(&scene, &view, 0.0, 1);
-        let k = view.intrinsics;
-        let (rows, cols) = (k.height as usize / 4, k.width as usize / 4);
-        // A network that rates every cell 1.
-        let map = QualityMap {
-            rows,
-            cols,
-            bins: 1,
-            q: vec![1.0; rows * cols],
-            stride_px: 4,
-            offset_px: 0,
-        };
+        let map = map_rating_every_cell_1(&view);
         let optical_axis = view.optical_axis();
         let tilt = |normal: &Vector3<f64>| (-normal).angle(&optical_axis);
         // The grid sees faces both inside and outside the cone, so the test can fail.

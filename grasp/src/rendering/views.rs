@@ -1,7 +1,9 @@
-//! Virtual cameras placed like the Dex-Net 4.0 training set (DESIGN §5).
+//! Virtual cameras on rings of azimuths around the part (DESIGN §5).
 //!
-//! Cameras look down at the part from 0.5–0.8 m with a small tilt from vertical, on rings of
-//! azimuths. Camera frames follow OpenCV: x right, y down, z forward.
+//! [`ViewSphere::dexnet_default`] places them like the Dex-Net 4.0 training set: looking down
+//! from 0.5–0.8 m with a small tilt from vertical. [`ViewSphere::teaching_default`], what
+//! precompute and evaluation use, adds rings lower around the part, so that its side faces
+//! are seen face-on too. Camera frames follow OpenCV: x right, y down, z forward.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
@@ -113,6 +115,26 @@ impl ViewSphere {
         }
     }
 
+    /// The default 36 views of `precompute`, `evaluate` and `figure`: three rings (0.55 m
+    /// at 5°, 0.65 m at 40°, 0.75 m at 75° from vertical) of 12 azimuths each, looking at
+    /// a point 20 mm above the object origin.
+    ///
+    /// A network candidate's approach keeps within 30° of its view's optical axis
+    /// (`render::MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD`), so views within 15° of
+    /// vertical reach no face steeper than 45°: the side walls of a gear or a T-slot, often
+    /// the only faces a cup seals on, were out of every network's reach. With rings at 40°
+    /// and 75° every face but those underneath lies within 30° of some view's axis.
+    pub fn teaching_default() -> Self {
+        Self {
+            rings: vec![
+                (0.55, 5f64.to_radians()),
+                (0.65, 40f64.to_radians()),
+                (0.75, 75f64.to_radians()),
+            ],
+            ..Self::dexnet_default()
+        }
+    }
+
     /// The camera poses, ring by ring.
     pub fn views(&self) -> Vec<View> {
         let mut views = Vec::with_capacity(self.rings.len() * self.azimuths);
@@ -192,6 +214,38 @@ mod tests {
                     < 1e-12
             );
         }
+    }
+
+    #[test]
+    fn teaching_views_see_every_side_face_within_the_network_cone() {
+        let views = ViewSphere::teaching_default().views();
+        assert_eq!(views.len(), 36);
+        let cone = crate::rendering::render::MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD;
+        // Outward normals from straight up (0°) to horizontal (90°), every azimuth.
+        for tilt_deg in (0..=90).step_by(5) {
+            for azimuth_deg in (0..360).step_by(10) {
+                let (t, a) = (
+                    (tilt_deg as f64).to_radians(),
+                    (azimuth_deg as f64).to_radians(),
+                );
+                let normal = Vector3::new(t.sin() * a.cos(), t.sin() * a.sin(), t.cos());
+                let best = views
+                    .iter()
+                    .map(|v| (-normal).dot(&v.optical_axis()).clamp(-1.0, 1.0).acos())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    best < cone,
+                    "a face tilted {tilt_deg}° at azimuth {azimuth_deg}° is {:.1}° from the nearest view's axis",
+                    best.to_degrees()
+                );
+            }
+        }
+        // The Dex-Net-like views alone leave a vertical wall out of reach.
+        let top = ViewSphere::dexnet_default().views();
+        let wall = Vector3::new(1.0, 0.0, 0.0);
+        assert!(top
+            .iter()
+            .all(|v| (-wall).dot(&v.optical_axis()) < cone.cos()));
     }
 
     #[test]
