@@ -21,6 +21,14 @@ pub struct RenderedView {
     pub part_mask: Vec<bool>,
 }
 
+impl RenderedView {
+    /// Whether pixel `(u, v)` sees the part; false outside the image.
+    pub fn sees_part(&self, u: usize, v: usize) -> bool {
+        let (width, height) = (self.depth.width, self.depth.height);
+        u < width && v < height && self.part_mask[v * width + u]
+    }
+}
+
 /// Renders `view` of `scene`; `noise_m` is the standard deviation of Gaussian depth noise
 /// (m; 0 for none), drawn from `seed`.
 pub fn render(scene: &Scene, view: &View, noise_m: f64, seed: u64) -> RenderedView {
@@ -77,17 +85,15 @@ pub(crate) fn suction_approach_in_view(view: &View, normal: &Vector3<f64>) -> bo
 /// views' distances) from where it was aimed, in the spirit of Dex-Net's robust quality
 /// (the expectation over pose error). A small network's errors are isolated cells: the
 /// raw map's single best cell, over 36 views, was where it erred most (EVALUATION.md,
-/// "Against the targets"). Only bin 0 is averaged; a map of several bins
+/// "One cell's error: the mean of its neighbours"). Only bin 0 is averaged; a map of several bins
 /// (parallel jaw) comes back unchanged.
 pub fn robust_suction_map(rendered: &RenderedView, map: &QualityMap) -> QualityMap {
     if map.bins != 1 {
         return map.clone();
     }
-    let width = rendered.depth.width;
-    let height = rendered.depth.height;
     let sees_part = |h: usize, w: usize| {
         let (u, v) = map.pixel(h, w);
-        u < width && v < height && rendered.part_mask[v * width + u]
+        rendered.sees_part(u, v)
     };
     let mut out = map.clone();
     for h in 0..map.rows {
@@ -119,12 +125,11 @@ pub fn suction_candidates(
 ) -> Vec<Candidate> {
     let k = view.intrinsics;
     let origin = Point3::from(view.object_from_view.translation.vector);
-    let width = rendered.depth.width;
     let mut out = Vec::new();
     for h in 0..map.rows {
         for w in 0..map.cols {
             let (u, v) = map.pixel(h, w);
-            if u >= width || v >= rendered.depth.height || !rendered.part_mask[v * width + u] {
+            if !rendered.sees_part(u, v) {
                 continue;
             }
             let dir = view.object_from_view.rotation * k.ray(u as f64, v as f64);
@@ -202,12 +207,11 @@ pub fn jaw_candidates(
     let rotation = view.object_from_view.rotation;
     let origin = Point3::from(view.object_from_view.translation.vector);
     let approach = rotation * Vector3::z();
-    let width = rendered.depth.width;
     let mut out = Vec::new();
     for h in 0..first.rows {
         for w in 0..first.cols {
             let (u, v) = first.pixel(h, w);
-            if u >= width || v >= rendered.depth.height || !rendered.part_mask[v * width + u] {
+            if !rendered.sees_part(u, v) {
                 continue;
             }
             let mut best: Option<(f32, usize, f64)> = None;
@@ -317,10 +321,9 @@ mod tests {
         let scene = Scene::new(&box_mesh()).unwrap();
         let view = view_tilted(0.0);
         let rendered = render(&scene, &view, 0.0, 1);
-        let k = view.intrinsics;
         let mut map = map_rating_every_cell_1(&view);
         let (rows, cols) = (map.rows, map.cols);
-        let on_part = |h: usize, w: usize| rendered.part_mask[4 * h * k.width as usize + 4 * w];
+        let on_part = |h: usize, w: usize| rendered.sees_part(4 * w, 4 * h);
         // A cell in the middle of the top face, all of whose neighbours see the part.
         let (h, w) = (rows / 2, cols / 2);
         assert!((h - 1..=h + 1).all(|a| (w - 1..=w + 1).all(|b| on_part(a, b))));
