@@ -227,8 +227,8 @@ impl Default for ApproachRetreat {
     /// 10 cm each way.
     fn default() -> Self {
         Self {
-            approach_m: 0.10,
-            retreat_m: 0.10,
+            approach_m: grasp::DEFAULT_APPROACH_M,
+            retreat_m: grasp::DEFAULT_APPROACH_M,
         }
     }
 }

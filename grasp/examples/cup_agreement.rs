@@ -18,14 +18,11 @@
 //! falls below 0.5 once the cup must also hold the part's weight (ABS), the first check
 //! of `Scene::suction_shortfall` it fails.
 
-use base::frames::rotation_with_z;
 use grasp::{
-    ApproachCheck, CandidateConfig, CellObstacles, CellScores, DepthImage, Gqcnn, GraspPlacement,
-    GripperModel, Intrinsics, Mask, Mesh, Perturbation, Scene, Shortfall, SuctionCup, TablePlane,
-    ToolGeometry, View,
+    ApproachCheck, CandidateConfig, CellScores, DepthImage, Gqcnn, GraspPlacement, GripperModel,
+    Intrinsics, Mask, Mesh, Perturbation, Scene, Shortfall, SuctionCup, ToolGeometry, View,
 };
 use nalgebra::{Isometry3, Point3, Vector3};
-use shm_types::Gripper;
 use std::path::PathBuf;
 
 const DEFAULT_PERTURBATION: (f64, f64) = (0.002, 0.034_906_585);
@@ -62,23 +59,6 @@ fn largest_sealing_radius(
 /// that seal alike.
 const CENTRE_WEIGHT_PER_M: f64 = 0.05;
 
-/// The selector's approach check of `gripper`'s tool (its `[tool]`, from `approach_m`
-/// before the grasp) against `mesh` on a table at `table_z` (m, the mesh's frame).
-fn tool_check(mesh: &Mesh, gripper: &GripperModel, approach_m: f64, table_z: f64) -> ApproachCheck {
-    let mut check =
-        ApproachCheck::new(mesh, gripper, &gripper.tool, approach_m).expect("approach check");
-    let table = TablePlane {
-        point_in_robot: Point3::new(0.0, 0.0, table_z),
-        normal_in_robot: Vector3::z(),
-    };
-    let cell = CellObstacles {
-        table: Some(table),
-        bin: None,
-    };
-    check.place_obstacles(&cell, &Isometry3::identity());
-    check
-}
-
 /// `cells` with the seal zeroed where `check` refuses the suction grasp (approach along
 /// −n onto p), and how many of the network's positives that zeroes.
 fn without_tool_collisions(check: &ApproachCheck, cells: &mut CellScores) -> usize {
@@ -89,11 +69,7 @@ fn without_tool_collisions(check: &ApproachCheck, cells: &mut CellScores) -> usi
         .zip(&cells.network)
         .zip(&cells.cells)
     {
-        let grasp = GraspPlacement {
-            object_from_grasp: Isometry3::from_parts(p.coords.into(), rotation_with_z(&-n)),
-            gripper: Gripper::Suction,
-            width_m: 0.0,
-        };
+        let grasp = GraspPlacement::suction(p, n);
         if check.check(&grasp).is_some() {
             positives += usize::from(*q >= 0.5);
             *a = 0.0;
@@ -336,14 +312,21 @@ fn main() {
                 }
             }
             if let Some(approach_m) = tool_approach_m {
-                let check = tool_check(mesh, &gripper, approach_m, scene.table_z());
+                let check = ApproachCheck::on_table(mesh, &gripper, approach_m, scene.table_z())
+                    .expect("approach check");
                 tool_positives += without_tool_collisions(&check, cells);
             }
             all.extend(cells);
         }
         phoxi.rescore(&phoxi_scene, &config, perturbation, SAMPLES);
         if let Some(approach_m) = tool_approach_m {
-            let check = tool_check(&phoxi_surface, &gripper, approach_m, phoxi_scene.table_z());
+            let check = ApproachCheck::on_table(
+                &phoxi_surface,
+                &gripper,
+                approach_m,
+                phoxi_scene.table_z(),
+            )
+            .expect("approach check");
             let phoxi_positives = without_tool_collisions(&check, &mut phoxi);
             println!(
                 "  the tool's approach ({:.0} mm) collides at {tool_positives} Dex-Net positives of the meshes and {phoxi_positives} of PhoXi",

@@ -24,7 +24,7 @@ mod rendering;
 mod selection;
 mod storage;
 
-pub use collision::approach_check::{ApproachCheck, GraspPlacement};
+pub use collision::approach_check::{ApproachCheck, GraspPlacement, DEFAULT_APPROACH_M};
 pub use collision::obstacles::{BinBox, CellObstacles, TablePlane};
 pub use collision::tool_shape::ToolGeometry;
 pub use evaluation::agreement::{

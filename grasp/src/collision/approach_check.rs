@@ -4,7 +4,9 @@
 //! [`ApproachCheck::exact_hit`] is the reference, a parry3d shape cast of each piece from
 //! the pre-grasp over the approach distance.
 
-use crate::collision::obstacles::{parry_pose, parry_vector, CellObstacles, PlacedObstacles};
+use crate::collision::obstacles::{
+    parry_pose, parry_vector, CellObstacles, PlacedObstacles, TablePlane,
+};
 use crate::collision::tool_shape::{jaw_tool, suction_tool, Piece, ToolGeometry, PIECES};
 use crate::meshes::mesh::Mesh;
 use crate::quality::gripper_file::GripperModel;
@@ -29,6 +31,19 @@ pub struct GraspPlacement {
 }
 
 impl GraspPlacement {
+    /// A suction cup on `contact` (m, object frame) approaching against the surface's
+    /// outward `normal` (unit, object frame).
+    pub fn suction(contact: &Point3<f64>, normal: &Vector3<f64>) -> Self {
+        Self {
+            object_from_grasp: FramePose::from_parts(
+                contact.coords.into(),
+                rotation_with_z(&-normal),
+            ),
+            gripper: Gripper::Suction,
+            width_m: 0.0,
+        }
+    }
+
     /// The placement of candidate `i` of `candidates`, its frame as the selector publishes
     /// it (`rotation_with_z_and_x` of the approach and the jaw axis).
     pub fn of_candidate(candidates: &Candidates, i: usize) -> Self {
@@ -47,6 +62,10 @@ impl GraspPlacement {
         }
     }
 }
+
+/// Length of the approach (m) from the pre-grasp to the grasp, along the approach axis,
+/// that a tool is checked over unless a cell says otherwise: 10 cm.
+pub const DEFAULT_APPROACH_M: f64 = 0.10;
 
 /// The part's mesh, the tool and the cell's solids placed in the object frame.
 #[derive(Clone)]
@@ -95,6 +114,28 @@ impl ApproachCheck {
             .collect();
         check.part = Some(part);
         check.part_points = part_points;
+        Ok(check)
+    }
+
+    /// A check of `gripper` (its own `[tool]`) approaching `approach_m` (m) against the part
+    /// `mesh` and a horizontal table at height `table_z_m` (object frame, +z up), the robot
+    /// frame taken as the object frame: the scene a part lying on a table is evaluated in.
+    pub fn on_table(
+        mesh: &Mesh,
+        gripper: &GripperModel,
+        approach_m: f64,
+        table_z_m: f64,
+    ) -> Result<Self, SceneError> {
+        let mut check = Self::new(mesh, gripper, &gripper.tool, approach_m)?;
+        let table = TablePlane {
+            point_in_robot: Point3::new(0.0, 0.0, table_z_m),
+            normal_in_robot: Vector3::z(),
+        };
+        let cell = CellObstacles {
+            table: Some(table),
+            bin: None,
+        };
+        check.place_obstacles(&cell, &FramePose::identity());
         Ok(check)
     }
 

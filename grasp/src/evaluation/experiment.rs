@@ -7,7 +7,6 @@
 //! ([`crate::quality::weight`]).
 
 use crate::collision::approach_check::{ApproachCheck, GraspPlacement};
-use crate::collision::obstacles::{CellObstacles, TablePlane};
 use crate::evaluation::stats::{mann_whitney_u, MannWhitney};
 use crate::meshes::mesh::Mesh;
 use crate::meshes::surface_sampler::SurfaceSampler;
@@ -61,7 +60,7 @@ impl Default for EvaluationConfig {
             success_samples: 16,
             density_kg_m3: crate::quality::weight::DEFAULT_DENSITY_KG_M3,
             gripper: GripperModel::default(),
-            approach_m: 0.10,
+            approach_m: crate::collision::approach_check::DEFAULT_APPROACH_M,
             tool_check: false,
         }
     }
@@ -239,18 +238,7 @@ fn judged(
 /// The selector's approach check of `config`'s gripper and tool on `mesh`, on a table at
 /// the part's lowest point (`scene`'s table; object frame as the robot's).
 fn approach_check(mesh: &Mesh, scene: &Scene, config: &EvaluationConfig) -> Option<ApproachCheck> {
-    let gripper = &config.gripper;
-    let mut check = ApproachCheck::new(mesh, gripper, &gripper.tool, config.approach_m).ok()?;
-    let table = TablePlane {
-        point_in_robot: Point3::new(0.0, 0.0, scene.table_z()),
-        normal_in_robot: Vector3::z(),
-    };
-    let cell = CellObstacles {
-        table: Some(table),
-        bin: None,
-    };
-    check.place_obstacles(&cell, &base::frames::Pose::identity());
-    Some(check)
+    ApproachCheck::on_table(mesh, &config.gripper, config.approach_m, scene.table_z()).ok()
 }
 
 /// How many of a part's candidates the tool reaches ([`Choice::blocked_by`]).

@@ -204,17 +204,17 @@ impl Scene {
     /// times [`Scene::jaw_wrench_factor`]; 0 when the grasp fails or is not antipodal.
     pub fn jaw_quality(&self, grasp: &JawGrasp, config: &JawConfig) -> (f64, Option<JawContacts>) {
         match self.jaw_contacts(grasp, config) {
-            Ok(contacts) => {
-                let cone = config.friction.atan();
-                let worst = contacts.cone_angles_rad[0].max(contacts.cone_angles_rad[1]);
-                let margin = (1.0 - worst / cone).max(0.0);
-                (
-                    margin * self.jaw_wrench_factor(&contacts, config),
-                    Some(contacts),
-                )
-            }
+            Ok(contacts) => (self.jaw_quality_at(&contacts, config), Some(contacts)),
             Err(_) => (0.0, None),
         }
+    }
+
+    /// [`Scene::jaw_quality`] of a closing whose `contacts` are already known.
+    pub fn jaw_quality_at(&self, contacts: &JawContacts, config: &JawConfig) -> f64 {
+        let cone = config.friction.atan();
+        let worst = contacts.cone_angles_rad[0].max(contacts.cone_angles_rad[1]);
+        let margin = (1.0 - worst / cone).max(0.0);
+        margin * self.jaw_wrench_factor(contacts, config)
     }
 
     /// `grasp` moved along its closing axis to the midpoint of its contacts: the jaws, open
@@ -223,10 +223,14 @@ impl Scene {
     /// down with one finger inside the part, as it did about a grid point off that
     /// midpoint, where a robot would shove the part with one finger. `grasp` itself when
     /// its jaws do not close, or the moved grasp does not close on the same width (within
-    /// 1 mm).
-    pub fn centred_jaw_grasp(&self, grasp: &JawGrasp, config: &JawConfig) -> JawGrasp {
+    /// 1 mm). With it, the contacts of the grasp returned; `None` when the jaws do not close.
+    pub fn centred_jaw_grasp(
+        &self,
+        grasp: &JawGrasp,
+        config: &JawConfig,
+    ) -> (JawGrasp, Option<JawContacts>) {
         let Ok(contacts) = self.jaw_contacts(grasp, config) else {
-            return *grasp;
+            return (*grasp, None);
         };
         let mid = Point3::from((contacts.points[0].coords + contacts.points[1].coords) / 2.0);
         let centred = JawGrasp {
@@ -234,8 +238,8 @@ impl Scene {
             ..*grasp
         };
         match self.jaw_contacts(&centred, config) {
-            Ok(moved) if (moved.width_m - contacts.width_m).abs() <= 1e-3 => centred,
-            _ => *grasp,
+            Ok(moved) if (moved.width_m - contacts.width_m).abs() <= 1e-3 => (centred, Some(moved)),
+            _ => (*grasp, Some(contacts)),
         }
     }
 
@@ -359,17 +363,17 @@ impl Scene {
             let Some((_, centre, axis, _)) = best else {
                 continue;
             };
-            let grasp = self.centred_jaw_grasp(
+            let (grasp, Some(contacts)) = self.centred_jaw_grasp(
                 &JawGrasp {
                     centre,
                     axis,
                     approach,
                 },
                 config,
-            );
-            let (exact_q, Some(contacts)) = self.jaw_quality(&grasp, config) else {
+            ) else {
                 continue;
             };
+            let exact_q = self.jaw_quality_at(&contacts, config);
             let q = perturbation.map_or(exact_q, |perturbation| {
                 self.robust_jaw_success(&grasp, config, perturbation)
             });
@@ -658,7 +662,8 @@ mod tests {
     fn a_closing_is_centred_between_its_contacts() {
         // Straight down onto the tall section, 8 mm off its mid-plane: the jaws close on the
         // faces at y = ±15 mm, so the grasp moves 8 mm along its axis to y = 0 and keeps
-        // its 30 mm width. A grasp whose jaws meet nothing stays where it is.
+        // its 30 mm width, with the contacts of where it moved to. A grasp whose jaws meet
+        // nothing stays where it is, with no contacts.
         let scene = block();
         let config = JawConfig::default();
         let off = JawGrasp {
@@ -666,8 +671,9 @@ mod tests {
             axis: Vector3::y(),
             approach: -Vector3::z(),
         };
-        let centred = scene.centred_jaw_grasp(&off, &config);
+        let (centred, contacts) = scene.centred_jaw_grasp(&off, &config);
         assert!((centred.centre - Point3::new(-0.010, 0.0, 0.035)).norm() < 1e-6);
+        assert_eq!(contacts, scene.jaw_contacts(&centred, &config).ok());
         assert_eq!((centred.axis, centred.approach), (off.axis, off.approach));
         let width = |g: &JawGrasp| scene.jaw_contacts(g, &config).unwrap().width_m;
         assert!((width(&centred) - 0.030).abs() < 1e-6 && (width(&off) - 0.030).abs() < 1e-6);
@@ -675,6 +681,6 @@ mod tests {
             centre: Point3::new(0.2, 0.0, 0.035),
             ..off
         };
-        assert_eq!(scene.centred_jaw_grasp(&beside, &config), beside);
+        assert_eq!(scene.centred_jaw_grasp(&beside, &config), (beside, None));
     }
 }

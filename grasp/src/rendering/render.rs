@@ -230,7 +230,7 @@ pub fn jaw_candidates(
             let centre = origin + rotation * ray_in_view * (depth / ray_in_view.z);
             let theta = jaw_angle_rad(bin, first.bins);
             let axis = rotation * Vector3::new(theta.cos(), theta.sin(), 0.0);
-            let grasp = scene.centred_jaw_grasp(
+            let (grasp, contacts) = scene.centred_jaw_grasp(
                 &JawGrasp {
                     centre,
                     axis,
@@ -238,9 +238,7 @@ pub fn jaw_candidates(
                 },
                 jaw,
             );
-            let width_m = scene
-                .jaw_contacts(&grasp, jaw)
-                .map_or(jaw.max_width_m, |c| c.width_m);
+            let width_m = contacts.map_or(jaw.max_width_m, |c| c.width_m);
             out.push(jaw_candidate(
                 &grasp.centre,
                 &axis,
