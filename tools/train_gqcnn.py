@@ -13,8 +13,9 @@ Network (fully convolutional, so it runs on whole views; 32 px receptive field, 
     conv 1x1x2, softmax           -> P(seal holds)
 Input: (depth - im_mean) / im_std with im_std = 5 mm (local relief matters, not distance).
 
-Reproducible: fixed seeds, single-threaded BLAS, pinned packages (tools/requirements.txt),
-and the ONNX graph written with the onnx helper API in a fixed order.
+Reproducible: fixed seeds, single-threaded BLAS with one kernel for every x86-64 CPU with
+AVX2 (OPENBLAS_CORETYPE=Haswell), pinned packages (tools/requirements.txt), and the ONNX
+graph written with the onnx helper API in a fixed order.
 
 Usage: train_gqcnn.py TRAIN_DIR TEST_DIR OUT.onnx [--epochs 8] [--seed 1]
 Prints the test AUC and writes a JSON report beside the model (OUT.json).
@@ -25,6 +26,10 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
+# numpy's OpenBLAS picks its kernels by CPU (DYNAMIC_ARCH), and kernels round sums
+# differently: on another machine the same data trained other weights. One kernel, that
+# of any x86-64 with AVX2, makes the weights the same bytes on every such machine.
+os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
 
 import argparse
 import json
@@ -48,6 +53,18 @@ def load(folder):
     if x.shape[1:] != (PATCH, PATCH) or len(x) != len(y):
         raise SystemExit(f"{folder}: patches {x.shape}, labels {y.shape}")
     return x, y, parts
+
+
+def load_reachable(folder, n):
+    """Whether the gripper's tool reaches each patch's grasp (`reachable.npy`, written by
+    `pinpoint dataset` since 2026-12-18), or None for a dataset without it."""
+    path = Path(folder) / "reachable.npy"
+    if not path.exists():
+        return None
+    reachable = np.load(path) > 0.5
+    if len(reachable) != n:
+        raise SystemExit(f"{path}: {len(reachable)} entries, {n} patches")
+    return reachable
 
 
 def conv_forward(x, w, b):
@@ -252,6 +269,23 @@ def train(train_dir, test_dir, epochs, seed):
     params[-1][1][1] += np.float32(b)
     test_scores = predict([tuple(p) for p in params], norm(x_test))
     test_auc = auc(test_scores, y_test >= 0.5)
+    validation_scores = predict([tuple(p) for p in params], xv)
+    # The selector and `evaluate --tool-check` choose only grasps the tool reaches: how the
+    # calibration holds there, and the Platt fit those patches alone would give (reported,
+    # not applied).
+    reachable = load_reachable(train_dir, len(y))
+    by_reach = {}
+    if reachable is not None:
+        rv = reachable[val]
+        for name, mask in [("reachable", rv), ("unreachable", ~rv)]:
+            by_reach[name] = {
+                "patches": int(mask.sum()),
+                "mean_prediction": float(validation_scores[mask].mean()),
+                "mean_label": float(yv[mask].mean()),
+            }
+        ar, br = platt(logit_difference(params, xv[rv]), yv[rv])
+        by_reach["reachable"]["platt_scale"] = ar
+        by_reach["reachable"]["platt_shift"] = br
     report = {
         "train_patches": int(len(xt)),
         "validation_patches": int(len(xv)),
@@ -261,8 +295,9 @@ def train(train_dir, test_dir, epochs, seed):
         "test_auc": test_auc,
         "platt_scale": a,
         "platt_shift": b,
-        "validation_mean_prediction": float(predict([tuple(p) for p in params], xv).mean()),
+        "validation_mean_prediction": float(validation_scores.mean()),
         "validation_mean_label": float(yv.mean()),
+        "validation_by_reach": by_reach,
         "test_mean_prediction": float(test_scores.mean()),
         "test_mean_label": float(y_test.mean()),
         "history": history,

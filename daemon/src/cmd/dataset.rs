@@ -10,7 +10,8 @@ use std::path::PathBuf;
 /// Arguments of `pinpoint dataset`.
 #[derive(Debug, clap::Args)]
 pub struct DatasetArgs {
-    /// Output folder: `patches.npy` (N, 32, 32) m, `labels.npy` (N,), `parts.npy` (N,).
+    /// Output folder: `patches.npy` (N, 32, 32) m, `labels.npy` (N,), `parts.npy` (N,),
+    /// `reachable.npy` (N,): 1 where the gripper's tool reaches the patch's grasp.
     #[arg(long)]
     pub out: PathBuf,
     /// First part seed (training and test sets use disjoint seed ranges).
@@ -65,6 +66,12 @@ pub(crate) fn run(args: DatasetArgs) -> Result<()> {
     write("labels.npy", encode_f32(&[n], &data.labels))?;
     let parts: Vec<f32> = data.part_index.iter().map(|&p| p as f32).collect();
     write("parts.npy", encode_f32(&[n], &parts))?;
+    let reachable: Vec<f32> = data
+        .reachable
+        .iter()
+        .map(|&r| f32::from(u8::from(r)))
+        .collect();
+    write("reachable.npy", encode_f32(&[n], &reachable))?;
     let sealing = data.labels.iter().filter(|l| **l >= 0.5).count();
     eprintln!(
         "wrote {}: {n} patches from {} parts, {sealing} ({:.0} %) labelled sealing",

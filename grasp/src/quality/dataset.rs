@@ -3,6 +3,7 @@
 //! that see the part, each labelled with the analytic robust seal probability of a cup
 //! placed there ([`Scene::robust_seal`]). The same metric judges grasps in evaluation.
 
+use crate::collision::approach_check::{ApproachCheck, GraspPlacement, DEFAULT_APPROACH_M};
 use crate::meshes::procedural::{all_families, training_part, HELD_OUT_FAMILIES};
 use crate::quality::candidates::CandidateConfig;
 use crate::quality::gripper_file::GripperModel;
@@ -78,6 +79,11 @@ pub struct Dataset {
     pub labels: Vec<f32>,
     /// Index of the part (0..parts) of each patch.
     pub part_index: Vec<u32>,
+    /// Whether the gripper's whole tool (its `[tool]`) reaches each patch's grasp over
+    /// [`DEFAULT_APPROACH_M`] without meeting the part or the table under it
+    /// ([`ApproachCheck::on_table`]): the grasps the selector and `evaluate --tool-check`
+    /// may choose.
+    pub reachable: Vec<bool>,
 }
 
 impl Dataset {
@@ -106,6 +112,11 @@ pub fn generate_dataset(config: &DatasetConfig, progress: &dyn Fn(usize, usize))
             continue;
         };
         let Ok(scene) = Scene::new(&mesh) else {
+            continue;
+        };
+        let Ok(reach) =
+            ApproachCheck::on_table(&mesh, &config.gripper, DEFAULT_APPROACH_M, scene.table_z())
+        else {
             continue;
         };
         let (low, high) = mesh.bounds();
@@ -163,6 +174,8 @@ pub fn generate_dataset(config: &DatasetConfig, progress: &dyn Fn(usize, usize))
                 }
                 out.labels.push(label as f32);
                 out.part_index.push(i as u32);
+                let grasp = GraspPlacement::suction(&p, &normal);
+                out.reachable.push(reach.check(&grasp).is_none());
             }
         }
         progress(i + 1, config.parts);
@@ -207,6 +220,7 @@ pub fn roc_auc(scores: &[f64], positives: &[bool]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::collision::tool_shape::ToolGeometry;
 
     #[test]
     fn auc_matches_hand_counts() {
@@ -224,14 +238,19 @@ mod tests {
         assert_eq!(roc_auc(&[0.1, 0.2], &[true, true]), None);
     }
 
-    #[test]
-    fn patches_are_labelled_and_both_classes_occur() {
-        let config = DatasetConfig {
+    /// A small dataset: 6 parts, 2 views each, 40 pixels drawn a view.
+    fn six_parts() -> DatasetConfig {
+        DatasetConfig {
             parts: 6,
             views_per_part: 2,
             patches_per_view: 40,
             ..DatasetConfig::default()
-        };
+        }
+    }
+
+    #[test]
+    fn patches_are_labelled_and_both_classes_occur() {
+        let config = six_parts();
         let data = generate_dataset(&config, &|_, _| {});
         // 480 draws; a view from the side sees many of them edge-on (no patch).
         assert!(data.len() >= 80, "{}", data.len());
@@ -244,5 +263,67 @@ mod tests {
         );
         assert!(data.patches.iter().all(|d| *d > 0.3 && *d < 1.0));
         assert_eq!(generate_dataset(&config, &|_, _| {}), data, "deterministic");
+    }
+
+    #[test]
+    fn a_wider_wrist_reaches_fewer_patches_and_a_needle_more() {
+        // The same patches with three tools: the built-in one, a wrist 0.3 m in radius
+        // (only grasps approached from nearly straight above clear the table with it), and
+        // a needle (every piece 1 mm in radius). Reach is the tool's, so it can only fall
+        // with the wider wrist and rise with the needle; the patches and labels stay.
+        let config = six_parts();
+        let with_tool = |tool: ToolGeometry| {
+            let gripper = GripperModel {
+                tool,
+                ..GripperModel::default()
+            };
+            generate_dataset(
+                &DatasetConfig {
+                    gripper,
+                    ..config.clone()
+                },
+                &|_, _| {},
+            )
+        };
+        let built_in = generate_dataset(&config, &|_, _| {});
+        let wide = with_tool(ToolGeometry {
+            tool_radius_m: 0.3,
+            ..ToolGeometry::default()
+        });
+        let needle = with_tool(ToolGeometry {
+            bellows_radius_m: 0.001,
+            shaft_radius_m: 0.001,
+            flange_radius_m: 0.001,
+            tool_radius_m: 0.001,
+            ..ToolGeometry::default()
+        });
+        assert_eq!(built_in.reachable.len(), built_in.len());
+        for other in [&wide, &needle] {
+            assert_eq!(
+                (&other.labels, &other.patches),
+                (&built_in.labels, &built_in.patches)
+            );
+        }
+        let count = |d: &Dataset| d.reachable.iter().filter(|r| **r).count();
+        let (wide_n, built_in_n, needle_n) = (count(&wide), count(&built_in), count(&needle));
+        // A patch the wide wrist reaches, the built-in tool reaches too; and so on. Most
+        // patches lie on upward faces, which every tool reaches from above (measured: 80,
+        // 90 and 90 of 106).
+        for (narrow, broad) in [(&wide, &built_in), (&built_in, &needle)] {
+            assert!(narrow
+                .reachable
+                .iter()
+                .zip(&broad.reachable)
+                .all(|(n, b)| !n || *b));
+        }
+        assert!(
+            wide_n > 0 && wide_n < built_in_n && built_in_n < built_in.len(),
+            "wide {wide_n}, built-in {built_in_n}, needle {needle_n} of {}",
+            built_in.len()
+        );
+        assert!(
+            needle_n >= built_in_n,
+            "needle {needle_n}, built-in {built_in_n}"
+        );
     }
 }
