@@ -6,7 +6,7 @@
 //! parallel jaw by the robust antipodal closing times the grip's resistance to it
 //! ([`crate::quality::weight`]).
 
-use crate::collision::approach_check::{ApproachCheck, GraspPlacement};
+use crate::collision::approach_check::{ApproachCheck, GraspPlacement, DEFAULT_APPROACH_M};
 use crate::evaluation::stats::{mann_whitney_u, MannWhitney};
 use crate::meshes::mesh::Mesh;
 use crate::meshes::surface_sampler::SurfaceSampler;
@@ -60,7 +60,7 @@ impl Default for EvaluationConfig {
             success_samples: 16,
             density_kg_m3: crate::quality::weight::DEFAULT_DENSITY_KG_M3,
             gripper: GripperModel::default(),
-            approach_m: crate::collision::approach_check::DEFAULT_APPROACH_M,
+            approach_m: DEFAULT_APPROACH_M,
             tool_check: false,
         }
     }

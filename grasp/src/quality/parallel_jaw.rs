@@ -232,14 +232,26 @@ impl Scene {
         let Ok(contacts) = self.jaw_contacts(grasp, config) else {
             return (*grasp, None);
         };
+        let (grasp, contacts) = self.centred_on_contacts(grasp, contacts, config);
+        (grasp, Some(contacts))
+    }
+
+    /// [`Scene::centred_jaw_grasp`] of a grasp whose jaws close on `contacts`, and the
+    /// contacts of the grasp returned.
+    fn centred_on_contacts(
+        &self,
+        grasp: &JawGrasp,
+        contacts: JawContacts,
+        config: &JawConfig,
+    ) -> (JawGrasp, JawContacts) {
         let mid = Point3::from((contacts.points[0].coords + contacts.points[1].coords) / 2.0);
         let centred = JawGrasp {
             centre: grasp.centre + (mid - grasp.centre).dot(&grasp.axis) * grasp.axis,
             ..*grasp
         };
         match self.jaw_contacts(&centred, config) {
-            Ok(moved) if (moved.width_m - contacts.width_m).abs() <= 1e-3 => (centred, Some(moved)),
-            _ => (*grasp, Some(contacts)),
+            Ok(moved) if (moved.width_m - contacts.width_m).abs() <= 1e-3 => (centred, moved),
+            _ => (*grasp, contacts),
         }
     }
 
@@ -343,7 +355,7 @@ impl Scene {
             .collect();
         let mut out = Vec::new();
         for hit in hits {
-            let mut best: Option<(f64, Point3<f64>, Vector3<f64>, f64)> = None;
+            let mut best: Option<(f64, JawGrasp, JawContacts)> = None;
             for &below in &config.depths_below_surface_m {
                 let depth = hit.depth_m + below;
                 let centre = origin + rotation * hit.ray_in_view * (depth / hit.ray_in_view.z);
@@ -355,24 +367,15 @@ impl Scene {
                     };
                     if let (q, Some(c)) = self.jaw_quality(&grasp, config) {
                         if q > 0.0 && best.is_none_or(|b| q > b.0) {
-                            best = Some((q, centre, *axis, c.width_m));
+                            best = Some((q, grasp, c));
                         }
                     }
                 }
             }
-            let Some((_, centre, axis, _)) = best else {
+            let Some((_, grasp, contacts)) = best else {
                 continue;
             };
-            let (grasp, Some(contacts)) = self.centred_jaw_grasp(
-                &JawGrasp {
-                    centre,
-                    axis,
-                    approach,
-                },
-                config,
-            ) else {
-                continue;
-            };
+            let (grasp, contacts) = self.centred_on_contacts(&grasp, contacts, config);
             let exact_q = self.jaw_quality_at(&contacts, config);
             let q = perturbation.map_or(exact_q, |perturbation| {
                 self.robust_jaw_success(&grasp, config, perturbation)
@@ -380,7 +383,7 @@ impl Scene {
             if q > 0.0 {
                 out.push(jaw_candidate(
                     &grasp.centre,
-                    &axis,
+                    &grasp.axis,
                     &approach,
                     q,
                     contacts.width_m,
