@@ -245,8 +245,9 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
     assert!(sweeps.len() >= 360 * 8 * 97 / 100, "{}", sweeps.len());
     assert_eq!(sweeps.len() % 8, 0);
     // The corrected angles against the simulation's truth: the ideal plane angles of each
-    // sensor at the pose the simulator was given for that turn (120 turns a second from
-    // 0.1 s of deck time, the demo hover).
+    // sensor where the pen was at that hit's own light time (`t_light_s`; the simulator
+    // starts the demo hover at 0.1 s of deck time, and angles each hit where the pen is
+    // when that plane's light reaches it).
     let stations = drivers::StationSet::load(&yaml).unwrap();
     let profile = drivers::PenProfile::lighthouse_deck();
     let hover = pinpoint::pen_player::demo_path(&pinpoint::cell::Cell::demo(), false);
@@ -261,15 +262,23 @@ fn simulate_then_decode_prints_raw_and_corrected_angles() {
         let station = stations
             .by_id(a["station"].as_u64().unwrap() as u8)
             .unwrap();
-        let t_s = a["t_s"].as_f64().unwrap();
-        let turn = ((t_s - 0.1) * 120.0).round();
-        let pose = hover.tracker_from_pen(turn / 120.0, &profile.tip_in_pen);
         let sensor = a["sensor"].as_u64().unwrap() as usize;
-        let p = station
-            .tracker_from_station
-            .inverse_transform_point(&(pose * profile.sensors_in_pen[sensor]));
-        let (t1, t2) = drivers::ideal_plane_angles([p.x, p.y, p.z]).unwrap();
-        for (line, ideal) in [(a, t1), (b, t2)] {
+        // The second plane lights the sensor after the first, and the turn ends with it.
+        let (t_a, t_b) = (
+            a["t_light_s"].as_f64().unwrap(),
+            b["t_light_s"].as_f64().unwrap(),
+        );
+        assert!(
+            t_a < t_b && t_b <= a["t_s"].as_f64().unwrap() + 1e-6,
+            "{a} {b}"
+        );
+        for (k, (line, t_light)) in [(a, t_a), (b, t_b)].into_iter().enumerate() {
+            let pose = hover.tracker_from_pen(t_light - 0.1, &profile.tip_in_pen);
+            let p = station
+                .tracker_from_station
+                .inverse_transform_point(&(pose * profile.sensors_in_pen[sensor]));
+            let ideal = drivers::ideal_plane_angles([p.x, p.y, p.z]).unwrap();
+            let ideal = if k == 0 { ideal.0 } else { ideal.1 };
             corrected_errors.push((line["corrected"].as_f64().unwrap() - ideal).abs());
             raw_errors.push((line["angle"].as_f64().unwrap() - ideal).abs());
         }

@@ -111,27 +111,62 @@ fn track_prints_one_json_line_per_solved_sample_and_exits_at_the_end_of_the_file
             .map(|x| x.as_f64().unwrap())
             .collect();
         assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9);
+        // The motion filter's sample of one station's turn: its four sensors, both planes.
         assert_eq!(line["sensors"], 4);
-        assert_eq!(line["stations"], 2);
+        assert_eq!(line["stations"], 1);
+        assert_eq!(line["angles"], 8);
+        assert_eq!(line["rejected"], 0);
         assert!(line["rms_rad"].as_f64().unwrap() < 1e-3);
+        assert!(line["tip_sigma_m"].as_f64().unwrap() < 0.05, "{line}");
         let t = line["t_s"].as_f64().unwrap();
         assert!(t > last_t, "pen time increases");
         last_t = t;
     }
+    // Once started (a centimetre at first), the filter knows the tip to a millimetre.
+    let mut tip_sigmas: Vec<f64> = lines
+        .iter()
+        .map(|l| l["tip_sigma_m"].as_f64().unwrap())
+        .collect();
+    tip_sigmas.sort_by(f64::total_cmp);
+    assert!(tip_sigmas[tip_sigmas.len() / 2] < 2e-3, "{tip_sigmas:?}");
     // The demo hover keeps the tip 43 mm above the table, within the part's footprint.
     for (_, tip) in tips(&stdout) {
         assert!((tip[2] - 0.043).abs() < 0.005, "{tip:?}");
     }
-    // Smoothed: the raw pose is kept beside it.
-    let smoothed = ok(&pinpoint(&[
+    // The per-sweep solves for comparison: every angle pair of both stations' latest turns.
+    let per_sweep = ok(&pinpoint(&[
         "track",
         "--input",
         stream.to_str().unwrap(),
         "--json",
-        "--smooth",
+        "--method",
+        "full",
     ]));
-    assert!(samples(&smoothed)[10]["raw"]["tip"].is_array());
-    // Crossing beams for comparison: the same tips within a few millimetres.
+    for line in samples(&per_sweep) {
+        assert_eq!(line["stations"], 2);
+        assert_eq!(line["angle_pairs"], 8);
+    }
+    // Once the filter has settled (half a second), its tips and the solves' agree within
+    // their noise (each solve's tip σ is about 2 mm at 0.1 mrad; measured median 1.7 mm,
+    // largest 5.6 mm).
+    let (filtered, solved) = (tips(&stdout), tips(&per_sweep));
+    let mut differences = Vec::new();
+    for (t, a) in filtered.iter().filter(|(t, _)| *t > 0.6) {
+        if let Some((_, b)) = solved.iter().find(|(ts, _)| (ts - t).abs() < 0.004) {
+            let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+            differences.push(d);
+        }
+    }
+    differences.sort_by(f64::total_cmp);
+    assert!(
+        differences.len() > 200,
+        "{} samples compared",
+        differences.len()
+    );
+    let median = differences[differences.len() / 2];
+    let largest = differences[differences.len() - 1];
+    assert!(median < 3e-3 && largest < 10e-3, "{median} / {largest} m");
+    // Crossing beams for comparison: the same tips as the solves within a few millimetres.
     let crossing = ok(&pinpoint(&[
         "track",
         "--input",
@@ -140,7 +175,7 @@ fn track_prints_one_json_line_per_solved_sample_and_exits_at_the_end_of_the_file
         "--method",
         "crossing-beams",
     ]));
-    let (full, cb) = (tips(&stdout), tips(&crossing));
+    let (full, cb) = (solved, tips(&crossing));
     let mut matched = 0;
     for ((t1, a), (t2, b)) in full.iter().zip(&cb) {
         if t1 == t2 {

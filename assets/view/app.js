@@ -244,7 +244,7 @@ function showHealth(h) {
   rows.replaceChildren();
   for (const s of h.stations) {
     const tr = document.createElement("tr");
-    for (const v of [s.station, fmt(s.sweeps_per_s, 1), fmt(s.sensors_seen, 1), fmt(s.rms_residual_rad * 1e3, 3)]) {
+    for (const v of [s.station, fmt(s.sweeps_per_s, 1), fmt(100 * s.used_share, 0), fmt(s.sensors_seen, 1), fmt(s.rms_residual_rad * 1e3, 3)]) {
       const td = document.createElement("td"); td.textContent = String(v); tr.appendChild(td);
     }
     rows.appendChild(tr);

@@ -37,9 +37,13 @@ impl Printer {
             .or(self.broadcast.get(i).copied().flatten())
     }
 
+    /// One angle: `t_ticks` the sweep's newest frame, `light_ticks` this hit's own light
+    /// time (LH2; fractional ticks), both unwrapped 24 MHz.
+    #[allow(clippy::too_many_arguments)]
     fn sweep_line(
         &mut self,
         t_ticks: u64,
+        light_ticks: Option<f64>,
         station: u8,
         sensor: usize,
         sweep: usize,
@@ -48,11 +52,11 @@ impl Printer {
     ) -> std::io::Result<()> {
         let t_s = t_ticks as f64 / 24e6;
         if self.json {
-            writeln!(
-                self.out,
-                "{}",
-                json!({"t_s": t_s, "station": station, "sensor": sensor, "sweep": sweep, "angle": angle, "corrected": corrected})
-            )
+            let mut line = json!({"t_s": t_s, "station": station, "sensor": sensor, "sweep": sweep, "angle": angle, "corrected": corrected});
+            if let Some(light) = light_ticks {
+                line["t_light_s"] = json!(light / 24e6);
+            }
+            writeln!(self.out, "{line}")
         } else {
             let corrected = corrected.map_or("-".to_string(), |c| format!("{c:+.6}"));
             writeln!(self.out, "  t {t_s:10.6} s  station {station:2}  sensor {sensor}  sweep {sweep}: angle {angle:+.6} rad  corrected {corrected} rad")
@@ -93,6 +97,7 @@ impl Printer {
                         if a.has[sweep] {
                             self.sweep_line(
                                 turn.t_last_ticks,
+                                Some(a.t_ticks[sweep]),
                                 station,
                                 sensor,
                                 sweep,
@@ -118,7 +123,15 @@ impl Printer {
                             .map_or(measured, |c| c.measured_to_ideal(Generation::Lh1, measured))
                             [axis]
                     });
-                    self.sweep_line(s.t_last_ticks, s.station, sensor, axis, angle, corrected)?;
+                    self.sweep_line(
+                        s.t_last_ticks,
+                        None,
+                        s.station,
+                        sensor,
+                        axis,
+                        angle,
+                        corrected,
+                    )?;
                 }
             }
             DecodedEvent::Ootx { station, result } => match result {

@@ -1,19 +1,18 @@
 //! The tracking loop of `pinpoint track` and of the driver process: the pen's byte stream
-//! solved sample by sample, each pose optionally smoothed, printed (one JSON object per line
-//! with `json`) and/or published as `PenSample`. One thread reads the serial port (or a
+//! tracked sweep by sweep (the motion filter's pose, or the per-sweep solve), printed (one
+//! JSON object per line with `json`) and/or published as `PenSample`. One thread reads the serial port (or a
 //! file), decodes, solves and publishes one `PenSample` per completed sweep, with no
 //! hand-off between threads; it never waits for a consumer.
 
 use crate::ipc::{self, Outbox};
 use crate::pen_input::{pen_sample, PenEvent, PenInputArgs, PenStream};
-use crate::tracking_report::{counters_json, station_json, status_json};
+use crate::tracking_report::{counters_json, filter_json, station_json, status_json};
 use anyhow::{Context, Result};
-use base::frames::{pose_to_parts, Pose};
+use base::frames::pose_to_parts;
 use drivers::monotonic_ns;
 use drivers::PenProfile;
 use drivers::StationSet;
 use drivers::{PenTracker, TrackedSample};
-use drivers::{PoseSmoother, SmootherConfig};
 use drivers::{StatusCounts, TrackingHealth};
 use pinpoint_ipc::ServiceNames;
 use serde_json::json;
@@ -36,10 +35,11 @@ pub(crate) struct TrackOptions {
     pub all: bool,
     /// Publish every sample as `PenSample` on `<prefix>/pen` (the driver process).
     pub publish: bool,
-    /// Smooth poses with a constant-velocity Kalman filter.
-    pub smooth: bool,
     /// How poses are solved.
     pub solver: drivers::SolverConfig,
+    /// The motion filter's settings, when its poses are the ones published (else the
+    /// per-sweep solves are).
+    pub filter: Option<drivers::FilterConfig>,
 }
 
 /// Tracks the pen of `profile` with `stations` from `input` until the input ends or
@@ -51,11 +51,7 @@ pub(crate) fn track(
     stations: &StationSet,
     options: TrackOptions,
 ) -> Result<()> {
-    let tip_in_pen = profile.tip_in_pen;
-    let mut tracker = PenTracker::new(profile, stations, options.solver);
-    let mut smoother = options
-        .smooth
-        .then(|| PoseSmoother::new(SmootherConfig::default()));
+    let mut tracker = PenTracker::with_filter(profile, stations, options.solver, options.filter);
     let names = ServiceNames::new(prefix);
     let node = if options.publish {
         Some(ipc::node("pinpoint-driver")?)
@@ -97,24 +93,14 @@ pub(crate) fn track(
         |event| {
             let result = match event {
                 PenEvent::Sample(tracked) => {
-                    let s = &tracked.solution;
+                    let s = &tracked.published;
                     statuses.add(s.status);
                     health.add_sample(tracked);
-                    let t_s = s.t_ticks as f64 / 24e6;
                     let ok = s.status == PenStatus::Ok;
-                    let pose = match smoother.as_mut() {
-                        Some(f) if ok => f.update(
-                            t_s,
-                            &s.tracker_from_pen,
-                            s.position_sigma_m,
-                            s.orientation_sigma_rad,
-                        ),
-                        _ => s.tracker_from_pen,
-                    };
-                    let tip = triple(&(pose * tip_in_pen));
                     let mut result = Ok(());
                     if let Some(outbox) = &outbox {
-                        let mut sample = pen_sample(seq, tracked, &pose, tip);
+                        let tip = triple(&s.tip_in_tracker);
+                        let mut sample = pen_sample(seq, tracked, &s.tracker_from_pen, tip);
                         sample.t_publish_ns = monotonic_ns();
                         if let Err(e) = outbox.send(&sample) {
                             tracing::warn!("publish failed: {e:#}");
@@ -122,14 +108,7 @@ pub(crate) fn track(
                     }
                     seq += 1;
                     if print && (ok || options.all) {
-                        result = print_sample(
-                            &mut out,
-                            options.json,
-                            tracked,
-                            &pose,
-                            tip,
-                            smoother.is_some(),
-                        );
+                        result = print_sample(&mut out, options.json, tracked);
                     }
                     result
                 }
@@ -176,9 +155,13 @@ pub(crate) fn track(
         return Err(e.context("cannot write to stdout"));
     }
     let counters = counters_json(&tracker.counters());
+    let filter = tracker.filter_counters().map(|c| filter_json(&c));
     if options.json {
-        let totals =
+        let mut totals =
             json!({"samples": seq, "status": status_json(&statuses), "counters": counters});
+        if let Some(filter) = &filter {
+            totals["filter"] = filter.clone();
+        }
         print_summary(&mut out, &health, totals).context("cannot write to stdout")?;
     }
     let _ = out.flush();
@@ -186,24 +169,26 @@ pub(crate) fn track(
         .summaries()
         .map(|s| {
             format!(
-                "station {}: {:.1} sweeps/s, {} sensors, {:.0} % solved, median rms {}",
+                "station {}: {:.1} sweeps/s, {} sensors, {:.0} % ok, {:.0} % used, rms {}",
                 s.station,
                 s.sweeps_per_s,
                 s.sensors_seen.count_ones(),
                 100.0 * s.solved_fraction.unwrap_or(0.0),
-                s.median_rms_rad
+                100.0 * s.used_fraction.unwrap_or(0.0),
+                s.residual_rms_rad
                     .map_or("-".to_string(), |r| format!("{:.1} µrad", r * 1e6))
             )
         })
         .collect();
     tracing::info!(
-        "{seq} samples: {} ok, {} occluded, {} too few sensors, {} diverged, {} degenerate; {}; counters {counters}",
+        "{seq} samples: {} ok, {} occluded, {} too few sensors, {} diverged, {} degenerate; {}; counters {counters}{}",
         statuses.ok,
         statuses.occluded,
         statuses.too_few_sensors,
         statuses.diverged,
         statuses.degenerate,
         stations.join("; "),
+        filter.map_or(String::new(), |f| format!("; filter {f}")),
     );
     Ok(())
 }
@@ -228,59 +213,48 @@ fn print_summary(
     writeln!(out, "{}", json!({ "summary": totals }))
 }
 
-fn print_sample(
-    out: &mut impl Write,
-    json: bool,
-    tracked: &TrackedSample,
-    pose: &Pose,
-    tip: [f64; 3],
-    smoothed: bool,
-) -> Result<()> {
-    let s = &tracked.solution;
+/// One sample: with `json` an object (pose and σ when `ok`; with the motion filter the
+/// angles it used and rejected, else the per-sweep solve's angle pairs), else a text line.
+fn print_sample(out: &mut impl Write, json: bool, tracked: &TrackedSample) -> Result<()> {
+    let s = &tracked.published;
     let t_s = s.t_ticks as f64 / 24e6;
     let ok = s.status == PenStatus::Ok;
-    let (position, quaternion) = pose_to_parts(pose);
+    let tip = triple(&s.tip_in_tracker);
     if json {
-        let mut line = if ok {
-            json!({
-                "t_s": t_s,
-                "position": position,
-                "quaternion": quaternion,
-                "tip": tip,
-                "sensors": s.sensor_mask.count_ones(),
-                "stations": s.station_mask.count_ones(),
-                "rms_rad": s.rms_residual_rad,
-                "angle_pairs": s.sweeps_used,
-                "status": s.status.name(),
-                "position_sigma_m": s.position_sigma_m,
-                "orientation_sigma_rad": s.orientation_sigma_rad,
-                "tip_sigma_m": s.tip_sigma_m,
-            })
+        let mut line = json!({
+            "t_s": t_s,
+            "status": s.status.name(),
+            "sweep_station": tracked.observation.station,
+            "sensors_seen": tracked.observation.sensors.iter().flatten().count(),
+            "sensors": s.sensor_mask.count_ones(),
+            "stations": s.station_mask.count_ones(),
+        });
+        if tracked.filtered {
+            line["angles"] = json!(s.sweeps_used);
+            line["rejected"] = json!(s.outliers);
+            line["moving"] = json!(tracked.moving_probability);
         } else {
-            json!({
-                "t_s": t_s,
-                "sensors": s.sensor_mask.count_ones(),
-                "stations": s.station_mask.count_ones(),
-                "angle_pairs": s.sweeps_used,
-                "status": s.status.name(),
-            })
-        };
-        if smoothed && ok {
-            let (raw_position, raw_quaternion) = pose_to_parts(&s.tracker_from_pen);
-            line["raw"] = json!({
-                "position": raw_position,
-                "quaternion": raw_quaternion,
-                "tip": triple(&s.tip_in_tracker),
-            });
+            line["angle_pairs"] = json!(s.sweeps_used);
+        }
+        if ok {
+            let (position, quaternion) = pose_to_parts(&s.tracker_from_pen);
+            line["position"] = json!(position);
+            line["quaternion"] = json!(quaternion);
+            line["tip"] = json!(tip);
+            line["rms_rad"] = json!(s.rms_residual_rad);
+            line["position_sigma_m"] = json!(s.position_sigma_m);
+            line["orientation_sigma_rad"] = json!(s.orientation_sigma_rad);
+            line["tip_sigma_m"] = json!(s.tip_sigma_m);
         }
         writeln!(out, "{line}")?;
     } else if ok {
         writeln!(
             out,
-            "t {t_s:10.6} s  tip ({:+8.2}, {:+8.2}, {:+8.2}) mm  rms {:6.1} µrad  {} sensors, {} stations",
+            "t {t_s:10.6} s  tip ({:+8.2}, {:+8.2}, {:+8.2}) mm ± {:5.2} mm  rms {:6.1} µrad  {} sensors, {} stations",
             tip[0] * 1e3,
             tip[1] * 1e3,
             tip[2] * 1e3,
+            s.tip_sigma_m * 1e3,
             s.rms_residual_rad * 1e6,
             s.sensor_mask.count_ones(),
             s.station_mask.count_ones()

@@ -41,6 +41,7 @@ mod part_mesh;
 pub mod parts;
 pub mod pen_input;
 pub mod pen_player;
+mod pen_window;
 mod point_pairs;
 mod prefix_lock;
 mod preview_watch;

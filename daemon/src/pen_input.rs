@@ -12,7 +12,7 @@ use drivers::PenProfile;
 use drivers::StationSet;
 use drivers::{read_source, ByteSource, SerialSettings, SourceEnd, SourceEvent, DECK_BAUD};
 use drivers::{PenTracker, TrackedSample};
-use shm_types::{PenSample, MESSAGE_VERSION};
+use shm_types::{PenSample, PenStatus, MESSAGE_VERSION};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 
@@ -170,9 +170,9 @@ impl PenStream {
 }
 
 /// Converts a tracked sample into the shared-memory message (without publish time), with
-/// `pose` (raw or smoothed) as the pen pose.
+/// `pose` as the pen pose.
 pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3]) -> PenSample {
-    let s = &tracked.solution;
+    let s = &tracked.published;
     let (position, quaternion) = pose_to_parts(pose);
     PenSample {
         version: MESSAGE_VERSION,
@@ -189,5 +189,12 @@ pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3])
         station_mask: s.station_mask,
         sweeps_used: s.sweeps_used,
         buttons: 0,
+        tip_sigma_m: if s.status == PenStatus::Ok {
+            s.tip_sigma_m
+        } else {
+            0.0
+        },
+        sweep_station: u32::from(tracked.observation.station),
+        angles_rejected: s.outliers,
     }
 }

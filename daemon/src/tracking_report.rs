@@ -2,6 +2,7 @@
 //! `driver`): every decoder counter, and the tracking health per station, as JSON.
 
 use drivers::DecoderCounters;
+use drivers::FilterCounters;
 use drivers::{StationSummary, StatusCounts};
 use serde_json::{json, Value};
 
@@ -48,7 +49,9 @@ pub(crate) fn status_json(s: &StatusCounts) -> Value {
 }
 
 /// One station's health: sweeps, sweeps per second, the sensors that saw it and, where
-/// solved, the fraction of its sweeps solved `ok` and their median RMS residual (rad).
+/// solved, the fraction of its sweeps solved `ok` and their median RMS residual (rad), the
+/// fraction whose angles were used and the RMS of their residuals (the motion filter's
+/// innovations), and the angles its gate rejected.
 pub(crate) fn station_json(s: &StationSummary) -> Value {
     let sensors: Vec<u32> = (0..32).filter(|i| s.sensors_seen & (1 << i) != 0).collect();
     let mut v = json!({
@@ -61,5 +64,21 @@ pub(crate) fn station_json(s: &StationSummary) -> Value {
         v["solved_fraction"] = json!(f);
         v["median_rms_rad"] = json!(s.median_rms_rad);
     }
+    if let Some(f) = s.used_fraction {
+        v["used_fraction"] = json!(f);
+        v["residual_rms_rad"] = json!(s.residual_rms_rad);
+        v["angles_rejected"] = json!(s.angles_rejected);
+    }
     v
+}
+
+/// What the motion filter did: angles used, rejected and late, its starts and losses.
+pub(crate) fn filter_json(c: &FilterCounters) -> Value {
+    json!({
+        "angles_used": c.angles_used,
+        "angles_rejected": c.angles_rejected,
+        "angles_late": c.angles_late,
+        "starts": c.starts,
+        "losses": c.losses,
+    })
 }

@@ -5,7 +5,8 @@
 //! - `lighthouse/`: deck UART frames → LH2 blocks and rotor turns → plane angles, the OOTX
 //!   broadcast and calibrations, light time → host time;
 //! - `pose/`: the pen and the stations, the solver (angles → `tracker_from_pen`, tip), the
-//!   tracker with its health and smoothing, and the calibrations (pivot, station survey,
+//!   motion filter (every angle at its own light time), the tracker with its health, and
+//!   the calibrations (pivot, station survey,
 //!   station geometry);
 //! - `device/`: the thin I/O edges (serial port reader, pseudo-terminals);
 //! - `sim/`: the same byte stream from a known trajectory, and the accuracy study.
@@ -31,11 +32,13 @@ pub use lighthouse::lh2::{
 pub use lighthouse::ootx::{calibrations_differ, encode_frame, BaseStationInfo, OotxDecoder};
 pub use lighthouse::uart::{PulseFrame, UartCounters, UartDecoder, FRAME_LEN, REALIGN_FRAMES};
 pub use pose::health::{sensor_mask, StationSummary, StatusCounts, TrackingHealth};
+pub use pose::motion_filter::{
+    FilterConfig, FilterCounters, MotionFilter, PlaneAngle, MAX_TURN_ANGLES,
+};
 pub use pose::pen::{PenProfile, MAX_PEN_SENSORS};
 pub use pose::pivot::{fit_pivot, PivotMethod};
 pub use pose::rigid_fit::{fit_rigid, fit_rigid_robust, RobustRigidFit};
-pub use pose::smoothing::{PoseSmoother, SmootherConfig};
-pub use pose::solver::{Observation, PenSolver, SolveMethod, SolverConfig};
+pub use pose::solver::{Observation, PenSolution, PenSolver, SolveMethod, SolverConfig};
 pub use pose::station_bundle::{refine_geometry, BundleConfig, MIN_PLACES_PER_STATION};
 pub use pose::station_survey::{
     resolve_with_motion, Resolved, StationEstimate, StationSurvey, CLEAR_RATIO,

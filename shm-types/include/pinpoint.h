@@ -13,7 +13,7 @@
 
 #include <stdint.h>
 
-#define PINPOINT_MESSAGE_VERSION 5u
+#define PINPOINT_MESSAGE_VERSION 6u
 #define PINPOINT_MAX_ALTERNATIVES 4
 
 /* PenSample.status */
@@ -72,6 +72,9 @@ typedef struct pinpoint_pen_sample {
     uint32_t station_mask;
     uint32_t sweeps_used;
     uint32_t buttons;
+    double tip_sigma_m;       /* version 6: the tip's standard deviation (m) */
+    uint32_t sweep_station;   /* version 6: the station whose sweep this is */
+    uint32_t angles_rejected; /* version 6: this sweep's angles the gate rejected */
 } pinpoint_pen_sample;
 
 /* Pose of a part in the work-cell camera frame. Service "<prefix>/object_pose". */

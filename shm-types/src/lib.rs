@@ -29,4 +29,4 @@ pub use pen_sample::{PenSample, PenStatus};
 pub use preview::{GraspPreview, PreviewFlags, MAX_ALTERNATIVES};
 
 /// Version of the message layouts in this crate; bumped on any layout change.
-pub const MESSAGE_VERSION: u32 = 5;
+pub const MESSAGE_VERSION: u32 = 6;

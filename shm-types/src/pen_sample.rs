@@ -71,16 +71,27 @@ pub struct PenSample {
     pub quaternion_tracker_from_pen: [f64; 4],
     /// Pen tip in the tracker frame (m).
     pub tip_in_tracker: [f64; 3],
-    /// RMS of the sweep-angle residuals of the solve (rad).
+    /// RMS angle residual (rad): of the motion filter, the innovations of this sweep's
+    /// angles (measured − predicted before each update); of a per-sweep solve, the fit's
+    /// residuals.
     pub rms_residual_rad: f64,
     /// Bit `s` set when sensor `s` contributed.
     pub sensor_mask: u32,
-    /// Bit `k` set when station `k` (LH2: channel − 1) contributed.
+    /// Bit `k` set when station `k` (LH2: channel − 1) contributed: of the motion filter,
+    /// this sweep's station when its angles updated the pose.
     pub station_mask: u32,
-    /// Number of sensor sweeps (angle pairs) used by the solve.
+    /// Measurements used: of the motion filter, this sweep's single angles that updated the
+    /// pose; of a per-sweep solve, its (station, sensor) angle pairs.
     pub sweeps_used: u32,
     /// Pen button bits (bit 0 = commit button), 0 when the pen has none.
     pub buttons: u32,
+    /// Standard deviation of the tip's position (m, over the three axes), from the motion
+    /// filter's covariance or the solve's; 0 when the status is not `Ok` (version 6).
+    pub tip_sigma_m: f64,
+    /// The station whose sweep produced this sample (LH2: channel − 1; version 6).
+    pub sweep_station: u32,
+    /// Angles of this sweep the motion filter's gate rejected as outliers (version 6).
+    pub angles_rejected: u32,
 }
 
 impl PenSample {
@@ -107,6 +118,9 @@ impl Default for PenSample {
             station_mask: 0,
             sweeps_used: 0,
             buttons: 0,
+            tip_sigma_m: 0.0,
+            sweep_station: 0,
+            angles_rejected: 0,
         }
     }
 }
@@ -116,7 +130,7 @@ mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};
 
-    const _: () = assert!(size_of::<PenSample>() == 144);
+    const _: () = assert!(size_of::<PenSample>() == 160);
     const _: () = assert!(align_of::<PenSample>() == 8);
 
     #[test]
@@ -127,6 +141,8 @@ mod tests {
         assert_eq!(offset_of!(PenSample, tip_in_tracker), 96);
         assert_eq!(offset_of!(PenSample, rms_residual_rad), 120);
         assert_eq!(offset_of!(PenSample, buttons), 140);
+        assert_eq!(offset_of!(PenSample, tip_sigma_m), 144);
+        assert_eq!(offset_of!(PenSample, angles_rejected), 156);
     }
 
     #[test]

@@ -34,7 +34,10 @@ fn rust_layout() -> Vec<(&'static str, String, usize)> {
             sensor_mask,
             station_mask,
             sweeps_used,
-            buttons
+            buttons,
+            tip_sigma_m,
+            sweep_station,
+            angles_rejected
         ]
     );
     layout!(

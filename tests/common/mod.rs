@@ -23,6 +23,18 @@ pub fn pinpoint(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Runs the `pinpoint` binary with `args`, asserts that it succeeded (naming its stderr)
+/// and returns its stdout.
+pub fn pinpoint_stdout(args: &[&str]) -> String {
+    let out = pinpoint(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
 /// A service prefix no other test or instance uses.
 pub fn unique_prefix(test: &str) -> String {
     format!("pinpoint-test-{test}-{}", std::process::id())

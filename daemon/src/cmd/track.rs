@@ -8,7 +8,7 @@
 use crate::driver_loop::TrackOptions;
 use crate::pen_input::PenInputArgs;
 use anyhow::Result;
-use drivers::{SolveMethod, SolverConfig};
+use drivers::{FilterConfig, SolveMethod, SolverConfig};
 
 /// Arguments of `pinpoint track`.
 #[derive(Debug, Clone, clap::Args)]
@@ -25,13 +25,10 @@ pub struct TrackArgs {
     /// Publish every sample as `PenSample` on `<prefix>/pen` (the driver daemon).
     #[arg(long)]
     pub publish: bool,
-    /// Smooth poses with a constant-velocity Kalman filter (the raw pose stays in the JSON
-    /// as `raw`); off by default.
-    #[arg(long)]
-    pub smooth: bool,
-    /// Solution: `full` (6-DoF least squares) or `crossing-beams` (the Crazyflie's, for
-    /// comparison).
-    #[arg(long, value_enum, default_value_t = MethodArg::Full)]
+    /// Pose: `filter` (every angle fused at its own light time, the default), `full` (each
+    /// sweep's 6-DoF least squares, its angles taken as simultaneous) or `crossing-beams`
+    /// (the Crazyflie's, for comparison).
+    #[arg(long, value_enum, default_value_t = MethodArg::Filter)]
     pub method: MethodArg,
 }
 
@@ -41,9 +38,6 @@ pub struct DriverArgs {
     /// The pen's byte source, profile and stations.
     #[command(flatten)]
     pub input: PenInputArgs,
-    /// Smooth poses with a constant-velocity Kalman filter before publishing.
-    #[arg(long)]
-    pub smooth: bool,
 }
 
 /// Runs the driver until SIGINT/SIGTERM (or the end of an input file).
@@ -55,8 +49,7 @@ pub(crate) fn run_driver(prefix: &str, args: DriverArgs) -> Result<()> {
             json: false,
             all: false,
             publish: true,
-            smooth: args.smooth,
-            method: MethodArg::Full,
+            method: MethodArg::Filter,
         },
     )
 }
@@ -64,7 +57,9 @@ pub(crate) fn run_driver(prefix: &str, args: DriverArgs) -> Result<()> {
 /// `--method`: how a pose is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
-    /// 6-DoF least squares over every angle.
+    /// The motion filter: every angle at its own light time.
+    Filter,
+    /// 6-DoF least squares over each sweep's angles.
     Full,
     /// The Crazyflie's crossing beams, for comparison.
     CrossingBeams,
@@ -85,16 +80,17 @@ pub(crate) fn run(prefix: &str, args: TrackArgs) -> Result<()> {
     let config = SolverConfig {
         method: match args.method {
             MethodArg::CrossingBeams => SolveMethod::CrossingBeams,
-            MethodArg::Full => SolveMethod::Full,
+            MethodArg::Full | MethodArg::Filter => SolveMethod::Full,
         },
         ..SolverConfig::default()
     };
+    let filter = (args.method == MethodArg::Filter).then(FilterConfig::default);
     let options = TrackOptions {
         json: args.json,
         all: args.all,
         publish: args.publish,
-        smooth: args.smooth,
         solver: config,
+        filter,
     };
     crate::driver_loop::track(prefix, &args.input, profile, &stations, options)
 }

@@ -3,6 +3,7 @@
 
 use super::frames::FrameNames;
 use crate::cell::Cell;
+use crate::pen_window::StationWindows;
 use base::frames::Pose as Isometry;
 use bridge::{Pose, Time, TransformStamped};
 use drivers::StationSet;
@@ -204,6 +205,8 @@ pub(super) struct Counters {
     pub previews: u64,
     /// The last pen sample's status.
     pub pen_status: Option<PenStatus>,
+    /// This window's pen samples per base station.
+    pub stations: StationWindows,
     /// Commits published so far.
     pub taught: u64,
     /// zenoh messages put so far.
@@ -230,6 +233,7 @@ impl Counters {
         json!({
             "pen": self.pen_status.map_or("no_samples", PenStatus::name),
             "pen_samples_per_s": self.pen_samples as f64 / window_s,
+            "stations": self.stations.report(window_s),
             "previews_per_s": self.previews as f64 / window_s,
             "taught": self.taught,
             "messages_out": self.messages_out,
@@ -246,6 +250,7 @@ impl Counters {
     pub(super) fn start_window(&mut self) {
         self.pen_samples = 0;
         self.previews = 0;
+        self.stations.clear();
         // A window without samples reports no_samples.
         self.pen_status = None;
     }

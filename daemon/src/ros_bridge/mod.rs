@@ -165,6 +165,7 @@ pub(crate) fn serve(prefix: &str, setup: &BridgeSetup) -> Result<()> {
         while let Some(sample) = pens.receive()? {
             counters.pen_samples += 1;
             counters.pen_status = sample.pen_status();
+            counters.stations.add(&sample);
             let due = sample.t_sample_ns.saturating_sub(last_pen_ns) >= pen_period_ns;
             if sample.pen_status() == Some(PenStatus::Ok) && due {
                 last_pen_ns = sample.t_sample_ns;

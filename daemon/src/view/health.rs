@@ -1,29 +1,21 @@
 //! Tracking health over the last second, from the pen samples and previews the view reads:
-//! per base station the samples its sweeps contributed to, the sensors seen and the RMS
-//! residual; the pen's status; the latency from light to preview. Time is passed in.
+//! per base station its sweeps, the share of them used, the sensors seen and the RMS
+//! innovation ([`crate::pen_window`]); the pen's status; the latency from light to
+//! preview. Time is passed in.
 
+use crate::pen_window::StationWindows;
 use serde_json::{json, Value};
 use shm_types::{GraspPreview, PenSample, PenStatus};
-
-/// Stations reported (LH2 channels 1–16, bit `k` of `PenSample::station_mask`).
-pub(crate) const STATIONS: usize = 16;
 /// Latencies kept per window; a faster pen's extra previews are not timed (1 s at 4 kHz).
 const LATENCY_CAPACITY: usize = 4096;
 /// Without a pen sample for this long, the pen is reported `no_samples` (ns).
 const SILENT_NS: u64 = 1_000_000_000;
 
-#[derive(Debug, Default, Clone, Copy)]
-struct StationWindow {
-    samples: u32,
-    sensors: u32,
-    residual_sq_sum_rad2: f64,
-}
-
 /// The health of one window, accumulated sample by sample; allocation only at creation.
 #[derive(Debug)]
 pub(crate) struct Health {
     window_start_ns: u64,
-    stations: [StationWindow; STATIONS],
+    stations: StationWindows,
     samples: u32,
     statuses: [u32; 6],
     last_status: Option<PenStatus>,
@@ -38,7 +30,7 @@ impl Health {
     pub(crate) fn new(t_now_ns: u64) -> Self {
         Self {
             window_start_ns: t_now_ns,
-            stations: [StationWindow::default(); STATIONS],
+            stations: StationWindows::default(),
             samples: 0,
             statuses: [0; 6],
             last_status: None,
@@ -58,18 +50,7 @@ impl Health {
         }
         self.last_status = status;
         self.last_sample_ns = Some(t_now_ns);
-        if status != Some(PenStatus::Ok) {
-            return;
-        }
-        let sensors = sample.sensor_mask.count_ones();
-        let residual_sq = sample.rms_residual_rad * sample.rms_residual_rad;
-        for (k, station) in self.stations.iter_mut().enumerate() {
-            if sample.station_mask & (1 << k) != 0 {
-                station.samples += 1;
-                station.sensors += sensors;
-                station.residual_sq_sum_rad2 += residual_sq;
-            }
-        }
+        self.stations.add(sample);
     }
 
     /// Adds a preview: its latency from light to the selector's publish.
@@ -90,20 +71,7 @@ impl Health {
     /// The window's report as the `health` event, and a new window from `t_now_ns`.
     pub(crate) fn report(&mut self, t_now_ns: u64) -> Value {
         let seconds = (t_now_ns.saturating_sub(self.window_start_ns) as f64 / 1e9).max(1e-3);
-        let stations: Vec<Value> = self
-            .stations
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| s.samples > 0)
-            .map(|(k, s)| {
-                json!({
-                    "station": k,
-                    "sweeps_per_s": f64::from(s.samples) / seconds,
-                    "sensors_seen": f64::from(s.sensors) / f64::from(s.samples),
-                    "rms_residual_rad": (s.residual_sq_sum_rad2 / f64::from(s.samples)).sqrt(),
-                })
-            })
-            .collect();
+        let stations = self.stations.report(seconds);
         let silent = self
             .last_sample_ns
             .is_none_or(|t| t_now_ns.saturating_sub(t) > SILENT_NS);
@@ -138,7 +106,7 @@ impl Health {
         });
         // The pen's last status and the drop count carry over to the next window.
         self.window_start_ns = t_now_ns;
-        self.stations = [StationWindow::default(); STATIONS];
+        self.stations.clear();
         self.samples = 0;
         self.statuses = [0; 6];
         self.latencies_us.clear();
@@ -151,11 +119,13 @@ impl Health {
 mod tests {
     use super::*;
 
-    fn sample(status: PenStatus, stations: u32, sensors: u32, rms: f64) -> PenSample {
+    fn sample(status: PenStatus, station: u32, sensors: u32, rms: f64) -> PenSample {
         PenSample {
             status: status as u32,
-            station_mask: stations,
+            sweep_station: station,
+            station_mask: 1 << station,
             sensor_mask: sensors,
+            sweeps_used: 2 * sensors.count_ones(),
             rms_residual_rad: rms,
             ..PenSample::default()
         }
@@ -164,15 +134,15 @@ mod tests {
     #[test]
     fn a_window_reports_rates_sensors_and_residuals_per_station() {
         let mut health = Health::new(0);
-        // 2 s: station 0 in every ok sample with 4 sensors, station 1 in half with 2.
+        // 2 s: station 0's sweeps see 2 sensors, station 1's 4, taking turns.
         for i in 0..240u64 {
             let t = i * 2_000_000_000 / 240;
-            let (stations, sensors) = if i % 2 == 0 {
-                (0b11, 0b11)
+            let (station, sensors, rms) = if i % 2 == 0 {
+                (0, 0b11, 1e-4)
             } else {
-                (0b01, 0b1111)
+                (1, 0b1111, 2e-4)
             };
-            health.add_pen(&sample(PenStatus::Ok, stations, sensors, 1e-4), t);
+            health.add_pen(&sample(PenStatus::Ok, station, sensors, rms), t);
         }
         health.add_pen(&sample(PenStatus::Occluded, 0, 0, 0.0), 1_999_000_000);
         assert!(!health.window_done(999_999_999) && health.window_done(2_000_000_000));
@@ -183,11 +153,13 @@ mod tests {
         assert_eq!(r["pen_statuses"]["occluded"], 1);
         let stations = r["stations"].as_array().unwrap();
         assert_eq!(stations.len(), 2);
-        assert_eq!(stations[0]["sweeps_per_s"], 120.0);
+        assert_eq!(stations[0]["sweeps_per_s"], 60.5);
         assert_eq!(stations[1]["sweeps_per_s"], 60.0);
-        assert_eq!(stations[0]["sensors_seen"], 3.0);
-        assert_eq!(stations[1]["sensors_seen"], 2.0);
+        assert_eq!(stations[0]["used_share"], 120.0 / 121.0);
+        assert_eq!(stations[0]["sensors_seen"], 2.0);
+        assert_eq!(stations[1]["sensors_seen"], 4.0);
         assert!((stations[0]["rms_residual_rad"].as_f64().unwrap() - 1e-4).abs() < 1e-12);
+        assert!((stations[1]["rms_residual_rad"].as_f64().unwrap() - 2e-4).abs() < 1e-12);
         // The next window starts empty; without samples for a second the pen is silent.
         let r = health.report(3_500_000_000);
         assert_eq!(r["stations"].as_array().unwrap().len(), 0);

@@ -121,6 +121,26 @@ impl StationCalibration {
         })
     }
 
+    /// The measured angle of one sweep (LH1: rotor `k`; LH2: light plane `k`, 0 the first)
+    /// of a point in the station frame (m), as [`StationCalibration::measured`] gives it for
+    /// both; `None` behind the station or for `k` > 1.
+    pub fn measured_one(
+        &self,
+        generation: Generation,
+        p_in_station: [f64; 3],
+        k: usize,
+    ) -> Option<f64> {
+        let [x, y, z] = p_in_station;
+        if x <= 0.0 || k > 1 {
+            return None;
+        }
+        Some(match (generation, k) {
+            (Generation::Lh1, 0) => lh1_model(x, y, z, &self.sweeps[0]),
+            (Generation::Lh1, _) => lh1_model(x, z, -y, &self.sweeps[1]),
+            (Generation::Lh2, _) => lh2_model(p_in_station, k, &self.sweeps[k]),
+        })
+    }
+
     /// Measured angles of the direction whose ideal angles are `ideal` (rad).
     pub fn ideal_to_measured(&self, generation: Generation, ideal: [f64; 2]) -> [f64; 2] {
         let p = match generation {
@@ -161,6 +181,21 @@ mod tests {
         crate::pose::stations::StationSet::demo().stations[0]
             .calibration
             .unwrap_or_default()
+    }
+
+    #[test]
+    fn one_sweep_is_the_pair_s_own() {
+        let c = typical();
+        for generation in [Generation::Lh1, Generation::Lh2] {
+            for p in [[2.0, 0.3, -0.4], [1.5, -0.9, 0.7]] {
+                let both = c.measured(generation, p).unwrap();
+                for (k, angle) in both.into_iter().enumerate() {
+                    assert_eq!(c.measured_one(generation, p, k), Some(angle));
+                }
+            }
+            assert_eq!(c.measured_one(generation, [-1.0, 0.0, 0.0], 0), None);
+            assert_eq!(c.measured_one(generation, [1.0, 0.0, 0.0], 2), None);
+        }
     }
 
     #[test]

@@ -90,6 +90,11 @@ pub struct SensorAngles {
     pub theta: [f64; 2],
     /// Which of the two planes were seen.
     pub has: [bool; 2],
+    /// When each plane's light hit the sensor: the turn's rotor start plus four ticks per
+    /// offset tick (unwrapped 24 MHz ticks, fractional where the offset was derived); valid
+    /// where `has` is true. The two planes of one turn are about a third of a rotor period
+    /// (~7 ms) apart, so a moving pen is at a different place for each.
+    pub t_ticks: [f64; 2],
 }
 
 impl SensorAngles {

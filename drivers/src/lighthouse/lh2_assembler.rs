@@ -448,6 +448,7 @@ impl SweepAssembler {
                 if let Some(offset) = block.offsets[sensor] {
                     angles.theta[plane] = plane_angle(offset, period, plane);
                     angles.has[plane] = true;
+                    angles.t_ticks[plane] = block.start_ticks + TICKS_PER_OFFSET_TICK * offset;
                 }
             }
         }
@@ -556,7 +557,19 @@ mod tests {
         plane_angle(f64::from(offset), period_6mhz(CHANNEL).unwrap(), plane)
     }
 
+    fn light_ticks(start: u64, sensor: u8, plane: usize) -> f64 {
+        let list = if plane == 0 { PLANE0 } else { PLANE1 };
+        let offset = list.iter().find(|(s, _)| *s == sensor).unwrap().1;
+        (start + 4 * u64::from(offset)) as f64
+    }
+
     fn assert_turn(turn: &StationSweep) {
+        assert_turn_from(turn, None);
+    }
+
+    /// Checks the angles and, given the rotor start the test's frames were timed from, each
+    /// hit's light time (every frame's own, derived or not).
+    fn assert_turn_from(turn: &StationSweep, start: Option<u64>) {
         assert_eq!(turn.channel, CHANNEL);
         assert_eq!(turn.complete_mask(), 0b1111);
         for sensor in 0..4u8 {
@@ -566,6 +579,13 @@ mod tests {
                     (got - expected(sensor, plane)).abs() < 1e-12,
                     "{sensor} {plane}"
                 );
+                if let Some(start) = start {
+                    let t = turn.sensors[sensor as usize].t_ticks[plane];
+                    assert!(
+                        (t - light_ticks(start, sensor, plane)).abs() < 1e-6,
+                        "sensor {sensor} plane {plane}: light at {t}"
+                    );
+                }
             }
         }
     }
@@ -578,7 +598,7 @@ mod tests {
         frames.extend(block(start, &PLANE1, "-oc-"));
         let turns = run(&mut a, &frames);
         assert_eq!(turns.len(), 1, "delivered at the block's last frame");
-        assert_turn(&turns[0]);
+        assert_turn_from(&turns[0], Some(start));
         let c = a.counters();
         assert_eq!(c.frames_channel_from_workspace, 3);
         assert_eq!(c.offsets_from_beam, 3);
@@ -596,7 +616,7 @@ mod tests {
         frames.swap(5, 6);
         let turns = run(&mut a, &frames);
         assert_eq!(turns.len(), 1);
-        assert_turn(&turns[0]);
+        assert_turn_from(&turns[0], Some(start));
         assert_eq!(a.counters().frames_out_of_order, 2);
     }
 

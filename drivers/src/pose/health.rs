@@ -68,6 +68,12 @@ const RMS_BINS_PER_DECADE: f64 = 50.0;
 struct StationHealth {
     sweeps: u64,
     solved: u64,
+    /// Sweeps whose angles updated the published pose (any status).
+    used: u64,
+    /// Sum over used sweeps of their squared RMS residual (rad²).
+    residual_sq_sum: f64,
+    /// Angles the motion filter's gate rejected.
+    angles_rejected: u64,
     sensors_seen: u32,
     first_ticks: Option<u64>,
     last_ticks: u64,
@@ -79,6 +85,9 @@ impl Default for StationHealth {
         Self {
             sweeps: 0,
             solved: 0,
+            used: 0,
+            residual_sq_sum: 0.0,
+            angles_rejected: 0,
             sensors_seen: 0,
             first_ticks: None,
             last_ticks: 0,
@@ -102,6 +111,14 @@ pub struct StationSummary {
     pub solved_fraction: Option<f64>,
     /// Median RMS angle residual of those `ok` solves (rad), to 5 % (histogram bins).
     pub median_rms_rad: Option<f64>,
+    /// Fraction of this station's sweeps whose angles updated the published pose (the
+    /// motion filter: some angle passed its gate; `None` without solves).
+    pub used_fraction: Option<f64>,
+    /// RMS over those sweeps of their RMS residual (rad): the motion filter's innovations,
+    /// how well it predicted this station's angles (`None` when none was used).
+    pub residual_rms_rad: Option<f64>,
+    /// Angles of this station the motion filter's gate rejected.
+    pub angles_rejected: u64,
 }
 
 /// Per-station tracking health.
@@ -148,10 +165,16 @@ impl TrackingHealth {
         let Some(s) = self.stations.get_mut(observation.station as usize) else {
             return;
         };
-        if sample.solution.status == PenStatus::Ok {
+        let published = &sample.published;
+        if published.status == PenStatus::Ok {
             s.solved += 1;
-            s.rms_histogram[rms_bin(sample.solution.rms_residual_rad)] += 1;
+            s.rms_histogram[rms_bin(published.rms_residual_rad)] += 1;
         }
+        if published.sweeps_used > 0 && published.rms_residual_rad.is_finite() {
+            s.used += 1;
+            s.residual_sq_sum += published.rms_residual_rad * published.rms_residual_rad;
+        }
+        s.angles_rejected += u64::from(published.outliers);
     }
 
     /// The stations that were seen, in id order.
@@ -177,6 +200,10 @@ impl TrackingHealth {
                         .solves_counted
                         .then(|| s.solved as f64 / s.sweeps as f64),
                     median_rms_rad: median_of_histogram(&s.rms_histogram),
+                    used_fraction: self.solves_counted.then(|| s.used as f64 / s.sweeps as f64),
+                    residual_rms_rad: (s.used > 0)
+                        .then(|| (s.residual_sq_sum / s.used as f64).sqrt()),
+                    angles_rejected: s.angles_rejected,
                 }
             })
     }
@@ -268,5 +295,7 @@ mod tests {
         assert!((summary[0].sweeps_per_s - 50.0).abs() < 1e-9);
         assert_eq!(summary[0].sensors_seen, 0b101);
         assert_eq!(summary[0].solved_fraction, None);
+        assert_eq!(summary[0].used_fraction, None);
+        assert_eq!(summary[0].residual_rms_rad, None);
     }
 }

@@ -77,17 +77,7 @@ impl Refined {
     /// its origin (m, tracker axes): `sqrt(trace(J·Σ·Jᵀ))` with `J = [I, −[lever]×]`,
     /// since a rotation δθ moves the point by `δθ × lever` (m).
     pub(crate) fn point_sigma_m(&self, lever_in_tracker: &Vector3<f64>) -> f64 {
-        let mut jacobian = nalgebra::Matrix3x6::<f64>::zeros();
-        jacobian
-            .fixed_view_mut::<3, 3>(0, 0)
-            .copy_from(&nalgebra::Matrix3::identity());
-        jacobian
-            .fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(-lever_in_tracker.cross_matrix()));
-        (jacobian * self.covariance * jacobian.transpose())
-            .trace()
-            .max(0.0)
-            .sqrt()
+        point_sigma_m(&self.covariance, lever_in_tracker)
     }
 
     /// Standard deviation of the orientation: `sqrt(trace)` of the rotation block (rad).
@@ -98,6 +88,23 @@ impl Refined {
             .max(0.0)
             .sqrt()
     }
+}
+
+/// Standard deviation (m) of a point `lever_in_tracker` from the pen origin (tracker axes)
+/// under `covariance` of `[translation (m); rotation (rad)]`: `sqrt(trace(J·Σ·Jᵀ))` with
+/// `J = [I, −[lever]×]`, since a rotation δθ moves the point by `δθ × lever`.
+pub(crate) fn point_sigma_m(covariance: &Matrix6<f64>, lever_in_tracker: &Vector3<f64>) -> f64 {
+    let mut jacobian = nalgebra::Matrix3x6::<f64>::zeros();
+    jacobian
+        .fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&nalgebra::Matrix3::identity());
+    jacobian
+        .fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(-lever_in_tracker.cross_matrix()));
+    (jacobian * covariance * jacobian.transpose())
+        .trace()
+        .max(0.0)
+        .sqrt()
 }
 
 /// Residuals (predicted − observed, rad) of one measurement at a pose, and the sensor in the

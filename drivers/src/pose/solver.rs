@@ -98,8 +98,9 @@ pub struct PenSolution {
 }
 
 impl PenSolution {
-    /// A solution that saw nothing, at `t_ticks`.
-    fn empty(t_ticks: u64) -> Self {
+    /// A solution that saw nothing at `t_ticks` (status occluded, identity pose): the base
+    /// of a solution built field by field.
+    pub fn empty(t_ticks: u64) -> Self {
         Self {
             status: PenStatus::Occluded,
             t_ticks,

@@ -1,5 +1,8 @@
 //! The whole pen path in one core: bytes → decoded sweeps → calibration-corrected station
-//! observations → host-time-stamped poses. Also collects the stations' OOTX broadcasts and
+//! observations → host-time-stamped poses. Every sweep gives two poses: the per-sweep
+//! solver's, which takes the sweep's angles as simultaneous, and the motion filter's, which
+//! fuses each angle at its own light time and is what a moving pen needs
+//! ([`crate::pose::motion_filter`]). Also collects the stations' OOTX broadcasts and
 //! reports stations whose broadcast calibration differs from the stations file.
 
 use crate::lighthouse::calibration::{Generation, StationCalibration};
@@ -8,6 +11,9 @@ use crate::lighthouse::decoder::{DecodedEvent, DecoderCounters, LighthouseDecode
 use crate::lighthouse::lh1::Lh1Sweep;
 use crate::lighthouse::lh2::{azimuth_elevation, StationSweep, CHANNELS, MAX_SENSORS};
 use crate::lighthouse::ootx::calibrations_differ;
+use crate::pose::motion_filter::{
+    FilterConfig, FilterCounters, MotionFilter, PlaneAngle, MAX_TURN_ANGLES,
+};
 use crate::pose::pen::PenProfile;
 use crate::pose::pen::MAX_PEN_SENSORS;
 use crate::pose::solver::{Observation, PenSolution, PenSolver, SolverConfig};
@@ -22,14 +28,26 @@ const LH1_AXIS_PAIR_TICKS: u64 = 600_000;
 /// A pose with the host times of its light and of the bytes that completed it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackedSample {
-    /// The solve.
+    /// The per-sweep solve: this sweep's angles and the other stations' latest, taken as
+    /// simultaneous (the raw solution; `track --method full`).
     pub solution: PenSolution,
+    /// The pose to publish: with the motion filter on (the default), the filter's pose at
+    /// the light time of the newest angle, this sweep's angles fused each at its own time
+    /// (its residual is their RMS innovation, its station mask this sweep's station, its
+    /// `outliers` the angles the gate rejected); with it off, the per-sweep solve.
+    pub published: PenSolution,
+    /// Whether `published` is the motion filter's (else the per-sweep solve).
+    pub filtered: bool,
+    /// The motion filter's probability that the pen is moving, after this sweep (`None`
+    /// without the filter or while it holds no estimate).
+    pub moving_probability: Option<f64>,
     /// The station sweep that triggered it (ideal angles, rad).
     pub observation: Observation,
     /// Whether a calibration (file or broadcast) corrected its angles; until a station's
     /// OOTX broadcast is complete, one without a file calibration is uncorrected.
     pub corrected: bool,
-    /// Light time of the newest hit, mapped to host `CLOCK_MONOTONIC` (ns).
+    /// Light time of the published pose (its newest angle), mapped to host
+    /// `CLOCK_MONOTONIC` (ns).
     pub t_sample_ns: u64,
     /// Host time (ns) the bytes completing the sweep were received.
     pub t_receive_ns: u64,
@@ -58,6 +76,8 @@ pub struct PenTracker {
 struct TrackerState {
     clock: HostClockMap,
     solver: PenSolver,
+    /// The motion filter, when the published pose is its.
+    filter: Option<MotionFilter>,
     file_calibration: [Option<StationCalibration>; CHANNELS],
     broadcast: [Option<StationCalibration>; CHANNELS],
     reported: u32,
@@ -68,8 +88,20 @@ struct TrackerState {
 type Lh1Latest = [[[Option<(u64, f64)>; MAX_SENSORS]; 2]; 2];
 
 impl PenTracker {
-    /// A tracker for `profile` in the volume of `stations`.
-    pub fn new(profile: PenProfile, stations: &StationSet, mut config: SolverConfig) -> Self {
+    /// A tracker for `profile` in the volume of `stations` that publishes the motion
+    /// filter's poses, with its default settings.
+    pub fn new(profile: PenProfile, stations: &StationSet, config: SolverConfig) -> Self {
+        Self::with_filter(profile, stations, config, Some(FilterConfig::default()))
+    }
+
+    /// A tracker for `profile` in the volume of `stations` with the given solver settings
+    /// that publishes the motion filter's poses (`Some`) or the per-sweep solves (`None`).
+    pub fn with_filter(
+        profile: PenProfile,
+        stations: &StationSet,
+        mut config: SolverConfig,
+        filter: Option<FilterConfig>,
+    ) -> Self {
         if stations.generation == Generation::Lh1 {
             config.max_partner_age_ticks = config
                 .max_partner_age_ticks
@@ -89,6 +121,7 @@ impl PenTracker {
             LighthouseDecoder::new(profile.sensor_mask(), Some(stations.generation), &channels);
         let state = TrackerState {
             clock: HostClockMap::new(CLOCK_DRIFT),
+            filter: filter.map(|f| MotionFilter::new(&profile, stations, f)),
             solver: PenSolver::new(profile, stations, config),
             file_calibration,
             broadcast: [None; CHANNELS],
@@ -133,6 +166,11 @@ impl PenTracker {
         self.decoder.counters()
     }
 
+    /// What the motion filter has done so far (`None` when it is off).
+    pub fn filter_counters(&self) -> Option<FilterCounters> {
+        self.state.filter.as_ref().map(MotionFilter::counters)
+    }
+
     /// Feeds bytes received at host time `t_receive_ns`; calls `on_sample` for every station
     /// observation that completes, in order.
     pub fn feed(
@@ -162,6 +200,45 @@ impl TrackerState {
             .copied()
             .flatten()
             .or(self.broadcast.get(i).copied().flatten())
+    }
+
+    /// The plane angles of a turn, each at its light time, as measured.
+    fn lh2_angles(turn: &StationSweep, angles: &mut [PlaneAngle; MAX_TURN_ANGLES]) -> usize {
+        let mut len = 0;
+        for (sensor, seen) in turn.sensors.iter().enumerate() {
+            for plane in 0..2 {
+                if seen.has[plane] && len < angles.len() {
+                    angles[len] = PlaneAngle {
+                        station: turn.channel - 1,
+                        sensor: sensor as u8,
+                        sweep: plane as u8,
+                        t_ticks: seen.t_ticks[plane],
+                        measured_rad: seen.theta[plane],
+                    };
+                    len += 1;
+                }
+            }
+        }
+        len
+    }
+
+    /// The angles of one LH1 sweep (one rotor), all at its last hit's time: the rotor
+    /// crosses a pen in tens of microseconds.
+    fn lh1_angles(sweep: &Lh1Sweep, angles: &mut [PlaneAngle; MAX_TURN_ANGLES]) -> usize {
+        let mut len = 0;
+        for (sensor, angle) in sweep.angles.iter().enumerate() {
+            if let (Some(angle), true) = (angle, len < angles.len()) {
+                angles[len] = PlaneAngle {
+                    station: sweep.station,
+                    sensor: sensor as u8,
+                    sweep: sweep.axis,
+                    t_ticks: sweep.t_last_ticks as f64,
+                    measured_rad: *angle,
+                };
+                len += 1;
+            }
+        }
+        len
     }
 
     fn lh2_observation(&self, turn: &StationSweep) -> Observation {
@@ -222,18 +299,30 @@ impl TrackerState {
         t_receive_ns: u64,
         on_sample: &mut impl FnMut(&TrackedSample),
     ) {
+        let mut angles = [PlaneAngle::default(); MAX_TURN_ANGLES];
+        let mut angle_count = 0;
         let observation = match event {
             DecodedEvent::Frame(_, t_ticks) => {
                 self.clock.observe(ticks_to_ns(t_ticks), t_receive_ns);
                 None
             }
             DecodedEvent::TimeReset => {
-                // The deck's ticks start from a new origin: so does their map to host time.
+                // The deck's ticks start from a new origin: so does their map to host time,
+                // and the filter's state is of the old timeline.
                 self.clock = HostClockMap::new(CLOCK_DRIFT);
+                if let Some(filter) = &mut self.filter {
+                    filter.reset();
+                }
                 None
             }
-            DecodedEvent::Lh2(turn) => Some(self.lh2_observation(&turn)),
-            DecodedEvent::Lh1(sweep) => self.lh1_observation(&sweep),
+            DecodedEvent::Lh2(turn) => {
+                angle_count = Self::lh2_angles(&turn, &mut angles);
+                Some(self.lh2_observation(&turn))
+            }
+            DecodedEvent::Lh1(sweep) => {
+                angle_count = Self::lh1_angles(&sweep, &mut angles);
+                self.lh1_observation(&sweep)
+            }
             DecodedEvent::Ootx {
                 station,
                 result: Ok(info),
@@ -245,12 +334,25 @@ impl TrackerState {
         };
         if let Some(observation) = observation {
             let solution = self.solver.solve(&observation);
+            let published = match &mut self.filter {
+                Some(filter) => filter.update(&angles[..angle_count], &solution),
+                None => solution,
+            };
+            // Light is received before its bytes: a light time mapped past them is the
+            // clock map's error.
             let t_sample_ns = self
                 .clock
-                .to_host(ticks_to_ns(solution.t_ticks))
-                .unwrap_or(t_receive_ns);
+                .to_host(ticks_to_ns(published.t_ticks))
+                .unwrap_or(t_receive_ns)
+                .min(t_receive_ns);
             on_sample(&TrackedSample {
                 solution,
+                published,
+                filtered: self.filter.is_some(),
+                moving_probability: self
+                    .filter
+                    .as_ref()
+                    .and_then(MotionFilter::moving_probability),
                 corrected: self.calibration(observation.station).is_some(),
                 observation,
                 t_sample_ns,
@@ -265,6 +367,9 @@ impl TrackerState {
             return;
         }
         self.broadcast[i] = Some(calibration);
+        if let (None, Some(filter)) = (self.file_calibration[i], &mut self.filter) {
+            filter.set_calibration(station, calibration);
+        }
         if let Some(file) = self.file_calibration[i] {
             if calibrations_differ(&file, &calibration) && self.reported & (1 << i) == 0 {
                 tracing::warn!("station {station}: broadcast calibration (uid {:#010x}) differs from the stations file (uid {:#010x}); using the file's", calibration.uid, file.uid);

@@ -172,6 +172,8 @@ struct SimStation {
     tables: [Option<LfsrTable>; 2],
     ootx_bits: Vec<bool>,
     next_bit: usize,
+    /// Out of the pen's sight ([`PenSimulator::set_station_hidden`]).
+    hidden: bool,
 }
 
 impl SimStation {
@@ -234,6 +236,7 @@ impl PenSimulator {
                     tables,
                     ootx_bits,
                     next_bit: 0,
+                    hidden: false,
                 }
             })
             .collect();
@@ -262,7 +265,8 @@ impl PenSimulator {
     }
 
     /// Appends `count` sweeps at `rate_hz` with the pen at `tracker_from_pen_at(t_s)`, `t_s`
-    /// seconds after the first, which is at device time 0.1 s ([`PenSimulator::emit`]).
+    /// seconds after the first, which is at device time 0.1 s ([`PenSimulator::emit_moving`]:
+    /// each LH2 hit sees the pen where it is at that hit's light time).
     pub fn emit_path(
         &mut self,
         rate_hz: f64,
@@ -270,18 +274,43 @@ impl PenSimulator {
         tracker_from_pen_at: impl Fn(f64) -> Pose,
         out: &mut Vec<u8>,
     ) {
+        const START_NS: u64 = 100_000_000;
         let period_ns = 1e9 / rate_hz;
+        let pose_at = |t_ns: u64| tracker_from_pen_at((t_ns as f64 - START_NS as f64) / 1e9);
         for i in 0..count {
-            let t_ns = 100_000_000 + (i as f64 * period_ns) as u64;
-            self.emit(t_ns, &tracker_from_pen_at(i as f64 / rate_hz), out);
+            let t_ns = START_NS + (i as f64 * period_ns) as u64;
+            self.emit_moving(t_ns, &pose_at, out);
         }
     }
 
-    /// Appends one LH2 rotor turn or one LH1 cycle, whichever the stations are.
+    /// Appends one LH2 rotor turn or one LH1 cycle, whichever the stations are, with the pen
+    /// held at `tracker_from_pen`.
     pub fn emit(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
+        self.emit_moving(t_ns, &|_| *tracker_from_pen, out)
+    }
+
+    /// Appends one LH2 rotor turn or one LH1 cycle ending at `t_ns`, with the pen at
+    /// `tracker_from_pen_at(t)` for device time `t` (ns). LH2: every hit of the turn is
+    /// timed and angled where the pen is when that plane's light reaches that sensor (the
+    /// two planes ~7 ms apart), as a real moving pen is seen; which sensors face the
+    /// station is decided at `t_ns`. LH1: the whole cycle sees the pen at `t_ns`.
+    pub fn emit_moving(
+        &mut self,
+        t_ns: u64,
+        tracker_from_pen_at: &impl Fn(u64) -> Pose,
+        out: &mut Vec<u8>,
+    ) -> usize {
         match self.config.stations.generation {
-            Generation::Lh2 => self.emit_turn(t_ns, tracker_from_pen, out),
-            Generation::Lh1 => self.emit_lh1_cycle(t_ns, tracker_from_pen, out),
+            Generation::Lh2 => self.emit_turn_moving(t_ns, tracker_from_pen_at, out),
+            Generation::Lh1 => self.emit_lh1_cycle(t_ns, &tracker_from_pen_at(t_ns), out),
+        }
+    }
+
+    /// Takes station `index` (in the stations file's order) out of sight, or back: its
+    /// turns still come, with no sensor hit, as when a hand shades it.
+    pub fn set_station_hidden(&mut self, index: usize, hidden: bool) {
+        if let Some(station) = self.stations.get_mut(index) {
+            station.hidden = hidden;
         }
     }
 
@@ -331,6 +360,20 @@ impl PenSimulator {
     /// (ns; the deck clock is `t_ns` at 24 MHz) with the pen at `tracker_from_pen`.
     /// Returns the number of pulse frames encoded.
     pub fn emit_turn(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
+        self.emit_turn_moving(t_ns, &|_| *tracker_from_pen, out)
+    }
+
+    /// [`PenSimulator::emit_turn`] for a pen at `tracker_from_pen_at(t)` at device time `t`
+    /// (ns): each hit's angle and timestamp are where the pen is at that hit's light time
+    /// (two fixed-point steps: the time depends on the angle by microseconds per mrad).
+    fn emit_turn_moving(
+        &mut self,
+        t_ns: u64,
+        tracker_from_pen_at: &impl Fn(u64) -> Pose,
+        out: &mut Vec<u8>,
+    ) -> usize {
+        let tracker_from_pen = tracker_from_pen_at(t_ns);
+        let tracker_from_pen = &tracker_from_pen;
         self.scratch.clear();
         self.sync_if_due(t_ns);
         if self.stations.is_empty() {
@@ -343,35 +386,68 @@ impl PenSimulator {
             return self.flush(out, 0);
         };
         let slow_bit = u8::from(self.stations[index].next_ootx_bit());
-        let mut offsets = [[None; 2]; MAX_SENSORS];
+        // Per sensor and plane: the exact measured angle and the noise drawn for it.
+        let mut angles = [[None; 2]; MAX_SENSORS];
         let sensors = self.config.profile.sensors_in_pen.len().min(MAX_SENSORS);
-        for (sensor, slot) in offsets.iter_mut().enumerate().take(sensors) {
+        let hidden = self.stations[index].hidden;
+        for (sensor, slot) in angles.iter_mut().enumerate().take(sensors) {
             let Some(p) = self.visible(index, sensor, tracker_from_pen) else {
                 continue;
             };
             let Some(measured) = self.stations[index].measured(Generation::Lh2, p) else {
                 continue;
             };
+            if hidden {
+                continue;
+            }
             for (plane, theta) in measured.into_iter().enumerate() {
-                let noisy = theta + self.noise();
-                let offset = offset_of_plane_angle(noisy, period, plane).round();
+                slot[plane] = Some((theta, self.noise()));
+            }
+        }
+        // The turn ends at the call's time: its rotor started four ticks per offset tick
+        // before its latest hit (plus the one tick of timestamp jitter added below).
+        let latest_offset = angles
+            .iter()
+            .flat_map(|slot| slot.iter().enumerate())
+            .filter_map(|(plane, a)| a.map(|(theta, noise)| (plane, theta + noise)))
+            .map(|(plane, theta)| offset_of_plane_angle(theta, period, plane).round())
+            .filter(|&o| o >= 1.0 && o < period)
+            .fold(0.0, f64::max) as u64;
+        let end_ticks = t_ns * 3 / 125;
+        let start_ticks = end_ticks.saturating_sub(TICKS_PER_OFFSET_TICK * latest_offset + 1);
+        // Each hit where the pen is at its own light time (a pen at rest: no change).
+        for _ in 0..2 {
+            for (sensor, slot) in angles.iter_mut().enumerate().take(sensors) {
+                for (plane, angle) in slot.iter_mut().enumerate() {
+                    let Some((theta, noise)) = *angle else {
+                        continue;
+                    };
+                    let offset = offset_of_plane_angle(theta, period, plane);
+                    let light_ticks = start_ticks as f64 + TICKS_PER_OFFSET_TICK as f64 * offset;
+                    let pose = tracker_from_pen_at((light_ticks * 125.0 / 3.0) as u64);
+                    let p_in_tracker = pose * self.config.profile.sensors_in_pen[sensor];
+                    let p = self.stations[index]
+                        .station
+                        .tracker_from_station
+                        .inverse_transform_point(&p_in_tracker);
+                    *angle = self.stations[index]
+                        .measured(Generation::Lh2, [p.x, p.y, p.z])
+                        .map(|m| (m[plane], noise));
+                }
+            }
+        }
+        let mut offsets = [[None; 2]; MAX_SENSORS];
+        for (slot, angles) in offsets.iter_mut().zip(&angles) {
+            for (plane, angle) in angles.iter().enumerate() {
+                let Some((theta, noise)) = *angle else {
+                    continue;
+                };
+                let offset = offset_of_plane_angle(theta + noise, period, plane).round();
                 if offset >= 1.0 && offset < period {
                     slot[plane] = Some(offset as u32);
                 }
             }
         }
-        // The turn ends at the call's time: its rotor started four ticks per offset tick
-        // before its latest hit (plus the one tick of timestamp jitter added below).
-        let latest_offset = offsets
-            .iter()
-            .flatten()
-            .flatten()
-            .copied()
-            .max()
-            .unwrap_or(0);
-        let end_ticks = t_ns * 3 / 125;
-        let start_ticks =
-            end_ticks.saturating_sub(TICKS_PER_OFFSET_TICK * u64::from(latest_offset) + 1);
         let mut frames = 0;
         for plane in 0..2 {
             let mut block = [None; MAX_SENSORS];
