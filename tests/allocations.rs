@@ -119,9 +119,7 @@ fn driver_and_selector_loops_allocate_nothing_per_sample() {
         let mut samples = [PenSample::default(); 4];
         let mut n = 0;
         tracker.feed(bytes, i as u64, |tracked| {
-            let s = &tracked.solution;
-            let tip = [s.tip_in_tracker.x, s.tip_in_tracker.y, s.tip_in_tracker.z];
-            samples[n] = pen_sample(seq, tracked, &s.tracker_from_pen, tip);
+            samples[n] = pen_sample(seq, tracked);
             n += 1;
             seq += 1;
         });

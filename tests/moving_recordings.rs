@@ -22,19 +22,10 @@ const MOVING: [&str; 3] = ["lh2_cb_move_00", "lh2_cb_move_01", "lh2_cb_move_03"]
 
 /// The data folder; `None`, with the skip recorded for `test`, when it is absent.
 fn data(test: &str) -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
-    if dir.join(MOVING[0]).join("mocap_deck.csv").is_file() {
-        Some(dir)
-    } else {
-        common::skip::record(
-            &format!("moving_recordings::{test}"),
-            &format!(
-                "{} has no moving recordings (a fresh clone has no ../shared/data)",
-                dir.display()
-            ),
-        );
-        None
-    }
+    common::lighthouse_data(
+        &format!("{}/mocap_deck.csv", MOVING[0]),
+        &format!("moving_recordings::{test}"),
+    )
 }
 
 /// The stations file refined from the five resting recordings (no motion capture used).
@@ -130,11 +121,9 @@ struct Tracked {
     ok: usize,
 }
 
-fn track(data: &Path, recording: &str, stations: &Path, method: &str) -> Tracked {
-    let dir = data.join(recording);
-    let meta: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("meta.json")).unwrap()).unwrap();
-    let t0 = meta["stream_t0_deck_s"].as_f64().unwrap();
+/// `track --method method` on the recording in `dir`, whose stream's tick 0 is at deck
+/// time `t0` (s).
+fn track(dir: &Path, t0: f64, stations: &Path, method: &str) -> Tracked {
     let stdout = run(&[
         "track",
         "--input",
@@ -193,14 +182,16 @@ fn the_motion_filter_halves_the_crazyflies_error_on_a_pen_moved_by_hand() {
             &std::fs::read_to_string(data.join(recording).join("meta.json")).unwrap(),
         )
         .unwrap();
+        let t0 = meta["stream_t0_deck_s"].as_f64().unwrap();
         let crazyflie = &meta["cf_crossing_error_m"];
         let (cf_mean, cf_p90) = (
             crazyflie["mean"].as_f64().unwrap(),
             crazyflie["p90"].as_f64().unwrap(),
         );
-        let truth = mocap(&data.join(recording).join("mocap_deck.csv"));
-        let filtered = track(&data, recording, &stations, "filter");
-        let solved = track(&data, recording, &stations, "full");
+        let recorded = data.join(recording);
+        let truth = mocap(&recorded.join("mocap_deck.csv"));
+        let filtered = track(&recorded, t0, &stations, "filter");
+        let solved = track(&recorded, t0, &stations, "full");
         let (ours, raw) = (
             accuracy(&filtered.poses, &truth),
             accuracy(&solved.poses, &truth),

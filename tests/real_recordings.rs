@@ -21,19 +21,7 @@ const CRAZYFLIE_JITTER_MM: [f64; RECORDINGS] = [0.27, 0.73, 0.78, 0.88, 0.28];
 
 /// The data folder; `None`, with the skip recorded for `test`, when it is absent.
 fn data(test: &str) -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
-    if dir.join("system-config.yaml").is_file() {
-        Some(dir)
-    } else {
-        common::skip::record(
-            &format!("real_recordings::{test}"),
-            &format!(
-                "{} is absent (a fresh clone has no ../shared/data)",
-                dir.display()
-            ),
-        );
-        None
-    }
+    common::lighthouse_data("system-config.yaml", &format!("real_recordings::{test}"))
 }
 
 fn recording(data: &Path, k: usize) -> PathBuf {

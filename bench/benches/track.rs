@@ -48,6 +48,29 @@ fn turns() -> (Vec<u8>, Vec<core::ops::Range<usize>>) {
     (bytes, ranges)
 }
 
+/// The time `step` takes over `iterations` calls on inputs `0..inputs` in turn, starting
+/// from a fresh `start()` (not timed) whenever the inputs are used up.
+fn timed_in_turn<T>(
+    iterations: u64,
+    inputs: usize,
+    start: impl Fn() -> T,
+    mut step: impl FnMut(&mut T, usize),
+) -> Duration {
+    let mut state = start();
+    let (mut next, mut spent) = (0, Duration::ZERO);
+    for _ in 0..iterations {
+        if next == inputs {
+            state = start();
+            next = 0;
+        }
+        let started = Instant::now();
+        step(&mut state, next);
+        spent += started.elapsed();
+        next += 1;
+    }
+    spent
+}
+
 /// Feeds one turn per iteration, a fresh tracker (not timed) when the stream is used up.
 fn bench_tracker(c: &mut Criterion, name: &str, filter: Option<FilterConfig>) {
     let (bytes, ranges) = turns();
@@ -63,21 +86,11 @@ fn bench_tracker(c: &mut Criterion, name: &str, filter: Option<FilterConfig>) {
     group.throughput(Throughput::Elements(1));
     group.bench_function(name, |b| {
         b.iter_custom(|iterations| {
-            let mut tracker = new_tracker();
-            let (mut next, mut spent) = (0, Duration::ZERO);
-            for _ in 0..iterations {
-                if next == ranges.len() {
-                    tracker = new_tracker();
-                    next = 0;
-                }
-                let started = Instant::now();
-                tracker.feed(&bytes[ranges[next].clone()], 0, |s| {
+            timed_in_turn(iterations, ranges.len(), new_tracker, |tracker, k| {
+                tracker.feed(&bytes[ranges[k].clone()], 0, |s| {
                     black_box(s.published.status);
                 });
-                spent += started.elapsed();
-                next += 1;
-            }
-            spent
+            })
         })
     });
     group.finish();
@@ -134,20 +147,10 @@ fn bench_filter(c: &mut Criterion) {
     group.throughput(Throughput::Elements(8));
     group.bench_function("sweep_of_8_angles", |b| {
         b.iter_custom(|iterations| {
-            let mut filter = new_filter();
-            let (mut next, mut spent) = (0, Duration::ZERO);
-            for _ in 0..iterations {
-                if next == input.len() {
-                    filter = new_filter();
-                    next = 0;
-                }
-                let (angles, solve) = &input[next];
-                let started = Instant::now();
+            timed_in_turn(iterations, input.len(), new_filter, |filter, k| {
+                let (angles, solve) = &input[k];
                 black_box(filter.update(angles, solve));
-                spent += started.elapsed();
-                next += 1;
-            }
-            spent
+            })
         })
     });
     group.finish();

@@ -1,8 +1,8 @@
 //! The tracking loop of `pinpoint track` and of the driver process: the pen's byte stream
 //! tracked sweep by sweep (the motion filter's pose, or the per-sweep solve), printed (one
-//! JSON object per line with `json`) and/or published as `PenSample`. One thread reads the serial port (or a
-//! file), decodes, solves and publishes one `PenSample` per completed sweep, with no
-//! hand-off between threads; it never waits for a consumer.
+//! JSON object per line with `json`) and/or published as `PenSample`. One thread reads the
+//! serial port (or a file), decodes, solves and publishes one `PenSample` per completed
+//! sweep, with no hand-off between threads; it never waits for a consumer.
 
 use crate::ipc::{self, Outbox};
 use crate::pen_input::{pen_sample, PenEvent, PenInputArgs, PenStream};
@@ -99,8 +99,7 @@ pub(crate) fn track(
                     let ok = s.status == PenStatus::Ok;
                     let mut result = Ok(());
                     if let Some(outbox) = &outbox {
-                        let tip = triple(&s.tip_in_tracker);
-                        let mut sample = pen_sample(seq, tracked, &s.tracker_from_pen, tip);
+                        let mut sample = pen_sample(seq, tracked);
                         sample.t_publish_ns = monotonic_ns();
                         if let Err(e) = outbox.send(&sample) {
                             tracing::warn!("publish failed: {e:#}");

@@ -7,7 +7,7 @@
 
 use crate::output_paths::{if_file, PathArg};
 use anyhow::{Context, Result};
-use base::frames::{pose_to_parts, Pose};
+use base::frames::pose_to_parts;
 use drivers::PenProfile;
 use drivers::StationSet;
 use drivers::{read_source, ByteSource, SerialSettings, SourceEnd, SourceEvent, DECK_BAUD};
@@ -169,11 +169,11 @@ impl PenStream {
     }
 }
 
-/// Converts a tracked sample into the shared-memory message (without publish time), with
-/// `pose` as the pen pose.
-pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3]) -> PenSample {
+/// Converts a tracked sample's published pose into the shared-memory message (without
+/// publish time).
+pub fn pen_sample(seq: u64, tracked: &TrackedSample) -> PenSample {
     let s = &tracked.published;
-    let (position, quaternion) = pose_to_parts(pose);
+    let (position, quaternion) = pose_to_parts(&s.tracker_from_pen);
     PenSample {
         version: MESSAGE_VERSION,
         status: s.status as u32,
@@ -183,7 +183,7 @@ pub fn pen_sample(seq: u64, tracked: &TrackedSample, pose: &Pose, tip: [f64; 3])
         t_publish_ns: 0,
         position_in_tracker: position,
         quaternion_tracker_from_pen: quaternion,
-        tip_in_tracker: tip,
+        tip_in_tracker: [s.tip_in_tracker.x, s.tip_in_tracker.y, s.tip_in_tracker.z],
         rms_residual_rad: s.rms_residual_rad,
         sensor_mask: s.sensor_mask,
         station_mask: s.station_mask,

@@ -35,6 +35,24 @@ pub fn pinpoint_stdout(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// The lighthouse recordings of `../shared/data` when `marker` (a file below that folder)
+/// is there; `None`, with the skip recorded for `test`, when it is absent (a fresh clone
+/// has no `../shared/data`).
+pub fn lighthouse_data(marker: &str, test: &str) -> Option<PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
+    if dir.join(marker).is_file() {
+        return Some(dir);
+    }
+    skip::record(
+        test,
+        &format!(
+            "{} is absent (a fresh clone has no ../shared/data)",
+            dir.join(marker).display()
+        ),
+    );
+    None
+}
+
 /// A service prefix no other test or instance uses.
 pub fn unique_prefix(test: &str) -> String {
     format!("pinpoint-test-{test}-{}", std::process::id())

@@ -267,11 +267,6 @@ impl MotionFilter {
         }
     }
 
-    /// The settings in use.
-    pub fn config(&self) -> &FilterConfig {
-        &self.config
-    }
-
     /// Counters so far.
     pub fn counters(&self) -> FilterCounters {
         self.counters
@@ -332,13 +327,13 @@ impl MotionFilter {
         for p in &mut self.pending[..self.pending_len] {
             p.fresh = false;
         }
-        if let Some(current) = &self.current {
-            self.converged |=
-                current.combined().position_sigma_m() <= self.config.converged_position_sigma_m;
+        let estimate = self.current.as_ref().map(Mixture::combined);
+        if let Some(estimate) = &estimate {
+            self.converged |= estimate.position_sigma_m() <= self.config.converged_position_sigma_m;
         }
         self.counters.angles_used += u64::from(batch.used);
         self.counters.angles_rejected += u64::from(batch.rejected);
-        self.solution(arrived, &batch, started, solve)
+        self.solution(estimate.as_ref(), arrived, &batch, started, solve)
     }
 
     /// Sets the angles' variance from the first two-station solves: stations whose
@@ -542,15 +537,17 @@ impl MotionFilter {
         self.pending_len -= 1;
     }
 
-    /// The published sample of one update.
+    /// The published sample of one update, from its `estimate` (the mixture's combined
+    /// state; `None` while none is held).
     fn solution(
         &self,
+        estimate: Option<&MotionState>,
         arrived: u32,
         batch: &Batch,
         started: bool,
         solve: &PenSolution,
     ) -> PenSolution {
-        let Some(current) = &self.current else {
+        let Some(state) = estimate else {
             // No estimate: the solver's verdict, without its pose.
             let mut s = *solve;
             if s.status == PenStatus::Ok {
@@ -558,7 +555,6 @@ impl MotionFilter {
             }
             return s;
         };
-        let state = current.combined();
         let pose = state.pose();
         let tip_lever = state.rotation * self.tip_in_pen;
         let position_sigma_m = state.position_sigma_m();

@@ -94,11 +94,7 @@ impl Mixture {
             self.models[STILL].predict_to(t_s, &config.still);
             self.models[MOVING].predict_to(t_s, &config.moving);
         }
-        let leading = if self.probability[MOVING] > self.probability[STILL] {
-            MOVING
-        } else {
-            STILL
-        };
+        let leading = self.leading();
         let outcomes = [STILL, MOVING]
             .map(|j| self.models[j].update(measured_rad, sweep, station, sensor_in_pen, noise));
         let scored = outcomes.map(|o| match o {
@@ -162,12 +158,16 @@ impl Mixture {
 
     /// The probability-weighted mixture of the two models.
     pub(crate) fn combined(&self) -> MotionState {
-        let leading = if self.probability[MOVING] > self.probability[STILL] {
+        blend(&self.models, &self.probability, self.leading())
+    }
+
+    /// The more probable model (still on a tie).
+    fn leading(&self) -> usize {
+        if self.probability[MOVING] > self.probability[STILL] {
             MOVING
         } else {
             STILL
-        };
-        blend(&self.models, &self.probability, leading)
+        }
     }
 }
 

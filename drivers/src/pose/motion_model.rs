@@ -8,9 +8,10 @@
 //! changes it by parts in a thousand). Nothing here allocates.
 
 use crate::lighthouse::calibration::{Generation, StationCalibration};
+use crate::pose::pose_refine;
 use base::frames::Pose;
 use core::f64::consts::{FRAC_PI_6, PI, TAU};
-use nalgebra::{Point3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix6, Point3, SMatrix, SVector, Translation3, UnitQuaternion, Vector3};
 
 /// Dimension of the error state: position, orientation, velocity, angular velocity.
 pub(crate) const STATE: usize = 12;
@@ -272,32 +273,26 @@ impl MotionState {
         }
     }
 
+    /// Covariance of the pose alone, `[δp; δθ]` (m, rad), the block of the first six.
+    fn pose_covariance(&self) -> Matrix6<f64> {
+        self.covariance
+            .fixed_view::<6, 6>(POSITION, POSITION)
+            .into_owned()
+    }
+
     /// Standard deviation of the pen origin (m): `sqrt(trace)` of the position block.
     pub(crate) fn position_sigma_m(&self) -> f64 {
-        self.covariance
-            .fixed_view::<3, 3>(POSITION, POSITION)
-            .trace()
-            .max(0.0)
-            .sqrt()
+        pose_refine::position_sigma_m(&self.pose_covariance())
     }
 
     /// Standard deviation of the orientation (rad): `sqrt(trace)` of its block.
     pub(crate) fn orientation_sigma_rad(&self) -> f64 {
-        self.covariance
-            .fixed_view::<3, 3>(ORIENTATION, ORIENTATION)
-            .trace()
-            .max(0.0)
-            .sqrt()
+        pose_refine::orientation_sigma_rad(&self.pose_covariance())
     }
 
-    /// Standard deviation of a point `lever_in_tracker` from the pen origin (m):
-    /// `sqrt(trace(J·Σ·Jᵀ))` with `J = [I, −[lever]×]` over position and orientation.
+    /// Standard deviation of a point `lever_in_tracker` from the pen origin (m).
     pub(crate) fn point_sigma_m(&self, lever_in_tracker: &Vector3<f64>) -> f64 {
-        let block = self
-            .covariance
-            .fixed_view::<6, 6>(POSITION, POSITION)
-            .into_owned();
-        crate::pose::pose_refine::point_sigma_m(&block, lever_in_tracker)
+        pose_refine::point_sigma_m(&self.pose_covariance(), lever_in_tracker)
     }
 }
 

@@ -66,11 +66,7 @@ impl Refined {
     /// Standard deviation of the pen origin's position: `sqrt(trace)` of the translation
     /// block (m).
     pub(crate) fn position_sigma_m(&self) -> f64 {
-        self.covariance
-            .fixed_view::<3, 3>(0, 0)
-            .trace()
-            .max(0.0)
-            .sqrt()
+        position_sigma_m(&self.covariance)
     }
 
     /// Standard deviation of a point rigidly attached to the pen, `lever_in_tracker` from
@@ -82,12 +78,20 @@ impl Refined {
 
     /// Standard deviation of the orientation: `sqrt(trace)` of the rotation block (rad).
     pub(crate) fn orientation_sigma_rad(&self) -> f64 {
-        self.covariance
-            .fixed_view::<3, 3>(3, 3)
-            .trace()
-            .max(0.0)
-            .sqrt()
+        orientation_sigma_rad(&self.covariance)
     }
+}
+
+/// Standard deviation (m) of the pen origin under `covariance` of `[translation (m);
+/// rotation (rad)]`: `sqrt(trace)` of the translation block.
+pub(crate) fn position_sigma_m(covariance: &Matrix6<f64>) -> f64 {
+    covariance.fixed_view::<3, 3>(0, 0).trace().max(0.0).sqrt()
+}
+
+/// Standard deviation (rad) of the orientation under `covariance` of `[translation (m);
+/// rotation (rad)]`: `sqrt(trace)` of the rotation block.
+pub(crate) fn orientation_sigma_rad(covariance: &Matrix6<f64>) -> f64 {
+    covariance.fixed_view::<3, 3>(3, 3).trace().max(0.0).sqrt()
 }
 
 /// Standard deviation (m) of a point `lever_in_tracker` from the pen origin (tracker axes)

@@ -316,11 +316,15 @@ impl TrackerState {
                 None
             }
             DecodedEvent::Lh2(turn) => {
-                angle_count = Self::lh2_angles(&turn, &mut angles);
+                if self.filter.is_some() {
+                    angle_count = Self::lh2_angles(&turn, &mut angles);
+                }
                 Some(self.lh2_observation(&turn))
             }
             DecodedEvent::Lh1(sweep) => {
-                angle_count = Self::lh1_angles(&sweep, &mut angles);
+                if self.filter.is_some() {
+                    angle_count = Self::lh1_angles(&sweep, &mut angles);
+                }
                 self.lh1_observation(&sweep)
             }
             DecodedEvent::Ootx {

@@ -286,7 +286,10 @@ impl PenSimulator {
     /// Appends one LH2 rotor turn or one LH1 cycle, whichever the stations are, with the pen
     /// held at `tracker_from_pen`.
     pub fn emit(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
-        self.emit_moving(t_ns, &|_| *tracker_from_pen, out)
+        match self.config.stations.generation {
+            Generation::Lh2 => self.emit_turn(t_ns, tracker_from_pen, out),
+            Generation::Lh1 => self.emit_lh1_cycle(t_ns, tracker_from_pen, out),
+        }
     }
 
     /// Appends one LH2 rotor turn or one LH1 cycle ending at `t_ns`, with the pen at
@@ -301,7 +304,10 @@ impl PenSimulator {
         out: &mut Vec<u8>,
     ) -> usize {
         match self.config.stations.generation {
-            Generation::Lh2 => self.emit_turn_moving(t_ns, tracker_from_pen_at, out),
+            Generation::Lh2 => {
+                let at_end = tracker_from_pen_at(t_ns);
+                self.emit_turn_at(t_ns, &at_end, Some(tracker_from_pen_at), out)
+            }
             Generation::Lh1 => self.emit_lh1_cycle(t_ns, &tracker_from_pen_at(t_ns), out),
         }
     }
@@ -360,20 +366,21 @@ impl PenSimulator {
     /// (ns; the deck clock is `t_ns` at 24 MHz) with the pen at `tracker_from_pen`.
     /// Returns the number of pulse frames encoded.
     pub fn emit_turn(&mut self, t_ns: u64, tracker_from_pen: &Pose, out: &mut Vec<u8>) -> usize {
-        self.emit_turn_moving(t_ns, &|_| *tracker_from_pen, out)
+        self.emit_turn_at::<fn(u64) -> Pose>(t_ns, tracker_from_pen, None, out)
     }
 
-    /// [`PenSimulator::emit_turn`] for a pen at `tracker_from_pen_at(t)` at device time `t`
-    /// (ns): each hit's angle and timestamp are where the pen is at that hit's light time
-    /// (two fixed-point steps: the time depends on the angle by microseconds per mrad).
-    fn emit_turn_moving(
+    /// [`PenSimulator::emit_turn`] with the pen at `tracker_from_pen` at `t_ns` (which
+    /// sensors face the station) and, for a moving pen, at `tracker_from_pen_at(t)` at device
+    /// time `t` (ns): each hit's angle and timestamp are then where the pen is at that hit's
+    /// light time (two fixed-point steps: the time depends on the angle by microseconds per
+    /// mrad).
+    fn emit_turn_at<F: Fn(u64) -> Pose>(
         &mut self,
         t_ns: u64,
-        tracker_from_pen_at: &impl Fn(u64) -> Pose,
+        tracker_from_pen: &Pose,
+        tracker_from_pen_at: Option<&F>,
         out: &mut Vec<u8>,
     ) -> usize {
-        let tracker_from_pen = tracker_from_pen_at(t_ns);
-        let tracker_from_pen = &tracker_from_pen;
         self.scratch.clear();
         self.sync_if_due(t_ns);
         if self.stations.is_empty() {
@@ -406,48 +413,46 @@ impl PenSimulator {
         }
         // The turn ends at the call's time: its rotor started four ticks per offset tick
         // before its latest hit (plus the one tick of timestamp jitter added below).
+        // The whole offset tick the deck reports for a noisy angle, if the plane can be at it.
+        let reported = |plane: usize, angle: Option<(f64, f64)>| {
+            let (theta, noise) = angle?;
+            let offset = offset_of_plane_angle(theta + noise, period, plane).round();
+            (offset >= 1.0 && offset < period).then_some(offset as u32)
+        };
         let latest_offset = angles
             .iter()
             .flat_map(|slot| slot.iter().enumerate())
-            .filter_map(|(plane, a)| a.map(|(theta, noise)| (plane, theta + noise)))
-            .map(|(plane, theta)| offset_of_plane_angle(theta, period, plane).round())
-            .filter(|&o| o >= 1.0 && o < period)
-            .fold(0.0, f64::max) as u64;
+            .filter_map(|(plane, angle)| reported(plane, *angle))
+            .max()
+            .unwrap_or(0);
         let end_ticks = t_ns * 3 / 125;
-        let start_ticks = end_ticks.saturating_sub(TICKS_PER_OFFSET_TICK * latest_offset + 1);
-        // Each hit where the pen is at its own light time (a pen at rest: no change).
-        for _ in 0..2 {
-            for (sensor, slot) in angles.iter_mut().enumerate().take(sensors) {
-                for (plane, angle) in slot.iter_mut().enumerate() {
-                    let Some((theta, noise)) = *angle else {
-                        continue;
-                    };
-                    let offset = offset_of_plane_angle(theta, period, plane);
-                    let light_ticks = start_ticks as f64 + TICKS_PER_OFFSET_TICK as f64 * offset;
-                    let pose = tracker_from_pen_at((light_ticks * 125.0 / 3.0) as u64);
-                    let p_in_tracker = pose * self.config.profile.sensors_in_pen[sensor];
-                    let p = self.stations[index]
-                        .station
-                        .tracker_from_station
-                        .inverse_transform_point(&p_in_tracker);
-                    *angle = self.stations[index]
-                        .measured(Generation::Lh2, [p.x, p.y, p.z])
-                        .map(|m| (m[plane], noise));
+        let start_ticks =
+            end_ticks.saturating_sub(TICKS_PER_OFFSET_TICK * u64::from(latest_offset) + 1);
+        // A moving pen: each hit where the pen is at its own light time.
+        if let Some(pose_at) = tracker_from_pen_at {
+            for _ in 0..2 {
+                for (sensor, slot) in angles.iter_mut().enumerate().take(sensors) {
+                    for (plane, angle) in slot.iter_mut().enumerate() {
+                        let Some((theta, noise)) = *angle else {
+                            continue;
+                        };
+                        let offset = offset_of_plane_angle(theta, period, plane);
+                        let light_ticks =
+                            start_ticks as f64 + TICKS_PER_OFFSET_TICK as f64 * offset;
+                        let pose = pose_at((light_ticks * 125.0 / 3.0) as u64);
+                        let p_in_tracker = pose * self.config.profile.sensors_in_pen[sensor];
+                        let p = self.stations[index]
+                            .station
+                            .tracker_from_station
+                            .inverse_transform_point(&p_in_tracker);
+                        *angle = self.stations[index]
+                            .measured(Generation::Lh2, [p.x, p.y, p.z])
+                            .map(|m| (m[plane], noise));
+                    }
                 }
             }
         }
-        let mut offsets = [[None; 2]; MAX_SENSORS];
-        for (slot, angles) in offsets.iter_mut().zip(&angles) {
-            for (plane, angle) in angles.iter().enumerate() {
-                let Some((theta, noise)) = *angle else {
-                    continue;
-                };
-                let offset = offset_of_plane_angle(theta + noise, period, plane).round();
-                if offset >= 1.0 && offset < period {
-                    slot[plane] = Some(offset as u32);
-                }
-            }
-        }
+        let offsets = angles.map(|slot| [0, 1].map(|plane| reported(plane, slot[plane])));
         let mut frames = 0;
         for plane in 0..2 {
             let mut block = [None; MAX_SENSORS];
