@@ -644,6 +644,8 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
         onnx.to_str().unwrap(),
         "--views",
         "6",
+        "--check-samples",
+        "0",
         "--out",
         ppc.to_str().unwrap(),
     ]);
@@ -653,6 +655,8 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
         String::from_utf8_lossy(&out.stderr)
     );
     let store = grasp::CandidateStore::read(&ppc).unwrap();
+    // The network's own Q (`--check-samples 0`); by default the mesh checks it and the
+    // store says so.
     assert_eq!(store.meta.model_name, "suction");
     assert_ne!(store.meta.model_hash, 0);
     let n = store.candidates.len();
@@ -670,6 +674,23 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     let (top, sides) = (mean(true), mean(false));
     eprintln!("mean network quality: top faces {top:.3}, other faces {sides:.3}");
     assert!(top > sides, "top {top} vs sides {sides}");
+    let checked = dir.join("checked.ppc");
+    let out = pinpoint(&[
+        "precompute",
+        "--mesh",
+        obj.to_str().unwrap(),
+        "--model",
+        onnx.to_str().unwrap(),
+        "--views",
+        "6",
+        "--out",
+        checked.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("the mesh checked"), "{stderr}");
+    let checked = grasp::CandidateStore::read(&checked).unwrap();
+    assert_eq!(checked.meta.model_name, "suction+check");
     // A parallel-jaw model is refused for suction.
     let pj = dir.join("pj.onnx");
     assert!(Command::new("python3")

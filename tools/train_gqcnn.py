@@ -32,6 +32,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_CORETYPE", "Haswell")
 
 import argparse
+import hashlib
 import json
 import sys
 from pathlib import Path
@@ -365,6 +366,8 @@ def main():
     args = parser.parse_args()
     params, im_mean, report = train(args.train_dir, args.test_dir, args.epochs, args.seed)
     export(params, im_mean, report, args.out)
+    # The bytes written, so that a test can tell the shipped model is this run's.
+    report["model_sha256"] = hashlib.sha256(Path(args.out).read_bytes()).hexdigest()
     Path(args.out).with_suffix(".json").write_text(json.dumps(report, indent=2) + "\n")
     print(f"test AUC on unseen parts {report['test_auc']:.3f}; wrote {args.out}")
     return 0

@@ -3,7 +3,8 @@
 //! running an FC-GQ-CNN on it with tract, on the whole view and on the window that holds the
 //! part's cells and their receptive field (what precompute runs). The shipped model is
 //! always measured; set `PINPOINT_GQCNN_MODEL` to another ONNX file (for example the Dex-Net
-//! 4.0 suction model converted by `tools/dexnet_to_onnx.py`) to measure it too.
+//! 4.0 suction model converted by `tools/dexnet_to_onnx.py`) to measure it too. Also the
+//! mesh's check of one network candidate and the seal coverage of the teaching views.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use grasp::render;
@@ -44,6 +45,36 @@ fn views(c: &mut Criterion) {
     });
     group.bench_function("robust_suction_quality_8", |b| {
         b.iter(|| black_box(scene.robust_suction_quality(&p, &up, &config)))
+    });
+    // The mesh's check of one network candidate (grasp::AnalyticCheck, 16 draws): one that
+    // seals (every draw made) and one in the air beside the block (it stops after 4).
+    let check = grasp::AnalyticCheck::default();
+    for (name, at) in [
+        ("sealing", [-0.012, 0.0, 0.04]),
+        ("failing", [0.3, 0.0, 0.04]),
+    ] {
+        let candidate = grasp::Candidate::straight_down(shm_types::Gripper::Suction, at, 0.9);
+        group.bench_function(format!("analytic_check/{name}"), |b| {
+            b.iter(|| {
+                let mut one = [candidate];
+                black_box(scene.check_suction_candidates(&mut one, &check, &config, &[]));
+                one
+            })
+        });
+    }
+    // The seal coverage of the teaching views (2 000 surface points, 2 threads).
+    let mesh = TestBlock::default().mesh();
+    let teaching = ViewSphere::teaching_default().views();
+    group.bench_function("seal_coverage_2000", |b| {
+        b.iter(|| {
+            black_box(grasp::seal_coverage(
+                &scene,
+                &mesh,
+                &teaching,
+                &config,
+                &grasp::CoverageConfig::default(),
+            ))
+        })
     });
     let rendered = render(&scene, &view, 0.0, 1);
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fcgqcnn_suction.onnx");

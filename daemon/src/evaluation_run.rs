@@ -9,9 +9,9 @@ use grasp::Canvas;
 use grasp::Gqcnn;
 use grasp::Mesh;
 use grasp::Scene;
+use grasp::ViewSphere;
 use grasp::{evaluate_part, summarise, EvaluationConfig, GuessOutcome, Reach, Summary};
 use grasp::{guess_panel, outcome_boxes};
-use grasp::{View, ViewSphere};
 use serde_json::{json, Value};
 use shm_types::Grippers;
 use std::fmt::Write as _;
@@ -28,6 +28,11 @@ pub(crate) struct ExperimentConfig {
     pub figures: Option<PathBuf>,
     /// The quality source's name as the user gave it (recorded in the JSON).
     pub model_name: String,
+    /// How the mesh checks a suction network's candidates.
+    pub check: grasp::AnalyticCheck,
+    /// Most views added where the teaching views reach no sealing face
+    /// ([`crate::offline::part_views`]).
+    pub added_views: usize,
 }
 
 /// One experiment: every part with candidates for one gripper.
@@ -38,28 +43,12 @@ pub(crate) struct Experiment {
     /// Each part's name, summary and how many of its candidates the tool reaches (parts
     /// without candidates are left out).
     pub rows: Vec<(String, Summary, Reach)>,
+    /// Per row, how its views reach the part's sealing surface (a suction network's only).
+    pub coverage: Vec<Option<crate::offline::ViewCoverage>>,
     /// The summary pooled over every guess of every part.
     pub overall: Summary,
     /// The candidates the tool reaches, summed over the parts.
     pub overall_reach: Reach,
-}
-
-/// The candidates of `scene` in `views` for `grippers` of `gripper`, rendered on `threads`
-/// threads.
-pub(crate) fn scene_candidates(
-    scene: &Scene,
-    views: &[View],
-    model: Option<&Gqcnn>,
-    grippers: Grippers,
-    gripper: &grasp::GripperModel,
-    threads: usize,
-) -> Result<grasp::Candidates> {
-    let options = RenderOptions {
-        threads,
-        gripper: *gripper,
-        ..RenderOptions::default()
-    };
-    candidates(scene, views, model, grippers, &options, false)
 }
 
 /// Writes `canvas` as a PNG at `path`, atomically.
@@ -97,9 +86,10 @@ pub(crate) fn run_experiment(
     config: &ExperimentConfig,
     suffix: &str,
 ) -> Result<Experiment> {
-    let views = ViewSphere::teaching_default().views();
+    let teaching = ViewSphere::teaching_default().views();
     let evaluation = &config.evaluation;
     let mut rows = Vec::new();
+    let mut coverage = Vec::new();
     let mut pooled: Vec<GuessOutcome> = Vec::new();
     let start = std::time::Instant::now();
     for (i, (name, mesh)) in parts.iter().enumerate() {
@@ -110,14 +100,28 @@ pub(crate) fn run_experiment(
             parts.len()
         ));
         let scene = Scene::with_density(mesh, evaluation.density_kg_m3)?;
-        let candidates = scene_candidates(
+        let crate::offline::PartViews {
+            views,
+            coverage: part_coverage,
+            sealing_points,
+        } = crate::offline::part_views(
             &scene,
-            &views,
+            mesh,
+            teaching.clone(),
             model,
             gripper,
             &evaluation.gripper,
-            config.threads,
-        )?;
+            config.added_views,
+            false,
+        );
+        let options = RenderOptions {
+            threads: config.threads,
+            gripper: evaluation.gripper,
+            check: config.check,
+            sealing_points,
+            ..RenderOptions::default()
+        };
+        let candidates = candidates(&scene, &views, model, gripper, &options, false)?;
         let Some(part) = evaluate_part(mesh, &views, &candidates, evaluation) else {
             crate::progress::note(&format!(
                 "evaluate: {name}: no candidates or no visible surface; skipped"
@@ -143,6 +147,7 @@ pub(crate) fn run_experiment(
             )?;
         }
         rows.push((name.clone(), summarise(&part.outcomes), part.reach));
+        coverage.push(part_coverage);
         pooled.extend(part.outcomes);
     }
     crate::progress::done(&format!(
@@ -151,10 +156,15 @@ pub(crate) fn run_experiment(
         rows.len(),
         start.elapsed().as_secs_f64()
     ));
+    let overall = summarise(&pooled);
     if let Some(dir) = &config.figures {
         write_png(
             &dir.join(format!("overall{suffix}_boxes.png")),
             &outcome_boxes(&pooled, evaluation.epsilon_m),
+        )?;
+        write_png(
+            &dir.join(format!("overall{suffix}_reliability.png")),
+            &grasp::reliability_figure(&overall),
         )?;
     }
     let overall_reach = rows
@@ -166,7 +176,8 @@ pub(crate) fn run_experiment(
     Ok(Experiment {
         gripper,
         rows,
-        overall: summarise(&pooled),
+        coverage,
+        overall,
         overall_reach,
     })
 }
@@ -207,6 +218,7 @@ fn summary_json(s: &Summary, reach: &Reach) -> Value {
         "success": pair(&s.success),
         "mann_whitney": {"ugm": test(&s.tests[0]), "distance": test(&s.tests[1]), "success": test(&s.tests[2])},
         "calibration_gap": {"raw": s.calibration_gap()[0], "ugm": s.calibration_gap()[1]},
+        "expected_calibration_error": {"raw": s.expected_calibration_error()[0], "ugm": s.expected_calibration_error()[1]},
         "reliability": {"raw": reliability_json(&s.reliability[0]), "ugm": reliability_json(&s.reliability[1])},
         "failures": {"raw": failures_json(&s.failures[0]), "ugm": failures_json(&s.failures[1])},
         "blocked": {"raw": s.blocked[0], "ugm": s.blocked[1]},
@@ -247,13 +259,17 @@ fn reliability_json(table: &[grasp::ReliabilityBin]) -> Value {
 
 /// One experiment as the JSON object `pinpoint evaluate --json` prints.
 pub(crate) fn experiment_json(e: &Experiment, config: &ExperimentConfig) -> Value {
+    let coverage_json = |c: &Option<crate::offline::ViewCoverage>| {
+        c.map(|c| json!({"before": c.before, "after": c.after, "added_views": c.added}))
+    };
     let parts: Vec<Value> = e
         .rows
         .iter()
-        .map(|(name, s, reach)| json!({"part": name, "summary": summary_json(s, reach)}))
+        .zip(&e.coverage)
+        .map(|((name, s, reach), c)| json!({"part": name, "summary": summary_json(s, reach), "seal_coverage": coverage_json(c)}))
         .collect();
     let evaluation = &config.evaluation;
-    json!({"model": config.model_name, "gripper": e.gripper.name(), "epsilon_m": evaluation.epsilon_m, "guesses_per_part": evaluation.guesses, "seed": evaluation.seed, "density_kg_m3": evaluation.density_kg_m3, "tool_check": evaluation.tool_check, "parts": parts, "overall": summary_json(&e.overall, &e.overall_reach)})
+    json!({"model": config.model_name, "gripper": e.gripper.name(), "epsilon_m": evaluation.epsilon_m, "guesses_per_part": evaluation.guesses, "seed": evaluation.seed, "density_kg_m3": evaluation.density_kg_m3, "tool_check": evaluation.tool_check, "check_samples": config.check.samples, "parts": parts, "overall": summary_json(&e.overall, &e.overall_reach)})
 }
 
 /// The experiment's rows, then the pooled one named `overall`.

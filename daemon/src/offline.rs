@@ -9,7 +9,7 @@ use base::hash::fnv1a;
 use grasp::Gqcnn;
 use grasp::Mesh;
 use grasp::{gripper_depths, jaw_candidates, render, robust_suction_map, suction_candidates};
-use grasp::{Candidate, CandidateConfig, GripperModel, Scene};
+use grasp::{AnalyticCheck, Candidate, CandidateConfig, CheckCounts, GripperModel, Scene};
 use grasp::{CandidateStore, Candidates, StoreMeta};
 use grasp::{CellSpan, QualityMap, RenderedView, Window};
 use grasp::{View, ViewSphere};
@@ -29,6 +29,102 @@ pub fn view_sphere(count: usize) -> Result<Vec<View>> {
     .views())
 }
 
+/// How the views of a part reach its sealing surface ([`part_views`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewCoverage {
+    /// The share of the sealing surface the base views reach (0..1; `None`: nothing seals).
+    pub before: Option<f64>,
+    /// The share the views reach with the added ones.
+    pub after: Option<f64>,
+    /// Views added.
+    pub added: usize,
+    /// The share of the visible surface where the cup seals (0..1; `None`: nothing seen).
+    pub sealing_share: Option<f64>,
+}
+
+/// The views of a part and what they were chosen by ([`part_views`]).
+#[derive(Debug, Clone)]
+pub struct PartViews {
+    /// The views: the base views, then any added.
+    pub views: Vec<View>,
+    /// How they reach the sealing surface (measured for a suction network only).
+    pub coverage: Option<ViewCoverage>,
+    /// The sampled points where the cup seals (m, object frame), which the analytic check
+    /// looks at whatever the network rates them.
+    pub sealing_points: Vec<nalgebra::Point3<f64>>,
+}
+
+/// The views of `mesh`'s part (`scene`) for candidates of `model` for `grippers`:
+/// `base`, and when a suction network rates them, up to `max_added` views that reach the
+/// sealing faces no view of `base` reaches (`grasp::views_for_uncovered_seals`) with how
+/// much of the sealing surface the views reach before and after. Prints that on stderr
+/// when `report` is set.
+#[allow(clippy::too_many_arguments)]
+pub fn part_views(
+    scene: &Scene,
+    mesh: &Mesh,
+    base: Vec<View>,
+    model: Option<&Gqcnn>,
+    grippers: Grippers,
+    gripper: &GripperModel,
+    max_added: usize,
+    report: bool,
+) -> PartViews {
+    let network_suction =
+        grippers.suction() && model.is_some_and(|m| m.contract().gripper == Gripper::Suction);
+    if !network_suction {
+        return PartViews {
+            views: base,
+            coverage: None,
+            sealing_points: Vec::new(),
+        };
+    }
+    let config = CandidateConfig::for_gripper(gripper);
+    let coverage_config = grasp::CoverageConfig {
+        max_added_views: max_added,
+        ..grasp::CoverageConfig::default()
+    };
+    let mut coverage = grasp::seal_coverage(scene, mesh, &base, &config, &coverage_config);
+    let before = coverage.fraction();
+    let added = grasp::views_for_uncovered_seals(scene, &base, &mut coverage, &coverage_config);
+    let summary = ViewCoverage {
+        before,
+        after: coverage.fraction(),
+        added: added.len(),
+        sealing_share: coverage.sealing_share(),
+    };
+    if report {
+        crate::progress::note(&describe_coverage(&summary, base.len()));
+    }
+    let mut views = base;
+    views.extend(added);
+    PartViews {
+        views,
+        coverage: Some(summary),
+        sealing_points: coverage.sealing.iter().map(|s| s.point).collect(),
+    }
+}
+
+/// One line on how the views reach the sealing surface.
+fn describe_coverage(c: &ViewCoverage, base: usize) -> String {
+    let percent = |f: Option<f64>| f.map_or("-".to_string(), |f| format!("{:.0} %", 100.0 * f));
+    match c.before {
+        None => "precompute: the cup seals nowhere the views see (at the sampled points)".into(),
+        Some(_) if c.added == 0 => format!(
+            "precompute: the cup seals on {} of the surface the views see; the {base} views reach {} of that with network candidates",
+            percent(c.sealing_share),
+            percent(c.before)
+        ),
+        Some(_) => format!(
+            "precompute: the cup seals on {} of the surface the views see; the {base} views reach {} of that with network candidates; {} views added, facing the rest: {}",
+            percent(c.sealing_share),
+            percent(c.before),
+            c.added,
+            percent(c.after)
+        ),
+    }
+}
+
 fn show(done: usize, total: usize) {
     crate::progress::line(&format!("precompute: view {done}/{total}"));
 }
@@ -43,14 +139,29 @@ pub fn compute_store(
     threads: usize,
     progress: bool,
 ) -> Result<CandidateStore> {
-    let views = view_sphere(36)?;
+    let base = view_sphere(36)?;
     let scene = Scene::new(mesh)?;
-    let quality = QualityModel::load(model, &views[0].intrinsics)?;
+    let quality = QualityModel::load(model, &base[0].intrinsics)?;
+    let network = quality.model.as_ref();
+    let PartViews {
+        views,
+        sealing_points,
+        ..
+    } = part_views(
+        &scene,
+        mesh,
+        base,
+        network,
+        Grippers::Suction,
+        &GripperModel::default(),
+        grasp::CoverageConfig::default().max_added_views,
+        progress,
+    );
     let options = RenderOptions {
         threads,
+        sealing_points,
         ..RenderOptions::default()
     };
-    let network = quality.model.as_ref();
     let found = candidates(
         &scene,
         &views,
@@ -62,6 +173,7 @@ pub fn compute_store(
     let name = quality_name(
         network.map(|m| (m, quality.name.as_str())),
         Grippers::Suction,
+        &options.check,
     );
     Ok(store_of(
         mesh,
@@ -92,25 +204,44 @@ pub fn split(model: Option<&Gqcnn>, grippers: Grippers) -> (Option<Grippers>, bo
     (analytic, by_model_suction || by_model_jaw)
 }
 
-/// The name written into the store for the quality sources of `grippers`.
-pub fn quality_name(model: Option<(&Gqcnn, &str)>, grippers: Grippers) -> String {
+/// The name written into the store for the quality sources of `grippers`; a suction
+/// network's name ends in `+check` when the mesh checked its candidates (`check`).
+pub fn quality_name(
+    model: Option<(&Gqcnn, &str)>,
+    grippers: Grippers,
+    check: &AnalyticCheck,
+) -> String {
     let (analytic, uses_model) = split(model.map(|(m, _)| m), grippers);
+    let checked = check.is_on()
+        && model.is_some_and(|(m, _)| m.contract().gripper == Gripper::Suction)
+        && uses_model;
+    let model = model.map(|(m, name)| {
+        if checked {
+            (m, shortened(name, "+check"))
+        } else {
+            (m, name.to_string())
+        }
+    });
     let analytic_name = analytic.map(|g| match g {
         Grippers::Suction => "analytic-suction-seal",
         Grippers::ParallelJaw => "analytic-antipodal-jaw",
         Grippers::Both => "analytic-seal+antipodal",
     });
     match (model.filter(|_| uses_model), analytic_name) {
-        (Some((_, name)), None) => name.to_string(),
-        (Some((_, name)), Some(_)) => {
-            // The store keeps 32 bytes of name: shorten the model's, keep the suffix.
-            let suffix = "+analytic";
-            let stem: String = name.chars().take(32 - suffix.len()).collect();
-            format!("{stem}{suffix}")
-        }
+        (Some((_, name)), None) => name,
+        (Some((_, name)), Some(_)) => shortened(&name, "+analytic"),
         (None, Some(a)) => a.to_string(),
         (None, None) => String::new(),
     }
+}
+
+/// `name` with `suffix`, the name shortened so that both fit the store's 32 characters.
+fn shortened(name: &str, suffix: &str) -> String {
+    let stem: String = name
+        .chars()
+        .take(32usize.saturating_sub(suffix.chars().count()))
+        .collect();
+    format!("{stem}{suffix}")
 }
 
 /// The candidates of every view for `grippers`: from the network on each rendered view
@@ -201,6 +332,11 @@ pub struct RenderOptions {
     /// The gripper the candidates are rated for (its cup's resistance to the part's
     /// weight; the whole analytic score).
     pub gripper: GripperModel,
+    /// Which of a suction network's candidates the mesh checks (`grasp::AnalyticCheck`).
+    pub check: AnalyticCheck,
+    /// Points where the cup is known to seal (m, object frame; [`PartViews`]): the check
+    /// looks at the candidates near them whatever the network rates them.
+    pub sealing_points: Vec<nalgebra::Point3<f64>>,
 }
 
 /// The suction FC-GQ-CNN the project ships (`models/fcgqcnn_suction.onnx`, trained by
@@ -237,10 +373,13 @@ pub fn model_candidates(
 ) -> Result<Vec<Candidate>> {
     let threads = options.threads.max(1);
     let config = CandidateConfig::for_gripper(&options.gripper);
-    if model.contract().gripper == Gripper::Suction
-        && model.contract().seal_only
-        && options.gripper.cup != grasp::SuctionCup::default()
-    {
+    let rated_cup = model
+        .contract()
+        .cup_radius_m
+        .map_or(options.gripper.cup == grasp::SuctionCup::default(), |r| {
+            (r - options.gripper.cup.radius_m).abs() < 1e-6
+        });
+    if model.contract().gripper == Gripper::Suction && model.contract().seal_only && !rated_cup {
         crate::progress::note(
             "precompute: the seal network was trained for the built-in 10 mm cup; its seal ratings do not follow the gripper file's cup (the weight resistance does). Use --model analytic, or train a network on `pinpoint dataset --gripper-config` data (models/MODEL_CARD.md)",
         );
@@ -268,6 +407,7 @@ pub fn model_candidates(
         rendered.extend(chunk_views);
     }
     let windowed = PartWindows::plan(model, &rendered)?;
+    let checked = std::sync::Mutex::new(CheckCounts::default());
     let view_candidates = |index: usize| -> Result<Vec<Candidate>> {
         let (view, r) = (&views[index], &rendered[index]);
         let run = |gripper_depth: f64| windowed.run(model, r, index, gripper_depth);
@@ -291,6 +431,15 @@ pub fn model_candidates(
                     let outward = -nalgebra::Vector3::from(c.approach.map(f64::from));
                     c.quality *= scene.wrench_factor(&p, &outward, &config) as f32;
                 }
+            }
+            let counts = scene.check_suction_candidates(
+                &mut candidates,
+                &options.check,
+                &config,
+                &options.sealing_points,
+            );
+            if let Ok(mut total) = checked.lock() {
+                total.add(&counts);
             }
             candidates
         })
@@ -322,8 +471,27 @@ pub fn model_candidates(
     }
     if progress {
         crate::progress::clear();
+        if let Ok(counts) = checked.lock() {
+            report_check(&counts, all.len());
+        }
     }
     Ok(all)
+}
+
+/// Says on stderr how the mesh's check moved the network's Q.
+fn report_check(counts: &CheckCounts, total: usize) {
+    if counts.checked == 0 {
+        return;
+    }
+    let n = counts.checked as f64;
+    crate::progress::note(&format!(
+        "precompute: the mesh checked {} of {total} network candidates (rated at least {:.2}, or near a sampled seal): mean Q {:.3} by the network, {:.3} by the mesh, {:.3} checked",
+        counts.checked,
+        grasp::AnalyticCheck::default().min_quality,
+        counts.network_quality_sum / n,
+        counts.mesh_quality_sum / n,
+        counts.checked_quality_sum / n,
+    ));
 }
 
 /// A window smaller than this share of the view's pixels is worth a plan of its own.

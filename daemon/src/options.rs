@@ -186,3 +186,37 @@ mod tests {
         assert_eq!(guesses("400"), Ok(400));
     }
 }
+
+/// How the part's mesh helps a suction network (`precompute`, `evaluate`): it checks the
+/// candidates the network rates high (`grasp::AnalyticCheck`) and adds views where no view
+/// reaches a sealing face (`grasp::views_for_uncovered_seals`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct CheckArgs {
+    /// Pose perturbations with which the part's mesh checks every suction candidate the
+    /// network rates at least 0.05 or that lies within 4 mm of a sampled seal: its Q
+    /// becomes the posterior mean of its seal under these many perturbations (2 mm, 2°),
+    /// the network's Q counting as two, times the cup's hold on the part's weight. 0: no
+    /// check, the network's Q as it is. Analytic qualities are not affected.
+    #[arg(long, default_value_t = grasp::AnalyticCheck::default().samples, value_parser = size(0, 256))]
+    pub check_samples: usize,
+    /// Most views added, beside the teaching views, where the part seals on a face no
+    /// view sees within 30° of its optical axis (the only cells a suction network may
+    /// rate); each looks straight at such a face. 0: the teaching views only. Not used by
+    /// `--model analytic`, whose candidates come from any angle.
+    #[arg(long, default_value_t = grasp::CoverageConfig::default().max_added_views, value_parser = size(0, 64))]
+    pub added_views: usize,
+}
+
+impl CheckArgs {
+    /// The check these options ask for.
+    pub fn analytic_check(&self) -> grasp::AnalyticCheck {
+        if self.check_samples == 0 {
+            grasp::AnalyticCheck::OFF
+        } else {
+            grasp::AnalyticCheck {
+                samples: self.check_samples,
+                ..grasp::AnalyticCheck::default()
+            }
+        }
+    }
+}

@@ -1,6 +1,6 @@
 //! How well a suction network (the shipped one) ranks cells like the converted Dex-Net 4.0
 //! suction network: on the cells of Dex-Net's map (the 36 rendered views of each shared
-//! mesh, ABS, and the real PhoXi image's cells on the objects), the AUC of the network's q
+//! mesh, ABS, and the four real PhoXi images' cells on the objects), the AUC of the network's q
 //! against Dex-Net's verdict (q ≥ 0.5 positive), with the 95 % interval over views (the
 //! image: over its 48 px tiles). The network is read at the cell whose pixel is nearest
 //! Dex-Net's, as its own cell and as the 3 × 3 mean the selector rates candidates by
@@ -8,52 +8,14 @@
 //!
 //! `cargo run --release -p pinpoint-grasp --example network_agreement -- DEXNET.onnx MODEL.onnx ../shared/data`
 
-use grasp::{
-    CellScores, DepthImage, Gqcnn, Intrinsics, Mask, QualityMap, RenderedView, Scene, View,
-};
-use nalgebra::{Point3, Vector3};
+use grasp::{CellScores, DepthImage, Gqcnn, Intrinsics, Mask, Scene};
 use std::path::PathBuf;
 
 /// Draws of whole views (or tiles) for the AUC's interval.
 const RESAMPLES: usize = 1000;
 
-/// The value of `map` at the cell whose centre pixel is nearest `(u, v)` (px).
-fn at_pixel(map: &QualityMap, u: f32, v: f32) -> f64 {
-    let cell = |x: f32, cells: usize| {
-        let i = ((x - map.offset_px as f32) / map.stride_px as f32).round();
-        (i.max(0.0) as usize).min(cells - 1)
-    };
-    f64::from(
-        map.at(0, cell(v, map.rows), cell(u, map.cols))
-            .clamp(0.0, 1.0),
-    )
-}
-
-/// Dex-Net's suction cells of one view, scored: `[0]` the network's own cell, `[1]` its
-/// 3 × 3 mean (in [`CellScores::analytic`]), against Dex-Net's q (in
-/// [`CellScores::network`]).
-fn score_view(
-    scene: &Scene,
-    (view, index): (&View, u32),
-    rendered: &RenderedView,
-    (dexnet, model): (&Gqcnn, &Gqcnn),
-    out: &mut [CellScores; 2],
-) {
-    let reference = dexnet.run(&rendered.depth, 0.0).expect("Dex-Net");
-    let own = model.run(&rendered.depth, 0.0).expect("model");
-    let mean = grasp::robust_suction_map(rendered, &own);
-    for c in grasp::suction_candidates(scene, view, index, rendered, &reference) {
-        let [u, v] = c.pixel;
-        let p = Point3::from(c.position.map(f64::from));
-        let outward = -Vector3::from(c.approach.map(f64::from));
-        for (scores, map) in out.iter_mut().zip([&own, &mean]) {
-            scores.analytic.push(at_pixel(map, u, v));
-            scores.network.push(f64::from(c.quality));
-            scores.cells.push((p, outward));
-            scores.views.push(index);
-        }
-    }
-}
+/// The real PhoXi images of ../shared/data/depth.
+const IMAGES: usize = 4;
 
 fn report(what: &str, [own, mean]: &[CellScores; 2]) {
     let nan = (f64::NAN, f64::NAN);
@@ -90,7 +52,18 @@ fn main() {
         let mut part: [CellScores; 2] = Default::default();
         for (index, view) in views.iter().enumerate() {
             let rendered = grasp::render(&scene, view, 0.0, index as u64);
-            score_view(&scene, (view, index as u32), &rendered, networks, &mut part);
+            let reference = networks.0.run(&rendered.depth, 0.0).expect("Dex-Net");
+            let own = networks.1.run(&rendered.depth, 0.0).expect("model");
+            let scores = grasp::network_cell_scores(
+                &scene,
+                (view, index as u32),
+                &rendered,
+                &reference,
+                &own,
+            );
+            for (all, one) in part.iter_mut().zip(&scores) {
+                all.extend(one);
+            }
         }
         report(name, &part);
         for (all, one) in meshes.iter_mut().zip(&part) {
@@ -99,25 +72,30 @@ fn main() {
     }
     report("the four meshes, 36 views each", &meshes);
 
-    let depth = DepthImage::read_npy(&data.join("depth/phoxi_clutter_depth_0.npy")).expect("npy");
-    let mask = Mask::read_png(&data.join("depth/phoxi_clutter_segmask_0.png")).expect("mask");
     let intr = std::fs::read_to_string(data.join("depth/phoxi.intr")).expect("intr");
     let phoxi_k = Intrinsics::from_gqcnn_intr(&intr).expect("phoxi.intr");
-    let resized = |network: &Gqcnn| network.resized(depth.width, depth.height).expect("resized");
+    let (width, height) = (phoxi_k.width as usize, phoxi_k.height as usize);
+    let resized = |network: &Gqcnn| network.resized(width, height).expect("resized");
     let networks = (&resized(networks.0), &resized(networks.1));
-    let filled = depth.inpainted();
-    let (scene, camera) = grasp::image_scene(&filled, phoxi_k).expect("image scene");
-    let view = View {
-        object_from_view: camera,
-        intrinsics: phoxi_k,
-    };
-    let rendered = RenderedView {
-        depth: filled,
-        part_mask: mask.inside.clone(),
-    };
-    let mut image: [CellScores; 2] = Default::default();
-    score_view(&scene, (&view, 0), &rendered, networks, &mut image);
-    let tiled =
-        image.map(|scores| scores.numbered_by_image_tile(&phoxi_k, &camera, grasp::IMAGE_TILE_PX));
-    report("the real PhoXi image (interval over 48 px tiles)", &tiled);
+    let mut images: [CellScores; 2] = Default::default();
+    for i in 0..IMAGES {
+        let depth = DepthImage::read_npy(&data.join(format!("depth/phoxi_clutter_depth_{i}.npy")))
+            .expect("npy");
+        let mask = Mask::read_png(&data.join(format!("depth/phoxi_clutter_segmask_{i}.png")))
+            .expect("mask");
+        let image =
+            grasp::network_cell_scores_on_image(&depth.inpainted(), &mask, phoxi_k, networks)
+                .expect("image");
+        report(
+            &format!("real PhoXi image {i} (interval over 48 px tiles)"),
+            &image,
+        );
+        for (all, one) in images.iter_mut().zip(&image) {
+            all.extend(one);
+        }
+    }
+    report(
+        "the four real PhoXi images (interval over their 48 px tiles)",
+        &images,
+    );
 }

@@ -28,9 +28,9 @@ pub use collision::approach_check::{ApproachCheck, GraspPlacement, DEFAULT_APPRO
 pub use collision::obstacles::{BinBox, CellObstacles, TablePlane};
 pub use collision::tool_shape::ToolGeometry;
 pub use evaluation::agreement::{
-    image_camera_pose, image_scene, image_surface, jaw_cells, score_jaw_cells, sphere_views,
-    suction_cell_scores, suction_cell_scores_on_image, CellScores, JawCell, IMAGE_TILE_PX,
-    SHARED_MESHES,
+    image_camera_pose, image_scene, image_surface, jaw_cells, network_cell_scores,
+    network_cell_scores_on_image, score_jaw_cells, sphere_views, suction_cell_scores,
+    suction_cell_scores_on_image, CellScores, JawCell, IMAGE_TILE_PX, SHARED_MESHES,
 };
 pub use evaluation::experiment::{
     evaluate_part, judge_candidate, shortfall_counts, summarise, Choice, EvaluationConfig,
@@ -38,7 +38,9 @@ pub use evaluation::experiment::{
     FAILURE_THRESHOLD,
 };
 pub use evaluation::figures::Canvas;
-pub use evaluation::guess_figure::{describe_choice, guess_panel, outcome_boxes};
+pub use evaluation::guess_figure::{
+    describe_choice, guess_panel, outcome_boxes, reliability_figure,
+};
 pub use evaluation::stats::MannWhitney;
 pub use meshes::mesh::{Mesh, MeshError};
 pub use meshes::part::TestBlock;
@@ -47,6 +49,7 @@ pub use meshes::symmetry::{
     detect as detect_symmetry, given as given_symmetry, GivenSymmetry, Symmetry, SymmetryElement,
     SymmetryGroup, SymmetrySpec, MAX_GROUP, MAX_ORDER,
 };
+pub use quality::analytic_check::{AnalyticCheck, CheckCounts};
 pub use quality::candidates::{Candidate, CandidateConfig, SuctionShortfall};
 pub use quality::dataset::{generate_dataset, roc_auc, DatasetConfig, PATCH_PX};
 pub use quality::gqcnn::{CellSpan, Gqcnn, GqcnnError, QualityMap, Window};
@@ -55,6 +58,9 @@ pub use quality::parallel_jaw::{JawFailure, JawGrasp, JawShortfall};
 pub use quality::scene::{Perturbation, Scene};
 pub use quality::suction_cup::{CupSeal, SealFailure, SuctionCup, PERIMETER_VERTICES};
 pub use quality::weight::{CupLimit, DEFAULT_DENSITY_KG_M3};
+pub use rendering::coverage::{
+    seal_coverage, views_for_uncovered_seals, CoverageConfig, SealCoverage, SealingPoint,
+};
 pub use rendering::depth_image::{DepthImage, Mask};
 pub use rendering::render::{
     gripper_depths, jaw_candidates, render, robust_suction_map, suction_candidates, RenderedView,

@@ -15,6 +15,11 @@ use shm_types::Gripper;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The shipped network's AUC against Dex-Net 4.0 on the four real PhoXi images, measured:
+/// 3 214 cells, 169 Dex-Net positive, AUC 0.865 (95 % over 48 px tiles 0.800–0.915; image
+/// by image 0.798, 0.947, 0.850, 0.908).
+const PINNED_FOUR_IMAGE_AUC: f64 = 0.865;
+
 #[path = "common/window.rs"]
 mod window;
 
@@ -424,4 +429,63 @@ fn a_window_around_the_part_gives_the_whole_views_cells_with_dexnet() {
     assert_eq!(model.output_cells().unwrap(), (74, 106));
     let share = window::check_part_windows(&model, 12);
     assert!(share < 0.25, "{share}");
+}
+
+#[test]
+fn the_shipped_network_ranks_cells_like_dexnet_on_the_four_real_phoxi_images() {
+    // The four real PhoXi images of clutter (holes filled), on Dex-Net 4.0's cells on the
+    // objects: does the shipped network's 3 × 3 mean (what the selector rates by) rank the
+    // cells Dex-Net rates q ≥ 0.5 above the others? The interval draws 48 px tiles of all
+    // four images (cells of one tile share an object and its pose).
+    let test = "the_shipped_network_ranks_cells_like_dexnet_on_the_four_real_phoxi_images";
+    let dir = temp_dir("agreement-four-images");
+    let Some(onnx) = convert(test, "FC-GQCNN-4.0-SUCTION", &dir) else {
+        return;
+    };
+    let data = shared().join("depth");
+    let intr = std::fs::read_to_string(data.join("phoxi.intr")).unwrap();
+    let k = grasp::Intrinsics::from_gqcnn_intr(&intr).unwrap();
+    let (width, height) = (k.width as usize, k.height as usize);
+    let dexnet = Gqcnn::load(&onnx, width, height).unwrap();
+    let shipped_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/fcgqcnn_suction.onnx");
+    let shipped = Gqcnn::load(&shipped_path, width, height).unwrap();
+    let mut all = grasp::CellScores::default();
+    for i in 0..4 {
+        let depth =
+            DepthImage::read_npy(&data.join(format!("phoxi_clutter_depth_{i}.npy"))).unwrap();
+        let mask = Mask::read_png(&data.join(format!("phoxi_clutter_segmask_{i}.png"))).unwrap();
+        let [_, mean] =
+            grasp::network_cell_scores_on_image(&depth.inpainted(), &mask, k, (&dexnet, &shipped))
+                .unwrap();
+        println!(
+            "image {i}: {} cells, {} Dex-Net positive, AUC {:?}",
+            mean.analytic.len(),
+            mean.network_positives(0.5),
+            mean.analytic_auc(0.5)
+        );
+        assert!(
+            mean.network_positives(0.5) > 0,
+            "image {i}: no Dex-Net positive"
+        );
+        all.extend(&mean);
+    }
+    let auc = all.analytic_auc(0.5).unwrap();
+    let (low, high) = all.analytic_auc_interval(0.5, 1000, 1).unwrap();
+    println!(
+        "four images: {} cells, {} Dex-Net positive, AUC {auc:.3}, 95 % over tiles {low:.3}–{high:.3}",
+        all.analytic.len(),
+        all.network_positives(0.5)
+    );
+    // A measurement, pinned (models/MODEL_CARD.md).
+    assert!((auc - PINNED_FOUR_IMAGE_AUC).abs() < 0.01, "AUC {auc}");
+    assert!(
+        (low - 0.800).abs() < 0.02 && (high - 0.915).abs() < 0.02,
+        "interval {low:.3}–{high:.3}"
+    );
+    assert!(
+        (3150..=3280).contains(&all.analytic.len()),
+        "{} cells",
+        all.analytic.len()
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

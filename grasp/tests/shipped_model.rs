@@ -152,3 +152,37 @@ fn a_window_around_the_part_gives_the_whole_views_cells() {
     let share = window::check_part_windows(&model, 7);
     assert!(share < 0.35, "{share}");
 }
+
+#[test]
+fn the_shipped_bytes_are_the_recorded_training_run_s_and_name_the_cup_they_rate() {
+    // The training script records the sha256 of the model it writes in its report
+    // (models/fcgqcnn_suction.json, beside the model, with the run's losses and AUCs);
+    // models/MODEL_CARD.md gives the command. A model trained again, or edited, that is not
+    // the recorded run fails here.
+    use sha2::Digest;
+    let bytes = std::fs::read(model_path()).unwrap();
+    let digest: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let report_path = model_path().with_extension("json");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report_path).unwrap()).unwrap();
+    assert_eq!(
+        report["model_sha256"].as_str(),
+        Some(digest.as_str()),
+        "{} does not record these bytes",
+        report_path.display()
+    );
+    assert!(report["history"].as_array().is_some_and(|h| !h.is_empty()));
+    let card = std::fs::read_to_string(model_path().with_file_name("MODEL_CARD.md")).unwrap();
+    assert!(card.contains(&digest), "MODEL_CARD.md names another sha256");
+    // Its metadata says which cup it rates: the built-in 10 mm one.
+    let model = Gqcnn::load(&model_path(), PATCH_PX, PATCH_PX).unwrap();
+    assert!(model.contract().seal_only);
+    let cup = model
+        .contract()
+        .cup_radius_m
+        .expect("the model names its cup");
+    assert_eq!(cup, grasp::SuctionCup::default().radius_m);
+}

@@ -6,10 +6,9 @@
 //! runs the bundled parts. `pinpoint figure` draws one guess of one part.
 
 use crate::evaluation_run::{
-    experiment_json, markdown_tables, run_experiments, scene_candidates, write_png,
-    ExperimentConfig,
+    experiment_json, markdown_tables, run_experiments, write_png, ExperimentConfig,
 };
-use crate::offline::{load_and_check, QualityModel};
+use crate::offline::{candidates, load_and_check, QualityModel, RenderOptions};
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::Result;
 use grasp::Scene;
@@ -64,6 +63,8 @@ pub struct EvaluateArgs {
     /// count the choices the tool could not reach.
     #[arg(long)]
     pub tool_check: bool,
+    #[command(flatten)]
+    pub check: crate::options::CheckArgs,
 }
 
 /// Arguments of `pinpoint figure`.
@@ -100,8 +101,8 @@ pub(crate) fn run_figure(args: FigureArgs) -> Result<()> {
     inputs.extend(if_file(&args.model).map(|p| PathArg::new("--model", p)));
     output_paths::check(&inputs, &[PathArg::new("--out", &args.out)], &[])?;
     let mesh = load_and_check(&args.mesh, 1.0)?;
-    let views = ViewSphere::teaching_default().views();
-    let model = QualityModel::load(&args.model, &views[0].intrinsics)?.model;
+    let teaching = ViewSphere::teaching_default().views();
+    let model = QualityModel::load(&args.model, &teaching[0].intrinsics)?.model;
     let scene = Scene::with_density(&mesh, args.density)?;
     let config = EvaluationConfig {
         guesses: 1,
@@ -109,13 +110,33 @@ pub(crate) fn run_figure(args: FigureArgs) -> Result<()> {
         gripper: crate::options::gripper_model(args.gripper_config.as_deref())?,
         ..EvaluationConfig::default()
     };
-    let candidates = scene_candidates(
+    let crate::offline::PartViews {
+        views,
+        sealing_points,
+        ..
+    } = crate::offline::part_views(
+        &scene,
+        &mesh,
+        teaching,
+        model.as_ref(),
+        args.gripper.into(),
+        &config.gripper,
+        grasp::CoverageConfig::default().max_added_views,
+        false,
+    );
+    let options = RenderOptions {
+        threads: 2,
+        gripper: config.gripper,
+        sealing_points,
+        ..RenderOptions::default()
+    };
+    let candidates = candidates(
         &scene,
         &views,
         model.as_ref(),
         args.gripper.into(),
-        &config.gripper,
-        2,
+        &options,
+        false,
     )?;
     let no_candidates = || anyhow::anyhow!("{}: no candidates", args.mesh.display());
     let outcome = match args.guess {
@@ -182,6 +203,8 @@ pub(crate) fn run(args: EvaluateArgs) -> Result<()> {
         threads: args.threads,
         figures: args.figures,
         model_name: args.model,
+        check: args.check.analytic_check(),
+        added_views: args.check.added_views,
     };
     let experiments = run_experiments(&parts, args.gripper, model.as_ref(), &config)?;
     if args.json {

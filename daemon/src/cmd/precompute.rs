@@ -8,8 +8,8 @@
 
 use crate::atomic_file::write_atomically;
 use crate::offline::{
-    candidates, export_view, load_and_check, quality_name, split, store_of, view_sphere,
-    QualityModel, RenderOptions,
+    candidates, export_view, load_and_check, part_views, quality_name, split, store_of,
+    view_sphere, QualityModel, RenderOptions,
 };
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{bail, Result};
@@ -51,6 +51,8 @@ pub struct PrecomputeArgs {
     /// the analytic score.
     #[arg(long, value_enum, default_value_t = Grippers::Suction)]
     pub gripper: Grippers,
+    #[command(flatten)]
+    pub check: crate::options::CheckArgs,
     /// Gripper depths per view at which a parallel-jaw network is run (gqcnn samples 16).
     #[arg(long, default_value_t = 16, value_parser = crate::options::size(1, 64))]
     pub depth_bins: usize,
@@ -107,6 +109,8 @@ fn render_options(args: &PrecomputeArgs) -> Result<RenderOptions> {
         export_views: args.export_views.clone(),
         depth_bins: args.depth_bins,
         gripper: crate::options::gripper_model(args.gripper_config.as_deref())?,
+        check: args.check.analytic_check(),
+        sealing_points: Vec::new(),
     })
 }
 
@@ -253,6 +257,24 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
             );
         }
     }
+    let crate::offline::PartViews {
+        views,
+        sealing_points,
+        ..
+    } = part_views(
+        &scene,
+        &mesh,
+        views,
+        model.as_ref(),
+        grippers,
+        &options.gripper,
+        args.check.added_views,
+        true,
+    );
+    let options = RenderOptions {
+        sealing_points,
+        ..options
+    };
     let uses_model = model.is_some();
     if args.export_views.is_some() && !uses_model {
         for (i, view) in views.iter().enumerate() {
@@ -264,7 +286,11 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
         }
     }
     let found = candidates(&scene, &views, model.as_ref(), grippers, &options, true)?;
-    let name = quality_name(model.as_ref().map(|m| (m, model_name.as_str())), grippers);
+    let name = quality_name(
+        model.as_ref().map(|m| (m, model_name.as_str())),
+        grippers,
+        &options.check,
+    );
     let mut store = store_of(
         &mesh,
         args.object_id,

@@ -21,7 +21,7 @@ use crate::rendering::depth_image::{DepthImage, Mask};
 use crate::rendering::depth_mesh::{depth_surface, MAX_DEPTH_STEP_M};
 use crate::rendering::image_normals::{PlacedImage, IMAGE_NORMAL_RADIUS_M};
 use crate::rendering::render::{
-    gripper_depths, jaw_candidates, render, suction_candidates, RenderedView,
+    gripper_depths, jaw_candidates, render, robust_suction_map, suction_candidates, RenderedView,
 };
 use crate::rendering::views::{Intrinsics, View, ViewSphere};
 use base::rng::Rng;
@@ -391,6 +391,33 @@ pub fn score_jaw_cells(
     out
 }
 
+/// A real depth image (m, holes filled) from a camera of `intrinsics` as a scene, the view
+/// that sees it and the rendered view whose part is `objects`: the image's own surface
+/// ([`image_scene`]), the camera where it took the image. A mask of another size is
+/// refused.
+fn image_as_view(
+    depth: &DepthImage,
+    objects: &Mask,
+    intrinsics: Intrinsics,
+) -> Result<(Scene, View, RenderedView), AgreementError> {
+    if (objects.width, objects.height) != (depth.width, depth.height) {
+        return Err(AgreementError::MaskSize {
+            mask: (objects.width, objects.height),
+            depth: (depth.width, depth.height),
+        });
+    }
+    let (scene, object_from_camera) = image_scene(depth, intrinsics)?;
+    let view = View {
+        object_from_view: object_from_camera,
+        intrinsics,
+    };
+    let rendered = RenderedView {
+        depth: depth.clone(),
+        part_mask: objects.inside.clone(),
+    };
+    Ok((scene, view, rendered))
+}
+
 /// Scores every suction cell of `model` that lies on `objects` in a real depth image (m,
 /// holes already filled) from a camera of `intrinsics`: the image's surface, meshed with
 /// `MAX_DEPTH_STEP_M` and seen from that camera, is the scene whose robust seal each
@@ -407,21 +434,8 @@ pub fn suction_cell_scores_on_image(
     perturbation: (f64, f64),
     samples: usize,
 ) -> Result<CellScores, AgreementError> {
-    if (objects.width, objects.height) != (depth.width, depth.height) {
-        return Err(AgreementError::MaskSize {
-            mask: (objects.width, objects.height),
-            depth: (depth.width, depth.height),
-        });
-    }
-    let (scene, object_from_camera) = image_scene(depth, intrinsics)?;
-    let view = View {
-        object_from_view: object_from_camera,
-        intrinsics,
-    };
-    let rendered = RenderedView {
-        depth: depth.clone(),
-        part_mask: objects.inside.clone(),
-    };
+    let (scene, view, rendered) = image_as_view(depth, objects, intrinsics)?;
+    let object_from_camera = view.object_from_view;
     let map = model.run(depth, 0.0)?;
     let seal = SealSampling {
         cup: &config.cup,
@@ -438,6 +452,65 @@ pub fn suction_cell_scores_on_image(
     let mut out = CellScores::default();
     score_view(&scene, (&view, 0), &rendered, &map, &seal, fitted, &mut out);
     Ok(out)
+}
+
+/// The value of `map` at the cell whose centre pixel is nearest `(u, v)` (px), clamped to
+/// 0..1.
+fn at_pixel(map: &QualityMap, u: f32, v: f32) -> f64 {
+    let cell = |x: f32, cells: usize| {
+        let i = ((x - map.offset_px as f32) / map.stride_px as f32).round();
+        (i.max(0.0) as usize).min(cells.saturating_sub(1))
+    };
+    f64::from(
+        map.at(0, cell(v, map.rows), cell(u, map.cols))
+            .clamp(0.0, 1.0),
+    )
+}
+
+/// Two suction networks' maps of one view compared on the reference network's cells that
+/// see the part (`render::suction_candidates` of `reference`, view number `index`): in
+/// [`CellScores::network`] the reference's Q, in [`CellScores::analytic`] the other
+/// network's at the cell nearest, read from `own` (its map) and, second, from its 3 × 3
+/// mean (`render::robust_suction_map`, what the selector rates candidates by).
+pub fn network_cell_scores(
+    scene: &Scene,
+    (view, index): (&View, u32),
+    rendered: &RenderedView,
+    reference: &QualityMap,
+    own: &QualityMap,
+) -> [CellScores; 2] {
+    let mean = robust_suction_map(rendered, own);
+    let mut out: [CellScores; 2] = Default::default();
+    for c in suction_candidates(scene, view, index, rendered, reference) {
+        let [u, v] = c.pixel;
+        let p = Point3::from(c.position.map(f64::from));
+        let outward = -Vector3::from(c.approach.map(f64::from));
+        for (scores, map) in out.iter_mut().zip([own, &mean]) {
+            scores.analytic.push(at_pixel(map, u, v));
+            scores.network.push(f64::from(c.quality));
+            scores.cells.push((p, outward));
+            scores.views.push(index);
+        }
+    }
+    out
+}
+
+/// [`network_cell_scores`] of `reference` and `model` on one real camera image (`depth`,
+/// holes already filled, from a camera of `intrinsics`), on its cells inside `objects`,
+/// numbered by the image's tiles of [`IMAGE_TILE_PX`] ([`CellScores::numbered_by_image_tile`])
+/// so that intervals draw tiles. Both networks must be planned for the image's size.
+pub fn network_cell_scores_on_image(
+    depth: &DepthImage,
+    objects: &Mask,
+    intrinsics: Intrinsics,
+    (reference, model): (&Gqcnn, &Gqcnn),
+) -> Result<[CellScores; 2], AgreementError> {
+    let (scene, view, rendered) = image_as_view(depth, objects, intrinsics)?;
+    let camera = view.object_from_view;
+    let reference_map = reference.run(depth, 0.0)?;
+    let own = model.run(depth, 0.0)?;
+    let scores = network_cell_scores(&scene, (&view, 0), &rendered, &reference_map, &own);
+    Ok(scores.map(|s| s.numbered_by_image_tile(&intrinsics, &camera, IMAGE_TILE_PX)))
 }
 
 #[cfg(test)]

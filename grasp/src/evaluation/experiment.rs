@@ -429,6 +429,23 @@ impl Summary {
     pub fn calibration_gap(&self) -> [f64; 2] {
         [0, 1].map(|i| (self.quality[i].0 - self.success[i].0).abs())
     }
+
+    /// Expected calibration error of the (raw, ugm) choices: over the reliability table's
+    /// Q deciles, |mean Q − mean success| weighted by the choices in each; 0 for a
+    /// calibrated Q, and unlike [`Summary::calibration_gap`] no decile's error cancels
+    /// another's. NaN without choices.
+    pub fn expected_calibration_error(&self) -> [f64; 2] {
+        [0, 1].map(|i| {
+            let table = &self.reliability[i];
+            let total: usize = table.iter().map(|b| b.count).sum();
+            let weighted: f64 = table
+                .iter()
+                .filter(|b| b.count > 0)
+                .map(|b| b.count as f64 * (b.mean_quality - b.mean_success).abs())
+                .sum();
+            weighted / total as f64
+        })
+    }
 }
 
 /// One row of a reliability table: the choices whose Q lies in `[q_from, q_to)` (the last

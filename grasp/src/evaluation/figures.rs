@@ -9,6 +9,7 @@
 //!   quartiles, median line, whiskers at the 5th and 95th percentiles, on a 0–1 scale with
 //!   grid lines every 0.1.
 
+use crate::evaluation::experiment::ReliabilityBin;
 use crate::evaluation::stats::quantile;
 use crate::quality::gqcnn::QualityMap;
 use crate::rendering::depth_image::DepthImage;
@@ -274,9 +275,78 @@ pub(crate) fn box_plots(pairs: &[(Vec<f64>, Vec<f64>)]) -> Canvas {
     c
 }
 
+/// A reliability diagram of the raw (blue) and the UGM (green) choices on a 0–1 square:
+/// mean success (up) against mean Q (right) of each Q decile of `tables` (raw, ugm), a
+/// disc whose area grows with the decile's choices, and the diagonal a calibrated Q keeps
+/// to; grid lines every 0.1.
+pub(crate) fn reliability_diagram(tables: [&[ReliabilityBin]; 2]) -> Canvas {
+    let (size, margin) = (320usize, 20usize);
+    let mut c = Canvas::new(size, size, [255, 255, 255]);
+    let span = (size - 2 * margin) as f64;
+    let x_of = |v: f64| margin as f64 + v.clamp(0.0, 1.0) * span;
+    let y_of = |v: f64| (size - margin) as f64 - v.clamp(0.0, 1.0) * span;
+    for k in 0..=10 {
+        let colour = if k % 5 == 0 {
+            [150, 150, 150]
+        } else {
+            [225, 225, 225]
+        };
+        let at = k as f64 / 10.0;
+        c.rect(
+            x_of(0.0) as i64,
+            y_of(at) as i64,
+            x_of(1.0) as i64,
+            y_of(at) as i64,
+            colour,
+        );
+        c.rect(
+            x_of(at) as i64,
+            y_of(1.0) as i64,
+            x_of(at) as i64,
+            y_of(0.0) as i64,
+            colour,
+        );
+    }
+    c.line((x_of(0.0), y_of(0.0)), (x_of(1.0), y_of(1.0)), [0, 0, 0]);
+    let most = tables
+        .iter()
+        .flat_map(|t| t.iter().map(|b| b.count))
+        .max()
+        .unwrap_or(1)
+        .max(1) as f64;
+    for (table, colour) in tables.into_iter().zip([BLUE, GREEN]) {
+        for b in table.iter().filter(|b| b.count > 0) {
+            let r = 2.0 + 8.0 * (b.count as f64 / most).sqrt();
+            c.disc(x_of(b.mean_quality), y_of(b.mean_success), r, colour);
+        }
+    }
+    c
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reliability_diagram_puts_each_decile_at_its_q_and_success() {
+        let bin = |q: f64, success: f64, count: usize| ReliabilityBin {
+            q_from: (q * 10.0).floor() / 10.0,
+            q_to: (q * 10.0).floor() / 10.0 + 0.1,
+            count,
+            mean_quality: q,
+            mean_success: success,
+        };
+        let raw = [bin(0.95, 0.5, 40)];
+        let ugm = [bin(0.25, 0.75, 10), bin(0.55, 0.0, 0)];
+        let c = reliability_diagram([&raw, &ugm]);
+        // 320 px square, 20 px margin: Q 0.95 → x 285, success 0.5 → y 160.
+        let at = |x: usize, y: usize| c.rgb[(y * c.width + x) * 3..][..3].to_vec();
+        assert_eq!(at(285, 160), BLUE.to_vec());
+        // Q 0.25 → x 90, success 0.75 → y 90.
+        assert_eq!(at(90, 90), GREEN.to_vec());
+        // An empty decile draws nothing: Q 0.55, success 0 → (181, 300) is a grid line.
+        assert_ne!(at(181, 299), GREEN.to_vec());
+    }
 
     #[test]
     fn panels_and_plots_draw_what_they_are_given() {

@@ -3,8 +3,8 @@
 //! box plots of a part's outcomes, and the one-line description of a chosen candidate that
 //! `pinpoint figure` prints.
 
-use crate::evaluation::experiment::{Choice, GuessOutcome};
-use crate::evaluation::figures::{box_plots, view_panel, Canvas, Marks};
+use crate::evaluation::experiment::{Choice, GuessOutcome, Summary};
+use crate::evaluation::figures::{box_plots, reliability_diagram, view_panel, Canvas, Marks};
 use crate::quality::gqcnn::{Gqcnn, GqcnnError, QualityMap};
 use crate::quality::scene::Scene;
 use crate::rendering::views::View;
@@ -102,6 +102,12 @@ pub fn outcome_boxes(outcomes: &[GuessOutcome], epsilon_m: f64) -> Canvas {
         column(&|o| (o.raw.distance_m / epsilon_m, o.ugm.distance_m / epsilon_m)),
         column(&|o| (o.raw.success, o.ugm.success)),
     ])
+}
+
+/// The reliability diagram of `summary`'s raw and UGM choices (mean success against mean
+/// Q per Q decile; [`Summary::reliability`]).
+pub fn reliability_figure(summary: &Summary) -> Canvas {
+    reliability_diagram([&summary.reliability[0], &summary.reliability[1]])
 }
 
 /// Where candidate `i` sits in 3-D (mm, object frame), the approach it carries and how it

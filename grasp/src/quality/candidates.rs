@@ -222,9 +222,22 @@ impl Scene {
         cup: &SuctionCup,
         perturbation: &Perturbation,
     ) -> f64 {
+        self.robust_seal_unless_first_fail(p, n, cup, perturbation, perturbation.samples)
+    }
+
+    /// [`Scene::robust_seal`], but 0 without the remaining draws when none of the first
+    /// `first` seals ([`Perturbation::fraction_held_unless_first_fail`]).
+    pub fn robust_seal_unless_first_fail(
+        &self,
+        p: &Point3<f64>,
+        n: &Vector3<f64>,
+        cup: &SuctionCup,
+        perturbation: &Perturbation,
+        first: usize,
+    ) -> f64 {
         let (shift_m, tilt_rad) = (perturbation.shift_m, perturbation.tilt_rad);
         let (u, v) = tangent_basis(n);
-        perturbation.fraction_held(|random| {
+        perturbation.fraction_held_unless_first_fail(first, |random| {
             let mut uniform = || random.symmetric();
             let moved = p + shift_m * (uniform() * u + uniform() * v);
             let tilted = (n + tilt_rad * (uniform() * u + uniform() * v)).normalize();

@@ -38,6 +38,10 @@ pub struct Contract {
     /// model); the resistance to the part's weight is then applied analytically. Absent
     /// means the whole grasp (Dex-Net).
     pub seal_only: bool,
+    /// Radius (m) of the suction cup whose seal the model was trained to rate, when its
+    /// metadata says: `pinpoint.cup_radius_m`, or "cup radius N mm" in `pinpoint.label`
+    /// (the project's own models); `None` for models that do not say (Dex-Net).
+    pub cup_radius_m: Option<f64>,
 }
 
 /// Why a model cannot be used.
@@ -168,6 +172,30 @@ fn number<T: std::str::FromStr>(
     })
 }
 
+/// The cup radius (m) an ONNX model's metadata states: `pinpoint.cup_radius_m`, or the
+/// millimetres after "cup radius " in `pinpoint.label`.
+fn cup_radius(proto: &tract_onnx::pb::ModelProto) -> Option<f64> {
+    let value = |key: &str| {
+        proto
+            .metadata_props
+            .iter()
+            .find(|p| p.key == key)
+            .map(|p| p.value.as_str())
+    };
+    if let Some(metres) = value("pinpoint.cup_radius_m") {
+        return metres
+            .trim()
+            .parse()
+            .ok()
+            .filter(|r: &f64| r.is_finite() && *r > 0.0);
+    }
+    let label = value("pinpoint.label")?;
+    let after = &label[label.find("cup radius ")? + "cup radius ".len()..];
+    let mm: f64 = after.split_whitespace().next()?.parse().ok()?;
+    (after.split_whitespace().nth(1) == Some("mm") && mm.is_finite() && mm > 0.0)
+        .then_some(mm / 1000.0)
+}
+
 impl Contract {
     /// Reads and checks the contract of an ONNX model.
     fn from_proto(proto: &tract_onnx::pb::ModelProto, path: &str) -> Result<Self, GqcnnError> {
@@ -202,6 +230,7 @@ impl Contract {
                 .metadata_props
                 .iter()
                 .any(|p| p.key == "pinpoint.quality" && p.value == "seal"),
+            cup_radius_m: cup_radius(proto),
         };
         if !(contract.im_std.is_finite() && contract.im_std > 0.0 && contract.im_mean.is_finite()) {
             return Err(bad(

@@ -1,8 +1,10 @@
 //! Quality models: the part on its table as parry3d ray casts it ([`scene`]), the ray-cast candidates with the analytic suction seal
 //! ([`candidates`]) of the compliant cup ([`suction_cup`]), the analytic parallel-jaw metric ([`parallel_jaw`], the gripper's
 //! geometry in [`jaw_gripper`]), the user's gripper file ([`gripper_file`]), the resistance to the part's weight ([`weight`]), the
-//! FC-GQ-CNN run by tract ([`gqcnn`]) and its training data ([`dataset`]).
+//! FC-GQ-CNN run by tract ([`gqcnn`]), the mesh's check of the candidates it rates high ([`analytic_check`]) and its training
+//! data ([`dataset`]).
 
+pub(crate) mod analytic_check;
 pub(crate) mod candidates;
 pub(crate) mod dataset;
 pub(crate) mod gqcnn;

@@ -208,10 +208,29 @@ impl Perturbation {
     /// The fraction of the draws for which `holds` is true. Each draw is one call of
     /// `holds` with the generator, which it reads uniform numbers in [−1, 1] from; the
     /// generator's sequence runs on across the draws.
-    pub fn fraction_held(&self, mut holds: impl FnMut(&mut XorShift64) -> bool) -> f64 {
+    pub fn fraction_held(&self, holds: impl FnMut(&mut XorShift64) -> bool) -> f64 {
+        self.fraction_held_unless_first_fail(self.samples, holds)
+    }
+
+    /// [`Perturbation::fraction_held`], but 0 as soon as none of the first `first` draws
+    /// holds (the remaining draws are not made): the same value whenever one of them
+    /// holds.
+    pub fn fraction_held_unless_first_fail(
+        &self,
+        first: usize,
+        mut holds: impl FnMut(&mut XorShift64) -> bool,
+    ) -> f64 {
         let mut random = XorShift64::new(self.seed);
         let draws = self.samples.max(1);
-        let held = (0..draws).filter(|_| holds(&mut random)).count();
+        let mut held = 0;
+        for i in 0..draws {
+            if i == first && held == 0 {
+                return 0.0;
+            }
+            if holds(&mut random) {
+                held += 1;
+            }
+        }
         held as f64 / draws as f64
     }
 }
@@ -226,4 +245,47 @@ pub(crate) fn tangent_basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     };
     let u = n.cross(&helper).normalize();
     (u, n.cross(&u))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fraction_stops_early_only_when_none_of_the_first_draws_holds() {
+        let perturbation = Perturbation::new((0.002, 0.03), 16, 7);
+        // Holds on the fifth draw only: with 4 first draws the count stops at 0; with all
+        // 16 it is 1 of 16.
+        let fifth_only = || {
+            let mut draw = 0;
+            move |_: &mut XorShift64| {
+                draw += 1;
+                draw == 5
+            }
+        };
+        assert_eq!(
+            perturbation.fraction_held_unless_first_fail(4, fifth_only()),
+            0.0
+        );
+        assert_eq!(perturbation.fraction_held(fifth_only()), 1.0 / 16.0);
+        // Holding on the third draw, the early stop changes nothing: every draw is made.
+        let mut made = 0;
+        let third = perturbation.fraction_held_unless_first_fail(4, |_| {
+            made += 1;
+            made == 3
+        });
+        assert_eq!((third, made), (1.0 / 16.0, 16));
+        // The draws are the same generator's either way.
+        let mut seen_early = Vec::new();
+        perturbation.fraction_held_unless_first_fail(16, |r| {
+            seen_early.push(r.unit());
+            false
+        });
+        let mut seen = Vec::new();
+        perturbation.fraction_held(|r| {
+            seen.push(r.unit());
+            false
+        });
+        assert_eq!(seen_early, seen);
+    }
 }
