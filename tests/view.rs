@@ -159,8 +159,26 @@ fn the_view_serves_the_part_live_previews_and_token_guarded_commands() {
         pen_seqs.windows(2).all(|w| w[1] > w[0]),
         "newest first, never twice"
     );
-    let health = stream.next_of("health").unwrap();
-    assert_eq!(health["pen"], "ok");
+    // The pen's status is its last sample's, and the simulated deck, like the real one,
+    // gives the odd degenerate or occluded sample: over three health reports (one a
+    // second) every status is a tracked one and at least one is `ok`.
+    let reports: Vec<serde_json::Value> =
+        (0..3).map(|_| stream.next_of("health").unwrap()).collect();
+    let tracked = [
+        "ok",
+        "degenerate",
+        "occluded",
+        "too few sensors",
+        "diverged",
+    ];
+    assert!(
+        reports
+            .iter()
+            .all(|h| tracked.iter().any(|t| h["pen"] == *t)),
+        "{reports:?}"
+    );
+    assert!(reports.iter().any(|h| h["pen"] == "ok"), "{reports:?}");
+    let health = &reports[2];
     assert!(
         health["stations"].as_array().unwrap().len() >= 2,
         "{health}"
