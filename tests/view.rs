@@ -278,6 +278,14 @@ fn the_view_serves_the_part_live_previews_and_token_guarded_commands() {
     let big_body = format!("POST /command HTTP/1.1\r\nHost: {addr}\r\nX-Pinpoint-Token: {token}\r\nContent-Length: 100000\r\n\r\n{}", "x".repeat(2000));
     assert_eq!(send_raw(addr, big_body.as_bytes()).status, 413);
     assert_eq!(get(addr, "/command").status, 405);
+    // HEAD of the event stream gets its head and the connection closes: no stream.
+    let head = send_raw(
+        addr,
+        format!("HEAD /events HTTP/1.1\r\nHost: {addr}\r\n\r\n").as_bytes(),
+    );
+    assert_eq!(head.status, 200);
+    assert_eq!(head.header("content-type"), Some("text/event-stream"));
+    assert!(head.body.is_empty(), "{}", head.text());
     assert_eq!(
         send_raw(
             addr,

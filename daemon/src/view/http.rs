@@ -121,6 +121,17 @@ pub(crate) fn parse_head(bytes: &[u8]) -> Result<Option<(Request, usize, u64)>, 
             "chunked bodies are not accepted; send Content-Length".into(),
         ));
     }
+    if headers
+        .iter()
+        .filter(|(n, _)| n == "content-length")
+        .count()
+        > 1
+    {
+        // Two lengths let a proxy and this server read different bodies (smuggling).
+        return Err(RequestError::Malformed(
+            "more than one Content-Length header".into(),
+        ));
+    }
     let content_length = match headers.iter().find(|(n, _)| n == "content-length") {
         None => 0,
         Some((_, v)) => v
@@ -174,6 +185,10 @@ pub(crate) fn read_request(stream: &mut impl Read) -> Result<Request, RequestErr
     }
 }
 
+/// Every status the server sends (a test checks each has its own reason phrase).
+#[cfg(test)]
+const SENT_STATUSES: [u16; 12] = [200, 204, 400, 403, 404, 405, 413, 421, 431, 500, 503, 504];
+
 /// The reason phrase of the statuses the server sends.
 fn reason(status: u16) -> &'static str {
     match status {
@@ -186,6 +201,7 @@ fn reason(status: u16) -> &'static str {
         413 => "Content Too Large",
         421 => "Misdirected Request",
         431 => "Request Header Fields Too Large",
+        500 => "Internal Server Error",
         503 => "Service Unavailable",
         504 => "Gateway Timeout",
         _ => "Error",
@@ -265,6 +281,26 @@ pub(crate) fn event_stream_head() -> &'static [u8] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_content_lengths_are_refused_and_every_status_has_its_reason() {
+        let twice =
+            parse("POST /command HTTP/1.1\r\nContent-Length: 2\r\nContent-Length: 20\r\n\r\n{}")
+                .unwrap_err();
+        assert_eq!(twice.status(), 400);
+        assert!(
+            twice.to_string().contains("more than one Content-Length"),
+            "{twice}"
+        );
+        // The same length twice is refused too: no header may be read two ways.
+        let same =
+            parse("POST /command HTTP/1.1\r\nContent-Length: 2\r\ncontent-length: 2\r\n\r\n{}");
+        assert_eq!(same.unwrap_err().status(), 400);
+        for status in SENT_STATUSES {
+            assert_ne!(reason(status), "Error", "{status}");
+        }
+        assert_eq!(reason(500), "Internal Server Error");
+    }
 
     fn parse(text: &str) -> Result<Request, RequestError> {
         read_request(&mut text.as_bytes())

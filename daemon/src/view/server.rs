@@ -102,7 +102,12 @@ fn serve_connection(stream: &mut TcpStream, site: &Site) {
         return;
     }
     if request.method == Method::Get && request.path == "/events" {
-        stream_events(stream, site);
+        if request.head_only {
+            // HEAD: the stream's head, and no stream.
+            let _ = stream.write_all(event_stream_head());
+        } else {
+            stream_events(stream, site);
+        }
         return;
     }
     let response = route(&request, site);
