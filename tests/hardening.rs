@@ -542,10 +542,23 @@ fn file_reads_are_bounded_and_binary_headers_checked_first() {
         let (code, stderr) = run(&["track", "--input", readme, option, "/dev/zero"]);
         assert_eq!(code, Some(1), "{stderr}");
         assert!(
-            stderr.contains("more than the 1048576 bytes"),
+            stderr.contains("/dev/zero") && stderr.contains("not a regular file"),
             "{option}: {stderr}"
         );
     }
+    // A regular file past the limit is refused by its size.
+    let dir = temp_dir("bounded");
+    let big_stations = dir.join("stations.yaml");
+    std::fs::write(&big_stations, vec![b'#'; (1 << 20) + 1]).unwrap();
+    let (code, stderr) = run(&[
+        "track",
+        "--input",
+        readme,
+        "--stations",
+        big_stations.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("more than the 1048576"), "{stderr}");
     // A 3 GB file (sparse) given as a store: refused by its first 8 bytes.
     let dir = temp_dir("bigstore");
     let big = dir.join("big.ppc");
@@ -732,4 +745,57 @@ fn decode_exits_when_its_output_pipe_closes() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     assert!(status.success(), "{status}");
+}
+
+#[test]
+fn a_cell_whose_part_mesh_is_a_device_or_a_fifo_is_refused_at_once() {
+    // Before, `/dev/urandom` was read to the 2 GiB data limit and a FIFO blocked `select`
+    // in open() for ever. Every file a path names is now looked up first: regular files
+    // only (`files::open`).
+    let dir = temp_dir("part-mesh-kind");
+    let store = common::bundled_store(&dir);
+    let fifo = dir.join("mesh.obj");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    for (name, mesh) in [("fifo", fifo.to_str().unwrap()), ("device", "/dev/urandom")] {
+        let mut cell = pinpoint::cell::Cell::demo();
+        cell.part_mesh = Some(mesh.to_string());
+        let cell_path = dir.join(format!("cell-{name}.toml"));
+        std::fs::write(&cell_path, cell.to_toml()).unwrap();
+        let mut child = Command::new(common::exe())
+            .args([
+                "--prefix",
+                &unique_prefix(&format!("part-mesh-{name}")),
+                "select",
+                "--candidates",
+                store.to_str().unwrap(),
+                "--cell",
+                cell_path.to_str().unwrap(),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let started = std::time::Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if started.elapsed() > std::time::Duration::from_secs(20) {
+                child.kill().ok();
+                panic!("{name}: select still running after 20 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+        assert_eq!(status.code(), Some(1), "{name}: {stderr}");
+        assert!(
+            stderr.contains(mesh) && stderr.contains("not a regular file"),
+            "{name}: {stderr}"
+        );
+    }
 }

@@ -1,7 +1,8 @@
-//! The one way Pinpoint's crates read a whole file: with a size limit suited to its kind,
-//! so that `--stations /dev/zero` or a 3 GB file given as a store ends in a clear error
-//! instead of exhausting memory. A folder is refused as such (not "no such file"), and a
-//! binary format can read its header first and check it before reading the rest.
+//! The one way Pinpoint's crates read a whole file: regular files only, with a size limit
+//! suited to its kind, so that `--stations /dev/zero`, a FIFO named as a cell's mesh or a
+//! 3 GB file given as a store ends in a clear error instead of exhausting memory or
+//! blocking. A folder is refused as such (not "no such file"), and a binary format can read
+//! its header first and check it before reading the rest.
 //!
 //! Errors are `std::io::Error`s, so each reader keeps its own `Io { path, source }` error;
 //! their messages say what is wrong without repeating the path.
@@ -50,20 +51,37 @@ pub enum ConfigError {
     },
 }
 
-/// Opens `path` for reading, refusing folders with a message that says so.
+/// Opens `path` for reading when it is a regular file (symbolic links followed). A folder,
+/// a device (`/dev/urandom` would be read to the limit), a pipe (opening a FIFO blocks
+/// until a writer comes) or a socket is refused by its kind, looked up before the file is
+/// opened.
 fn open(path: &Path) -> std::io::Result<std::fs::File> {
-    let file = std::fs::File::open(path)?;
-    if file.metadata()?.is_dir() {
+    let kind = std::fs::metadata(path)?.file_type();
+    if kind.is_dir() {
         return Err(Error::new(
             ErrorKind::IsADirectory,
             "is a folder, not a file",
         ));
     }
+    if !kind.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "is not a regular file (a device, pipe or socket); give a file",
+        ));
+    }
+    let file = std::fs::File::open(path)?;
+    // Replaced between the look-up and the open: judge what was opened.
+    if !file.metadata()?.is_file() {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            "is not a regular file (a device, pipe or socket); give a file",
+        ));
+    }
     Ok(file)
 }
 
-/// Reads all of `path`, refusing more than `limit` bytes (also from devices and pipes,
-/// whose size is not known in advance) without reading beyond the limit.
+/// Reads all of `path`, a regular file, refusing more than `limit` bytes without reading
+/// beyond the limit (a file that grows while it is read included).
 pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<Vec<u8>> {
     let file = open(path)?;
     let declared = file.metadata()?.len();
@@ -138,9 +156,25 @@ mod tests {
         assert_eq!(read_bounded(&path, 10).unwrap(), b"0123456789");
         let e = read_bounded(&path, 9).unwrap_err();
         assert!(e.to_string().contains("10 bytes, more than the 9"), "{e}");
-        // A device of endless bytes stops at the limit.
-        let e = read_bounded(Path::new("/dev/zero"), 1 << 16).unwrap_err();
-        assert!(e.to_string().contains("more than the 65536 bytes"), "{e}");
+        // A device of endless bytes is refused by its kind, before a byte is read.
+        for device in ["/dev/zero", "/dev/urandom"] {
+            let e = read_bounded(Path::new(device), 1 << 16).unwrap_err();
+            assert!(
+                e.to_string().contains("not a regular file"),
+                "{device}: {e}"
+            );
+        }
+        // So is a FIFO, without blocking in open() for a writer that never comes.
+        let fifo = d.join("fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let e = read_text_bounded(&fifo, 100).unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+            let e = read_bounded_if_magic(&fifo, b"ply", 100).unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        } else {
+            eprintln!("mkfifo is not available: the FIFO half of this test is skipped");
+        }
         let e = read_text_bounded(&d, 100).unwrap_err();
         assert_eq!(e.to_string(), "is a folder, not a file");
         assert_eq!(read_prefix(&path, 4).unwrap(), b"0123");
