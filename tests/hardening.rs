@@ -799,3 +799,49 @@ fn a_cell_whose_part_mesh_is_a_device_or_a_fifo_is_refused_at_once() {
         );
     }
 }
+
+#[test]
+fn a_reader_that_goes_early_ends_a_command_quietly() {
+    // `pinpoint grasps list … | head` panicked with "failed printing to stdout" and exit
+    // status 101. Every command that writes a result now ends as Unix filters do, by
+    // SIGPIPE at the first write after its reader has gone (`closed_output`).
+    use std::os::unix::process::ExitStatusExt;
+    let dir = temp_dir("broken-pipe");
+    let store = common::bundled_store(&dir);
+    let library = dir.join("grasps.json");
+    for i in 0..3 {
+        GraspLibrary::append_locked(&library, 1, 2, entry(i)).unwrap();
+    }
+    let sim = dir.join("sim.bin");
+    assert!(
+        pinpoint(&["simulate", "--out", sim.to_str().unwrap(), "--seconds", "1"])
+            .status
+            .success()
+    );
+    let commands: [&[&str]; 4] = [
+        &["inspect", store.to_str().unwrap()],
+        &["grasps", "list", library.to_str().unwrap()],
+        &["grasps", "export", library.to_str().unwrap()],
+        &["decode", "--input", sim.to_str().unwrap(), "--json"],
+    ];
+    for args in commands {
+        let mut child = Command::new(common::exe())
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The reader goes before the command writes a byte.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert_ne!(out.status.code(), Some(101), "{args:?}: {stderr}");
+        assert_eq!(
+            out.status.signal(),
+            Some(nix::libc::SIGPIPE),
+            "{args:?}: {:?} {stderr}",
+            out.status
+        );
+    }
+}

@@ -61,6 +61,25 @@ pub enum Command {
     HopEcho,
 }
 
+impl Command {
+    /// Whether the command runs a service (a process that serves peers until stopped)
+    /// rather than writing a result: the services handle a peer that goes away themselves,
+    /// every other command ends quietly when its output's reader goes
+    /// ([`crate::closed_output`]).
+    fn runs_a_service(&self) -> bool {
+        matches!(
+            self,
+            Command::Demo(_)
+                | Command::Driver(_)
+                | Command::Select(_)
+                | Command::Soak(_)
+                | Command::View(_)
+                | Command::Bridge(_)
+                | Command::HopEcho
+        )
+    }
+}
+
 /// Parses the command line and runs it; errors are printed with their context chain.
 pub fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
@@ -71,6 +90,9 @@ pub fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .init();
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    if !cli.command.runs_a_service() {
+        crate::closed_output::end_quietly_when_the_reader_goes();
+    }
     let result = match cli.command {
         Command::Demo(args) => cmd::demo::run(&cli.prefix, args),
         Command::Driver(args) => cmd::track::run_driver(&cli.prefix, args),

@@ -23,6 +23,7 @@ mod calibration_capture;
 pub mod cell;
 pub mod children;
 pub mod cli;
+mod closed_output;
 mod cmd;
 mod command_client;
 mod cpu_affinity;
