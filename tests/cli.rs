@@ -1189,3 +1189,45 @@ fn grasps_export_follows_the_priorities_and_its_schema() {
         );
     }
 }
+
+#[test]
+fn evaluate_refuses_when_every_part_was_skipped() {
+    // A 1 mm cube: no view's output grid hits it, so it has no candidates. Before, evaluate
+    // printed tables of NaN and exited 0.
+    let dir = temp_dir("cli-evaluate-none");
+    let cube = dir.join("tiny.obj");
+    let h = 0.0005;
+    let mut obj = String::new();
+    for x in [-h, h] {
+        for y in [-h, h] {
+            for z in [0.0, 2.0 * h] {
+                obj.push_str(&format!("v {x} {y} {z}\n"));
+            }
+        }
+    }
+    for [a, b, c, d] in [
+        [1, 3, 4, 2],
+        [5, 6, 8, 7],
+        [1, 2, 6, 5],
+        [3, 7, 8, 4],
+        [1, 5, 7, 3],
+        [2, 4, 8, 6],
+    ] {
+        obj.push_str(&format!("f {a} {b} {c}\nf {a} {c} {d}\n"));
+    }
+    std::fs::write(&cube, obj).unwrap();
+    let out = pinpoint(&[
+        "evaluate",
+        "--model",
+        "analytic",
+        "--mesh",
+        cube.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("none of the 1 parts could be evaluated"),
+        "{stderr}"
+    );
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("NaN"));
+}

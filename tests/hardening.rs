@@ -744,7 +744,10 @@ fn decode_exits_when_its_output_pipe_closes() {
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
-    assert!(status.success(), "{status}");
+    // Ended by SIGPIPE at its first write after the reader went, as every command that
+    // writes a result is (`closed_output`).
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(nix::libc::SIGPIPE), "{status}");
 }
 
 #[test]

@@ -150,6 +150,13 @@ pub(crate) fn run_experiment(
         coverage.push(part_coverage);
         pooled.extend(part.outcomes);
     }
+    if rows.is_empty() {
+        anyhow::bail!(
+            "evaluate ({}): none of the {} parts could be evaluated (each had no candidates or no visible surface; see above)",
+            gripper.name(),
+            parts.len()
+        );
+    }
     crate::progress::done(&format!(
         "evaluate ({}): {} parts in {:.1} s",
         gripper.name(),

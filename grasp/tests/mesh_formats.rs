@@ -134,6 +134,23 @@ fn damaged_files_get_errors_with_their_position() {
     truncated.truncate(truncated.len() - 30);
     let e = Mesh::load(&write("cut.stl", &truncated), 1.0).unwrap_err();
     assert!(matches!(e, MeshError::Binary { offset: 80, .. }), "{e}");
+    // A header that counts fewer facets than the file holds: refused where its count ends,
+    // not read short.
+    let mut undercounted = stl_binary(&reference);
+    let facets = u32::from_le_bytes([
+        undercounted[80],
+        undercounted[81],
+        undercounted[82],
+        undercounted[83],
+    ]);
+    undercounted[80..84].copy_from_slice(&(facets - 2).to_le_bytes());
+    let e = Mesh::load(&write("under.stl", &undercounted), 1.0).unwrap_err();
+    let offset = 84 + 50 * (facets as usize - 2);
+    assert!(
+        matches!(e, MeshError::Binary { offset: o, .. } if o == offset),
+        "{e}"
+    );
+    assert!(e.to_string().contains("100 more"), "{e}");
     // A count of four billion facets in a tiny file: refused, nothing allocated.
     let mut huge = vec![0u8; 84];
     huge[80..84].copy_from_slice(&u32::MAX.to_le_bytes());

@@ -172,6 +172,17 @@ fn parse_stl_binary(bytes: &[u8], name: &str, scale: f64) -> Result<Mesh, MeshEr
             ),
         ));
     }
+    if bytes.len() > needed {
+        // Facets the header does not count would be dropped without a word.
+        return Err(err(
+            needed,
+            format!(
+                "the header counts {count} facets ({needed} bytes), but the file has {} bytes: {} more after them",
+                bytes.len(),
+                bytes.len() - needed
+            ),
+        ));
+    }
     let mut welder = Welder::default();
     for facet in 0..count {
         let base = 84 + 50 * facet + 12;

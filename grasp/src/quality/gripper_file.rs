@@ -51,6 +51,10 @@ use std::path::Path;
 /// Numbers a gripper is recorded as ([`GripperModel::values`]).
 pub const GRIPPER_VALUES: usize = 19;
 
+/// The largest dimension (m) a gripper file may give: larger is a typo or a unit slip
+/// (`max_opening_m = 1e9` found no jaw candidate on any part, without a word).
+const MAX_DIMENSION_M: f64 = 1.0;
+
 /// The grippers' physical model: the suction cup and the parallel jaw.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct GripperModel {
@@ -140,6 +144,8 @@ impl GripperModel {
         })?;
         let mut model = Self::default();
         let positive = "must be finite and > 0";
+        let size = "must be finite, > 0 and at most 1 m (a gripper's dimension)";
+        let is_size = |v: f64| v > 0.0 && v <= MAX_DIMENSION_M;
         let invalid =
             |section: &str, key: &str, value: f64, reason: &str| GripperFileError::Invalid {
                 path: name.into(),
@@ -157,10 +163,10 @@ impl GripperModel {
             let cup = &mut model.cup;
             let sec = "suction";
             if let Some(v) = s.cup_radius_m {
-                cup.radius_m = check(sec, "cup_radius_m", v, v > 0.0, positive)?;
+                cup.radius_m = check(sec, "cup_radius_m", v, is_size(v), size)?;
             }
             if let Some(v) = s.cup_height_m {
-                cup.height_m = check(sec, "cup_height_m", v, v > 0.0, positive)?;
+                cup.height_m = check(sec, "cup_height_m", v, is_size(v), size)?;
             }
             if let Some(v) = s.vacuum_pa {
                 cup.vacuum_pa = check(sec, "vacuum_pa", v, v > 0.0, positive)?;
@@ -172,7 +178,7 @@ impl GripperModel {
                 cup.material_limit_n = check(sec, "material_limit_n", v, v > 0.0, positive)?;
             }
             let stretch = match s.max_lip_stretch_m {
-                Some(v) => check(sec, "max_lip_stretch_m", v, v > 0.0, positive)?,
+                Some(v) => check(sec, "max_lip_stretch_m", v, is_size(v), size)?,
                 None => cup.max_stretch_m(),
             };
             let stiffness = match s.cup_stiffness_n_per_m {
@@ -212,12 +218,16 @@ impl GripperModel {
             ];
             for (key, value, field) in fields {
                 if let Some(v) = value {
-                    *field = check(sec, key, v, v > 0.0, positive)?;
+                    *field = if key.ends_with("_m") {
+                        check(sec, key, v, is_size(v), size)?
+                    } else {
+                        check(sec, key, v, v > 0.0, positive)?
+                    };
                 }
             }
             if let Some(v) = j.pad_radius_m {
                 jaw.pad_torsion_radius_m =
-                    TORSION_PER_PAD_RADIUS * check(sec, "pad_radius_m", v, v > 0.0, positive)?;
+                    TORSION_PER_PAD_RADIUS * check(sec, "pad_radius_m", v, is_size(v), size)?;
             }
             if jaw.min_width_m >= jaw.max_width_m {
                 return Err(invalid(
@@ -263,7 +273,7 @@ impl GripperModel {
             ];
             for (key, value, field) in fields {
                 if let Some(v) = value {
-                    *field = check("tool", key, v, v > 0.0, positive)?;
+                    *field = check("tool", key, v, is_size(v), size)?;
                 }
             }
             if let Some(v) = t.contact_clearance_m {
@@ -271,8 +281,8 @@ impl GripperModel {
                     "tool",
                     "contact_clearance_m",
                     v,
-                    v >= 0.0,
-                    "must be finite and ≥ 0",
+                    (0.0..=MAX_DIMENSION_M).contains(&v),
+                    "must be finite, ≥ 0 and at most 1 m",
                 )?;
             }
         }
@@ -494,5 +504,27 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("type.toml") && e.contains("cup_radius_m"), "{e}");
+    }
+
+    #[test]
+    fn a_dimension_beyond_a_metre_is_refused_by_its_key() {
+        for (section, key) in [
+            ("parallel_jaw", "max_opening_m"),
+            ("parallel_jaw", "finger_length_m"),
+            ("suction", "cup_radius_m"),
+            ("tool", "shaft_length_m"),
+        ] {
+            let text = format!("[{section}]\n{key} = 1e9\n");
+            let e = GripperModel::parse(&text, "huge.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("{section}.{key}")) && e.contains("at most 1 m"),
+                "{e}"
+            );
+        }
+        // A metre itself, and forces of any size, are taken.
+        assert!(GripperModel::parse("[tool]\nshaft_length_m = 1.0\n", "m.toml").is_ok());
+        assert!(GripperModel::parse("[parallel_jaw]\ngrip_force_n = 5000\n", "f.toml").is_ok());
     }
 }
