@@ -67,6 +67,36 @@ fn an_output_over_an_input_is_refused_and_the_input_kept() {
         );
         assert_eq!(std::fs::read(&library).unwrap(), original, "library intact");
     }
+    // The export over the candidate store it reads the part's symmetries from: the one
+    // beside the library (`NAME.ppc` beside `NAME.grasps.json`) and one given with
+    // `--candidates`. Before, both exited 0 with the store overwritten by JSON.
+    let beside_store = dir.join("part.ppc");
+    std::fs::copy(common::bundled_store(&dir), &beside_store).unwrap();
+    let meta = grasp::CandidateStore::read(&beside_store).unwrap().meta;
+    // The library of the store's own part, so that nothing but the check stops the export.
+    let beside_library = dir.join("part.grasps.json");
+    GraspLibrary::append_locked(&beside_library, meta.object_id, meta.mesh_hash, entry(0)).unwrap();
+    let store_bytes = std::fs::read(&beside_store).unwrap();
+    let given_store = dir.join("given.ppc");
+    std::fs::copy(&beside_store, &given_store).unwrap();
+    for (extra, store, option) in [
+        (vec![], &beside_store, "the store beside LIBRARY"),
+        (
+            vec!["--candidates", given_store.to_str().unwrap()],
+            &given_store,
+            "--candidates",
+        ),
+    ] {
+        let mut args = vec!["grasps", "export", beside_library.to_str().unwrap()];
+        args.extend(extra);
+        args.extend(["--out", store.to_str().unwrap()]);
+        let stderr = failed(&pinpoint(&args));
+        assert!(
+            stderr.contains("refusing to overwrite an input") && stderr.contains(option),
+            "{stderr}"
+        );
+        assert_eq!(std::fs::read(store).unwrap(), store_bytes, "store intact");
+    }
     // Two outputs of one command on one path.
     let sim = dir.join("sim.bin");
     let stderr = failed(&pinpoint(&[

@@ -92,12 +92,21 @@ pub(crate) fn run(args: GraspsArgs) -> Result<()> {
             retreat_distance_m,
             candidates,
         } => {
+            let store = store_of_library(&library, candidates.as_deref());
             if let Some(path) = &out {
-                crate::output_paths::check(
-                    &[crate::output_paths::PathArg::new("LIBRARY", &library)],
-                    &[crate::output_paths::PathArg::new("--out", path)],
-                    &[],
-                )?;
+                use crate::output_paths::PathArg;
+                // Every input: the library and the store read for its symmetries, the one
+                // given or the one found beside the library.
+                let mut inputs = vec![PathArg::new("LIBRARY", &library)];
+                inputs.extend(store.as_deref().map(|store| {
+                    let option = if candidates.is_some() {
+                        "--candidates"
+                    } else {
+                        "(the store beside LIBRARY)"
+                    };
+                    PathArg::new(option, store)
+                }));
+                crate::output_paths::check(&inputs, &[PathArg::new("--out", path)], &[])?;
             }
             let mut lib = GraspLibrary::load(&library)?;
             // Either option alone replaces that distance; the other stays each grasp's own.
@@ -105,7 +114,7 @@ pub(crate) fn run(args: GraspsArgs) -> Result<()> {
                 g.approach_distance_m = approach_distance_m.or(g.approach_distance_m);
                 g.retreat_distance_m = retreat_distance_m.or(g.retreat_distance_m);
             }
-            let symmetries = part_symmetries(&library, candidates.as_deref(), &lib)?;
+            let symmetries = part_symmetries(store.as_deref(), &lib)?;
             let text = serde_json::to_string_pretty(&lib.export_json(&symmetries))?;
             match out {
                 Some(path) => {
@@ -118,22 +127,30 @@ pub(crate) fn run(args: GraspsArgs) -> Result<()> {
     Ok(())
 }
 
-/// The symmetries of the library's part: from `candidates`, or the store beside the
-/// library; none without either. A store of another part is an error.
-fn part_symmetries(
+/// The candidate store a library's export reads its part's symmetries from: `candidates`,
+/// or `NAME.ppc` beside `NAME.grasps.json` when it exists; none without either.
+fn store_of_library(
     library: &std::path::Path,
     candidates: Option<&std::path::Path>,
-    lib: &GraspLibrary,
-) -> Result<Vec<grasp::Symmetry>> {
+) -> Option<PathBuf> {
     let beside = library
         .to_str()
         .and_then(|name| name.strip_suffix(".grasps.json"))
         .map(|stem| PathBuf::from(format!("{stem}.ppc")))
         .filter(|path| path.is_file());
-    let Some(path) = candidates.map(PathBuf::from).or(beside) else {
+    candidates.map(PathBuf::from).or(beside)
+}
+
+/// The symmetries of the library's part from `store` ([`store_of_library`]); none without
+/// one. A store of another part is an error.
+fn part_symmetries(
+    store: Option<&std::path::Path>,
+    lib: &GraspLibrary,
+) -> Result<Vec<grasp::Symmetry>> {
+    let Some(path) = store else {
         return Ok(Vec::new());
     };
-    let store = grasp::CandidateStore::read(&path)?;
+    let store = grasp::CandidateStore::read(path)?;
     let hash = format!("{:016x}", store.meta.mesh_hash);
     if store.meta.object_id != lib.object_id || hash != lib.mesh_hash {
         anyhow::bail!(
