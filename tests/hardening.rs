@@ -878,3 +878,33 @@ fn a_reader_that_goes_early_ends_a_command_quietly() {
         );
     }
 }
+
+#[test]
+fn a_priority_beyond_its_range_is_refused_and_new_grasps_stay_in_order() {
+    // `set-priority … 4294967295` was taken, and every grasp taught after it inherited
+    // u32::MAX (one more than the largest, saturated): they all tied, in no order.
+    let dir = temp_dir("priority-range");
+    let library = dir.join("lib.grasps.json");
+    GraspLibrary::append_locked(&library, 1, 2, entry(0)).unwrap();
+    let lib = library.to_str().unwrap();
+    let out = pinpoint(&["grasps", "set-priority", lib, "0", "4294967295"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("outside [0, 1000000]"), "{stderr}");
+    let out = pinpoint(&["grasps", "set-priority", lib, "0", "1000000"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for i in 1..3 {
+        GraspLibrary::append_locked(&library, 1, 2, entry(i)).unwrap();
+    }
+    let priorities: Vec<u32> = GraspLibrary::load(&library)
+        .unwrap()
+        .grasps
+        .iter()
+        .map(|g| g.priority)
+        .collect();
+    assert_eq!(priorities, [1_000_000, 1_000_001, 1_000_002]);
+}

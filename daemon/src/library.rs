@@ -24,6 +24,11 @@ use serde_json::json;
 use shm_types::{Gripper, TaughtGrasp};
 use std::path::Path;
 
+/// The largest priority `grasps set-priority` gives: a new grasp gets one more than the
+/// largest, so a priority of `u32::MAX` would have been inherited by every grasp taught
+/// after it (they would all tie, in no order).
+pub const MAX_PRIORITY: u32 = 1_000_000;
+
 /// Format tag of the library file.
 pub const FORMAT: &str = "pinpoint-grasp-library";
 

@@ -51,7 +51,9 @@ pub enum GraspsAction {
         library: PathBuf,
         /// The grasp's id (`pinpoint grasps list`).
         id: u64,
-        /// Its new priority.
+        /// Its new priority, 0 to 1 000 000 (`library::MAX_PRIORITY`; a new grasp gets one
+        /// more than the largest).
+        #[arg(value_parser = crate::options::count32(0, crate::library::MAX_PRIORITY))]
         priority: u32,
     },
 }
