@@ -635,20 +635,24 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
         .unwrap()
         .success());
     let obj = part_obj(&dir, "test-block");
+    // Precompute of the block on 6 views rated by the converted model, into `out`.
+    let precompute = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "precompute",
+            "--mesh",
+            obj.to_str().unwrap(),
+            "--model",
+            onnx.to_str().unwrap(),
+            "--views",
+            "6",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        pinpoint(&args)
+    };
     let ppc = dir.join("block.ppc");
-    let out = pinpoint(&[
-        "precompute",
-        "--mesh",
-        obj.to_str().unwrap(),
-        "--model",
-        onnx.to_str().unwrap(),
-        "--views",
-        "6",
-        "--check-samples",
-        "0",
-        "--out",
-        ppc.to_str().unwrap(),
-    ]);
+    let out = precompute(&ppc, &["--check-samples", "0"]);
     assert!(
         out.status.success(),
         "{}",
@@ -675,17 +679,7 @@ fn precompute_with_a_converted_fc_gqcnn_rates_the_block() {
     eprintln!("mean network quality: top faces {top:.3}, other faces {sides:.3}");
     assert!(top > sides, "top {top} vs sides {sides}");
     let checked = dir.join("checked.ppc");
-    let out = pinpoint(&[
-        "precompute",
-        "--mesh",
-        obj.to_str().unwrap(),
-        "--model",
-        onnx.to_str().unwrap(),
-        "--views",
-        "6",
-        "--out",
-        checked.to_str().unwrap(),
-    ]);
+    let out = precompute(&checked, &[]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(stderr.contains("the mesh checked"), "{stderr}");

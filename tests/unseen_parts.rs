@@ -20,18 +20,7 @@ const KIT_SEED: u64 = 40;
 /// The shared meshes folder; `None`, with the skip recorded for `test`, when `marker` in
 /// it is absent.
 fn meshes(marker: &str, test: &str) -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/meshes");
-    if dir.join(marker).exists() {
-        return Some(dir);
-    }
-    common::skip::record(
-        &format!("unseen_parts::{test}"),
-        &format!(
-            "{} is absent (a fresh clone has no ../shared/data)",
-            dir.join(marker).display()
-        ),
-    );
-    None
+    common::shared_data("meshes", marker, &format!("unseen_parts::{test}"))
 }
 
 /// The KIT validation split (odd positions of the sorted names), `KIT_SAMPLE` of them
@@ -118,7 +107,7 @@ fn the_shipped_quality_holds_on_kit_scans_no_model_saw() {
     // 0.010 / 0.007. The issue asks for ratios of at least 0.9 and gaps of at most 0.10 a
     // set.
     let test = "the_shipped_quality_holds_on_kit_scans_no_model_saw";
-    let Some(dir) = meshes("kit", test) else {
+    let Some(dir) = meshes("kit/README.kit.txt", test) else {
         return;
     };
     let sample = kit_sample(&dir.join("kit"));

@@ -3,7 +3,7 @@
 //! their summary, pooled over the parts; optionally the figures of each part; and the
 //! experiment as JSON or as the Markdown tables of EVALUATION.md.
 
-use crate::offline::{candidates, RenderOptions};
+use crate::offline::{part_candidates, RenderOptions};
 use anyhow::Result;
 use grasp::Canvas;
 use grasp::Gqcnn;
@@ -31,7 +31,7 @@ pub(crate) struct ExperimentConfig {
     /// How the mesh checks a suction network's candidates.
     pub check: grasp::AnalyticCheck,
     /// Most views added where the teaching views reach no sealing face
-    /// ([`crate::offline::part_views`]).
+    /// ([`crate::offline::part_candidates`]).
     pub added_views: usize,
 }
 
@@ -100,28 +100,26 @@ pub(crate) fn run_experiment(
             parts.len()
         ));
         let scene = Scene::with_density(mesh, evaluation.density_kg_m3)?;
-        let crate::offline::PartViews {
+        let options = RenderOptions {
+            threads: config.threads,
+            gripper: evaluation.gripper,
+            check: config.check,
+            added_views: config.added_views,
+            ..RenderOptions::default()
+        };
+        let crate::offline::PartCandidates {
             views,
             coverage: part_coverage,
-            sealing_points,
-        } = crate::offline::part_views(
+            candidates,
+        } = part_candidates(
             &scene,
             mesh,
             teaching.clone(),
             model,
             gripper,
-            &evaluation.gripper,
-            config.added_views,
+            &options,
             false,
-        );
-        let options = RenderOptions {
-            threads: config.threads,
-            gripper: evaluation.gripper,
-            check: config.check,
-            sealing_points,
-            ..RenderOptions::default()
-        };
-        let candidates = candidates(&scene, &views, model, gripper, &options, false)?;
+        )?;
         let Some(part) = evaluate_part(mesh, &views, &candidates, evaluation) else {
             crate::progress::note(&format!(
                 "evaluate: {name}: no candidates or no visible surface; skipped"

@@ -29,7 +29,7 @@ pub fn view_sphere(count: usize) -> Result<Vec<View>> {
     .views())
 }
 
-/// How the views of a part reach its sealing surface ([`part_views`]).
+/// How the views of a part reach its sealing surface ([`part_candidates`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewCoverage {
     /// The share of the sealing surface the base views reach (0..1; `None`: nothing seals).
@@ -42,46 +42,46 @@ pub struct ViewCoverage {
     pub sealing_share: Option<f64>,
 }
 
-/// The views of a part and what they were chosen by ([`part_views`]).
+/// The views of a part, how they reach its sealing surface and its candidates
+/// ([`part_candidates`]).
 #[derive(Debug, Clone)]
-pub struct PartViews {
+pub struct PartCandidates {
     /// The views: the base views, then any added.
     pub views: Vec<View>,
     /// How they reach the sealing surface (measured for a suction network only).
     pub coverage: Option<ViewCoverage>,
-    /// The sampled points where the cup seals (m, object frame), which the analytic check
-    /// looks at whatever the network rates them.
-    pub sealing_points: Vec<nalgebra::Point3<f64>>,
+    /// The candidates of every view.
+    pub candidates: Candidates,
 }
 
-/// The views of `mesh`'s part (`scene`) for candidates of `model` for `grippers`:
-/// `base`, and when a suction network rates them, up to `max_added` views that reach the
-/// sealing faces no view of `base` reaches (`grasp::views_for_uncovered_seals`) with how
-/// much of the sealing surface the views reach before and after. Prints that on stderr
-/// when `report` is set.
-#[allow(clippy::too_many_arguments)]
-pub fn part_views(
+/// The candidates of `mesh`'s part (`scene`) for `grippers`, rated by `model` or the
+/// analytic score ([`candidates`]), on `base` and, when a suction network rates them, up
+/// to `options.added_views` views that reach the sealing faces no view of `base` reaches
+/// (`grasp::views_for_uncovered_seals`). The sampled sealing points also go to the
+/// network's check (`RenderOptions::sealing_points`). With `progress`, how the views reach
+/// the sealing surface and each view's progress go to stderr.
+pub fn part_candidates(
     scene: &Scene,
     mesh: &Mesh,
     base: Vec<View>,
     model: Option<&Gqcnn>,
     grippers: Grippers,
-    gripper: &GripperModel,
-    max_added: usize,
-    report: bool,
-) -> PartViews {
+    options: &RenderOptions,
+    progress: bool,
+) -> Result<PartCandidates> {
     let network_suction =
         grippers.suction() && model.is_some_and(|m| m.contract().gripper == Gripper::Suction);
     if !network_suction {
-        return PartViews {
+        let candidates = candidates(scene, &base, model, grippers, options, progress)?;
+        return Ok(PartCandidates {
             views: base,
             coverage: None,
-            sealing_points: Vec::new(),
-        };
+            candidates,
+        });
     }
-    let config = CandidateConfig::for_gripper(gripper);
+    let config = CandidateConfig::for_gripper(&options.gripper);
     let coverage_config = grasp::CoverageConfig {
-        max_added_views: max_added,
+        max_added_views: options.added_views,
         ..grasp::CoverageConfig::default()
     };
     let mut coverage = grasp::seal_coverage(scene, mesh, &base, &config, &coverage_config);
@@ -93,16 +93,21 @@ pub fn part_views(
         added: added.len(),
         sealing_share: coverage.sealing_share(),
     };
-    if report {
+    if progress {
         crate::progress::note(&describe_coverage(&summary, base.len()));
     }
     let mut views = base;
     views.extend(added);
-    PartViews {
+    let options = RenderOptions {
+        sealing_points: coverage.sealing.iter().map(|s| s.point).collect(),
+        ..options.clone()
+    };
+    let candidates = candidates(scene, &views, model, grippers, &options, progress)?;
+    Ok(PartCandidates {
         views,
         coverage: Some(summary),
-        sealing_points: coverage.sealing.iter().map(|s| s.point).collect(),
-    }
+        candidates,
+    })
 }
 
 /// One line on how the views reach the sealing surface.
@@ -143,28 +148,14 @@ pub fn compute_store(
     let scene = Scene::new(mesh)?;
     let quality = QualityModel::load(model, &base[0].intrinsics)?;
     let network = quality.model.as_ref();
-    let PartViews {
-        views,
-        sealing_points,
-        ..
-    } = part_views(
+    let options = RenderOptions {
+        threads,
+        ..RenderOptions::default()
+    };
+    let found = part_candidates(
         &scene,
         mesh,
         base,
-        network,
-        Grippers::Suction,
-        &GripperModel::default(),
-        grasp::CoverageConfig::default().max_added_views,
-        progress,
-    );
-    let options = RenderOptions {
-        threads,
-        sealing_points,
-        ..RenderOptions::default()
-    };
-    let found = candidates(
-        &scene,
-        &views,
         network,
         Grippers::Suction,
         &options,
@@ -178,8 +169,8 @@ pub fn compute_store(
     Ok(store_of(
         mesh,
         object_id,
-        &views,
-        found,
+        &found.views,
+        found.candidates,
         quality.hash,
         &name,
         scene.density_kg_m3(),
@@ -319,7 +310,7 @@ fn file_hash(path: &Path) -> Result<u64> {
 }
 
 /// How views are rendered and where they are exported.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct RenderOptions {
     /// Render threads.
     pub threads: usize,
@@ -334,9 +325,29 @@ pub struct RenderOptions {
     pub gripper: GripperModel,
     /// Which of a suction network's candidates the mesh checks (`grasp::AnalyticCheck`).
     pub check: AnalyticCheck,
-    /// Points where the cup is known to seal (m, object frame; [`PartViews`]): the check
-    /// looks at the candidates near them whatever the network rates them.
+    /// Most views added where a suction network's candidates reach no sealing face
+    /// ([`part_candidates`]).
+    pub added_views: usize,
+    /// Points where the cup is known to seal (m, object frame; [`part_candidates`] samples
+    /// them): the check looks at the candidates near them whatever the network rates them.
     pub sealing_points: Vec<nalgebra::Point3<f64>>,
+}
+
+impl Default for RenderOptions {
+    /// No threads given (one is used), no noise, no export, 16 gripper depths, the
+    /// built-in gripper, the default check and added views.
+    fn default() -> Self {
+        Self {
+            threads: 0,
+            depth_noise_m: 0.0,
+            export_views: None,
+            depth_bins: 0,
+            gripper: GripperModel::default(),
+            check: AnalyticCheck::default(),
+            added_views: grasp::CoverageConfig::default().max_added_views,
+            sealing_points: Vec::new(),
+        }
+    }
 }
 
 /// The suction FC-GQ-CNN the project ships (`models/fcgqcnn_suction.onnx`, trained by
@@ -472,14 +483,14 @@ pub fn model_candidates(
     if progress {
         crate::progress::clear();
         if let Ok(counts) = checked.lock() {
-            report_check(&counts, all.len());
+            report_check(&counts, &options.check, all.len());
         }
     }
     Ok(all)
 }
 
-/// Says on stderr how the mesh's check moved the network's Q.
-fn report_check(counts: &CheckCounts, total: usize) {
+/// Says on stderr how the mesh's `check` moved the network's Q.
+fn report_check(counts: &CheckCounts, check: &AnalyticCheck, total: usize) {
     if counts.checked == 0 {
         return;
     }
@@ -487,7 +498,7 @@ fn report_check(counts: &CheckCounts, total: usize) {
     crate::progress::note(&format!(
         "precompute: the mesh checked {} of {total} network candidates (rated at least {:.2}, or near a sampled seal): mean Q {:.3} by the network, {:.3} by the mesh, {:.3} checked",
         counts.checked,
-        grasp::AnalyticCheck::default().min_quality,
+        check.min_quality,
         counts.network_quality_sum / n,
         counts.mesh_quality_sum / n,
         counts.checked_quality_sum / n,

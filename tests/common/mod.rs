@@ -39,7 +39,15 @@ pub fn pinpoint_stdout(args: &[&str]) -> String {
 /// is there; `None`, with the skip recorded for `test`, when it is absent (a fresh clone
 /// has no `../shared/data`).
 pub fn lighthouse_data(marker: &str, test: &str) -> Option<PathBuf> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/lighthouse");
+    shared_data("lighthouse", marker, test)
+}
+
+/// The folder `folder` of `../shared/data` when `marker` (a file below it) is there;
+/// `None`, with the skip recorded for `test`, when it is absent.
+pub fn shared_data(folder: &str, marker: &str, test: &str) -> Option<PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/data")
+        .join(folder);
     if dir.join(marker).is_file() {
         return Some(dir);
     }

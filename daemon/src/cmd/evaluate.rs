@@ -8,7 +8,7 @@
 use crate::evaluation_run::{
     experiment_json, markdown_tables, run_experiments, write_png, ExperimentConfig,
 };
-use crate::offline::{candidates, load_and_check, QualityModel, RenderOptions};
+use crate::offline::{load_and_check, part_candidates, QualityModel, RenderOptions};
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::Result;
 use grasp::Scene;
@@ -110,29 +110,17 @@ pub(crate) fn run_figure(args: FigureArgs) -> Result<()> {
         gripper: crate::options::gripper_model(args.gripper_config.as_deref())?,
         ..EvaluationConfig::default()
     };
-    let crate::offline::PartViews {
-        views,
-        sealing_points,
-        ..
-    } = crate::offline::part_views(
-        &scene,
-        &mesh,
-        teaching,
-        model.as_ref(),
-        args.gripper.into(),
-        &config.gripper,
-        grasp::CoverageConfig::default().max_added_views,
-        false,
-    );
     let options = RenderOptions {
         threads: 2,
         gripper: config.gripper,
-        sealing_points,
         ..RenderOptions::default()
     };
-    let candidates = candidates(
+    let crate::offline::PartCandidates {
+        views, candidates, ..
+    } = part_candidates(
         &scene,
-        &views,
+        &mesh,
+        teaching,
         model.as_ref(),
         args.gripper.into(),
         &options,

@@ -8,8 +8,8 @@
 
 use crate::atomic_file::write_atomically;
 use crate::offline::{
-    candidates, export_view, load_and_check, part_views, quality_name, split, store_of,
-    view_sphere, QualityModel, RenderOptions,
+    export_view, load_and_check, part_candidates, quality_name, split, store_of, view_sphere,
+    QualityModel, RenderOptions,
 };
 use crate::output_paths::{self, if_file, PathArg};
 use anyhow::{bail, Result};
@@ -110,6 +110,7 @@ fn render_options(args: &PrecomputeArgs) -> Result<RenderOptions> {
         depth_bins: args.depth_bins,
         gripper: crate::options::gripper_model(args.gripper_config.as_deref())?,
         check: args.check.analytic_check(),
+        added_views: args.check.added_views,
         sealing_points: Vec::new(),
     })
 }
@@ -257,24 +258,6 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
             );
         }
     }
-    let crate::offline::PartViews {
-        views,
-        sealing_points,
-        ..
-    } = part_views(
-        &scene,
-        &mesh,
-        views,
-        model.as_ref(),
-        grippers,
-        &options.gripper,
-        args.check.added_views,
-        true,
-    );
-    let options = RenderOptions {
-        sealing_points,
-        ..options
-    };
     let uses_model = model.is_some();
     if args.export_views.is_some() && !uses_model {
         for (i, view) in views.iter().enumerate() {
@@ -285,7 +268,15 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
             )?;
         }
     }
-    let found = candidates(&scene, &views, model.as_ref(), grippers, &options, true)?;
+    let found = part_candidates(
+        &scene,
+        &mesh,
+        views,
+        model.as_ref(),
+        grippers,
+        &options,
+        true,
+    )?;
     let name = quality_name(
         model.as_ref().map(|m| (m, model_name.as_str())),
         grippers,
@@ -294,8 +285,8 @@ pub(crate) fn run(args: PrecomputeArgs) -> Result<()> {
     let mut store = store_of(
         &mesh,
         args.object_id,
-        &views,
-        found,
+        &found.views,
+        found.candidates,
         model_hash,
         &name,
         args.density,

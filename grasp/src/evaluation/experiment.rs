@@ -173,14 +173,7 @@ pub(crate) fn mean_sd(values: &[f64]) -> (f64, f64) {
 
 /// Whether `p` (on the part) is seen directly by at least one view.
 fn visible(scene: &Scene, views: &[View], p: &Point3<f64>) -> bool {
-    views.iter().any(|v| {
-        let origin = Point3::from(v.object_from_view.translation.vector);
-        let to = p - origin;
-        let distance = to.norm();
-        scene
-            .cast_part(&origin, &(to / distance), distance + 1e-3)
-            .is_some_and(|(t, _)| (t - distance).abs() < 5e-4)
-    })
+    views.iter().any(|v| scene.seen_from(v, p).is_some())
 }
 
 /// Candidate `i` of `candidates` judged on `scene` with `gripper` under `perturbation`:

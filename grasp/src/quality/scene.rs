@@ -70,6 +70,17 @@ impl Scene {
         })
     }
 
+    /// The part's unit normal at `p` (m, object frame) as `view` sees it, facing the
+    /// camera: `Some` when the ray from the camera meets the part first at `p` (within
+    /// 0.5 mm), `None` when something nearer hides it or the ray misses.
+    pub fn seen_from(&self, view: &View, p: &Point3<f64>) -> Option<Vector3<f64>> {
+        let origin = Point3::from(view.object_from_view.translation.vector);
+        let to = p - origin;
+        let distance = to.norm();
+        let (t, normal) = self.cast_part(&origin, &(to / distance), distance + 1e-3)?;
+        ((t - distance).abs() < 5e-4).then_some(normal)
+    }
+
     /// First hit of a ray on the part: distance (m) and unit normal facing the ray origin.
     pub fn cast_part(
         &self,

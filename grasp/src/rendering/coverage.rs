@@ -12,7 +12,7 @@ use crate::meshes::mesh::Mesh;
 use crate::meshes::surface_sampler::SurfaceSampler;
 use crate::quality::candidates::CandidateConfig;
 use crate::quality::scene::{Perturbation, Scene};
-use crate::rendering::render::MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD;
+use crate::rendering::render::suction_approach_in_view;
 use crate::rendering::views::View;
 use nalgebra::{Point3, Vector3};
 
@@ -95,21 +95,10 @@ impl SealCoverage {
     }
 }
 
-/// The outward normal at `p` as `view` sees it: `Some` when the ray from the camera meets
-/// the part first at `p` (within 0.5 mm).
-fn seen_normal(scene: &Scene, view: &View, p: &Point3<f64>) -> Option<Vector3<f64>> {
-    let origin = Point3::from(view.object_from_view.translation.vector);
-    let to = p - origin;
-    let distance = to.norm();
-    let (t, normal) = scene.cast_part(&origin, &(to / distance), distance + 1e-3)?;
-    ((t - distance).abs() < 5e-4).then_some(normal)
-}
-
-/// Whether `view`'s network candidates reach `p` with outward normal `n`: it sees `p`
-/// and the cup's approach −n lies within 30° of its optical axis.
+/// Whether `view`'s network candidates reach `p` with outward normal `n`: the cup's
+/// approach −n lies within 30° of its optical axis and it sees `p`.
 fn reaches(scene: &Scene, view: &View, p: &Point3<f64>, n: &Vector3<f64>) -> bool {
-    (-n).dot(&view.optical_axis()) >= MAX_SUCTION_APPROACH_TO_OPTICAL_AXIS_RAD.cos()
-        && seen_normal(scene, view, p).is_some()
+    suction_approach_in_view(view, n) && scene.seen_from(view, p).is_some()
 }
 
 /// The sealing surface of `mesh` (the part of `scene`) with `config`'s cup, sampled at
@@ -148,7 +137,7 @@ pub fn seal_coverage(
                 .iter()
                 .filter(facing)
                 .chain(views.iter().filter(|v| !facing(v)))
-                .find_map(|v| seen_normal(scene, v, p))
+                .find_map(|v| scene.seen_from(v, p))
             else {
                 return (false, None);
             };
